@@ -1,0 +1,85 @@
+cmake_minimum_required(VERSION 3.16)
+project(ur_reverse_interface)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+find_package(catkin REQUIRED)
+find_package(Boost 1.66 REQUIRED)
+find_package(Threads REQUIRED)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES ur_reverse_interface_core ur_reverse_interface_robot_socket
+)
+
+# Our own code compiles warning-free with these; they are not applied to third-party headers.
+set(PROJECT_WARNINGS -Wall -Wextra -Wpedantic)
+
+###########
+## Core: the ROS-free layer. It must include and link nothing from ROS (test: core_is_ros_free).
+###########
+add_library(ur_reverse_interface_core
+  src/core/frame_codec.cpp
+  src/core/logging.cpp
+  src/core/protocol.cpp
+  src/core/read_timeout.cpp
+  src/core/reverse_interface.cpp
+  src/core/robot_server.cpp
+)
+target_include_directories(ur_reverse_interface_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>
+)
+target_link_libraries(ur_reverse_interface_core PUBLIC Boost::headers Threads::Threads)
+target_compile_options(ur_reverse_interface_core PRIVATE ${PROJECT_WARNINGS})
+
+# The robot's end of a connection (fake robot, demo, tests); ROS-free as well.
+add_library(ur_reverse_interface_robot_socket src/fake_robot/robot_socket.cpp)
+target_link_libraries(ur_reverse_interface_robot_socket PUBLIC ur_reverse_interface_core)
+target_compile_options(ur_reverse_interface_robot_socket PRIVATE ${PROJECT_WARNINGS})
+
+###########
+## Demo: the server and a loopback robot that prints what it receives (README command 1).
+###########
+add_executable(core_demo src/demo/core_demo.cpp)
+target_link_libraries(core_demo ur_reverse_interface_core ur_reverse_interface_robot_socket)
+target_compile_options(core_demo PRIVATE ${PROJECT_WARNINGS})
+
+###########
+## Tests (built by `make tests`, run by ctest)
+###########
+if(CATKIN_ENABLE_TESTING)
+  set(CORE_TESTS
+    test_protocol_and_codec
+    test_read_timeout
+    test_reverse_interface
+  )
+  foreach(test_name ${CORE_TESTS})
+    catkin_add_gtest(${test_name} test/core/${test_name}.cpp)
+    target_link_libraries(${test_name} ur_reverse_interface_core ur_reverse_interface_robot_socket)
+    target_compile_options(${test_name} PRIVATE ${PROJECT_WARNINGS})
+  endforeach()
+
+  add_test(NAME core_is_ros_free
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/check_core_is_ros_free.sh
+            $<TARGET_FILE:ur_reverse_interface_core>
+            ${CMAKE_CURRENT_SOURCE_DIR}/src/core
+            ${CMAKE_CURRENT_SOURCE_DIR}/include/ur_reverse_interface/core
+  )
+endif()
+
+###########
+## Install
+###########
+install(TARGETS ur_reverse_interface_core ur_reverse_interface_robot_socket
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
+)
+install(TARGETS core_demo RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

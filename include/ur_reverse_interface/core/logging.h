@@ -1,0 +1,84 @@
+/**
+ * @file logging.h
+ * @brief Pluggable logging for the ROS-free core, and a throttle that keeps repeated errors from flooding it.
+ */
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <string>
+
+namespace ur_reverse_interface
+{
+/// Severity of a log message.
+enum class LogLevel
+{
+  DEBUG,
+  INFO,
+  WARN,
+  ERROR,
+};
+
+/// Name of a log level ("DEBUG", "INFO", "WARN", "ERROR").
+const char* toString(LogLevel level);
+
+/**
+ * @brief Receives every log message of the core.
+ *
+ * It is called from the core's internal threads as well as from the caller's thread, so it must be thread-safe.
+ * The nodelet forwards it to rosconsole.
+ */
+using LogHandler = std::function<void(LogLevel level, const std::string& message)>;
+
+/// A handler that writes "[LEVEL] message" lines to stderr. Thread-safe.
+LogHandler stderrLogHandler();
+
+/// Calls @p handler, or stderrLogHandler() when @p handler is empty.
+void logTo(const LogHandler& handler, LogLevel level, const std::string& message);
+
+/**
+ * @brief Lets the first of a series of repeated messages through and at most one per period after that.
+ *
+ * A message that gets through after others were held back carries "(N similar messages suppressed)". The message
+ * text is built only when it is emitted, so a suppressed message costs no allocation. Thread-safe.
+ */
+class LogThrottle
+{
+public:
+  /// @param period shortest time between two emitted messages.
+  explicit LogThrottle(std::chrono::steady_clock::duration period = std::chrono::seconds(1));
+
+  /**
+   * @brief Emits the message built by @p make_message through @p handler unless one was emitted within the period.
+   * @return true when the message was emitted.
+   */
+  template <typename MakeMessage>
+  bool log(const LogHandler& handler, LogLevel level, MakeMessage&& make_message)
+  {
+    uint64_t suppressed = 0;
+    if (!admit(suppressed))
+    {
+      return false;
+    }
+    std::string message = make_message();
+    if (suppressed > 0)
+    {
+      message += " (" + std::to_string(suppressed) + " similar messages suppressed)";
+    }
+    logTo(handler, level, message);
+    return true;
+  }
+
+private:
+  bool admit(uint64_t& suppressed);
+
+  const std::chrono::steady_clock::duration period_;
+  std::mutex mutex_;
+  bool emitted_once_ = false;
+  std::chrono::steady_clock::time_point last_emitted_;
+  uint64_t suppressed_ = 0;
+};
+
+}  // namespace ur_reverse_interface

@@ -1,0 +1,146 @@
+/**
+ * @file protocol.h
+ * @brief Constants and enumerations of the reverse-interface wire protocol (see PROTOCOL.md).
+ *
+ * Every value here is part of the contract with the robot program in `urscript/`. The script sender
+ * fills the robot program's constants from these, so there is exactly one copy of each number.
+ */
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+
+namespace ur_reverse_interface
+{
+/// Scale between a floating-point value and its int32 wire representation: wire = round(value * MULT_JOINTSTATE).
+constexpr int32_t MULT_JOINTSTATE = 1000000;
+
+/// Number of int32 fields in one reverse-socket frame (read timeout, six values, control mode).
+constexpr std::size_t REVERSE_FRAME_FIELDS = 8;
+/// Size of one reverse-socket frame on the wire.
+constexpr std::size_t REVERSE_FRAME_BYTES = REVERSE_FRAME_FIELDS * sizeof(int32_t);
+/// Number of int32 fields in one trajectory point message.
+constexpr std::size_t TRAJECTORY_POINT_FIELDS = 21;
+/// Size of one trajectory point message on the wire.
+constexpr std::size_t TRAJECTORY_POINT_BYTES = TRAJECTORY_POINT_FIELDS * sizeof(int32_t);
+/// Size of one trajectory result message (robot to PC) on the wire.
+constexpr std::size_t TRAJECTORY_RESULT_BYTES = sizeof(int32_t);
+
+/// Index of the read-timeout field in a reverse frame.
+constexpr std::size_t FRAME_READ_TIMEOUT_INDEX = 0;
+/// Index of the first of the six value fields in a reverse frame.
+constexpr std::size_t FRAME_FIRST_VALUE_INDEX = 1;
+/// Index of the control-mode field in a reverse frame.
+constexpr std::size_t FRAME_CONTROL_MODE_INDEX = 7;
+
+/// Default TCP ports of the three servers.
+constexpr uint16_t DEFAULT_REVERSE_PORT = 50001;
+constexpr uint16_t DEFAULT_SCRIPT_SENDER_PORT = 50002;
+constexpr uint16_t DEFAULT_TRAJECTORY_PORT = 50003;
+
+/// Robot control periods: e-Series runs at 500 Hz, CB3 at 125 Hz.
+constexpr std::chrono::milliseconds E_SERIES_STEP_TIME{ 2 };
+constexpr std::chrono::milliseconds CB3_STEP_TIME{ 8 };
+
+/// Read timeout that makes the robot's next read block (non-realtime modes only).
+constexpr std::chrono::milliseconds BLOCKING_READ{ 0 };
+/// Upper bound of the read timeout in realtime modes.
+constexpr std::chrono::milliseconds MAX_REALTIME_READ_TIMEOUT{ 200 };
+/// Read timeout always sent with STOPPED.
+constexpr std::chrono::milliseconds STOPPED_READ_TIMEOUT{ 100 };
+/// Default read timeout for realtime writes (SERVOJ, SPEEDJ, SPEEDL, POSE).
+constexpr std::chrono::milliseconds DEFAULT_REALTIME_READ_TIMEOUT{ 20 };
+/// Default read timeout for trajectory-control and freedrive messages.
+constexpr std::chrono::milliseconds DEFAULT_NON_REALTIME_READ_TIMEOUT{ 200 };
+
+/// Control mode, field 7 of a reverse frame.
+enum class ControlMode : int32_t
+{
+  STOPPED = -2,         ///< Tells the robot program to leave its control loop and exit.
+  UNINITIALIZED = -1,   ///< Status only, never sent.
+  IDLE = 0,             ///< No motion; keepalive.
+  SERVOJ = 1,           ///< Joint positions in rad, streamed.
+  SPEEDJ = 2,           ///< Joint velocities in rad/s, streamed.
+  FORWARD = 3,          ///< Trajectory instruction; points follow on the trajectory socket.
+  SPEEDL = 4,           ///< Cartesian twist [vx vy vz wx wy wz] in m/s and rad/s, base frame, streamed.
+  POSE = 5,             ///< Cartesian pose [x y z rx ry rz] in m and rad (rotation vector), base frame, streamed.
+  FREEDRIVE = 6,        ///< Freedrive instruction.
+  TOOL_IN_CONTACT = 7,  ///< Status only, never sent.
+};
+
+/// Field 1 of a FORWARD frame.
+enum class TrajectoryControlMessage : int32_t
+{
+  CANCEL = -1,  ///< Cancel the running trajectory.
+  NOOP = 0,     ///< Keepalive while a trajectory runs.
+  START = 1,    ///< Receive and execute a trajectory of the announced number of points.
+};
+
+/// Field 1 of a FREEDRIVE frame.
+enum class FreedriveControlMessage : int32_t
+{
+  STOP = -1,  ///< Leave freedrive mode.
+  NOOP = 0,   ///< Keepalive while freedrive is active.
+  START = 1,  ///< Enter freedrive mode.
+};
+
+/// Result of a trajectory, sent by the robot on the trajectory socket.
+enum class TrajectoryResult : int32_t
+{
+  SUCCESS = 0,
+  CANCELED = 1,
+  FAILURE = 2,
+};
+
+/// Field 20 of a trajectory point message.
+enum class TrajectoryPointType : int32_t
+{
+  JOINT = 0,      ///< movej to joint positions.
+  CARTESIAN = 1,  ///< movel to a pose [x y z rx ry rz].
+  SPLINE = 51,    ///< Spline segment in joint space.
+};
+
+/// Field 19 of a spline trajectory point.
+enum class SplineType : int32_t
+{
+  CUBIC = 1,    ///< Positions and velocities.
+  QUINTIC = 2,  ///< Positions, velocities and accelerations.
+};
+
+/// True for the streamed modes whose read timeout is clamped to [step time, 200 ms]: SERVOJ, SPEEDJ, SPEEDL, POSE.
+constexpr bool isRealtimeMode(ControlMode mode)
+{
+  return mode == ControlMode::SERVOJ || mode == ControlMode::SPEEDJ || mode == ControlMode::SPEEDL ||
+         mode == ControlMode::POSE;
+}
+
+/// True for the modes whose read timeout may be 0 (blocking): IDLE, FORWARD, FREEDRIVE.
+constexpr bool isNonRealtimeMode(ControlMode mode)
+{
+  return mode == ControlMode::IDLE || mode == ControlMode::FORWARD || mode == ControlMode::FREEDRIVE;
+}
+
+/// True for the modes that only describe a state and are never sent: UNINITIALIZED, TOOL_IN_CONTACT.
+constexpr bool isStatusOnlyMode(ControlMode mode)
+{
+  return mode == ControlMode::UNINITIALIZED || mode == ControlMode::TOOL_IN_CONTACT;
+}
+
+/// Protocol name of a control mode ("SERVOJ", ...), or "INVALID" for a value outside the enumeration.
+const char* toString(ControlMode mode);
+/// Protocol name of a trajectory action ("START", "CANCEL", "NOOP"), or "INVALID".
+const char* toString(TrajectoryControlMessage action);
+/// Protocol name of a freedrive action ("START", "STOP", "NOOP"), or "INVALID".
+const char* toString(FreedriveControlMessage action);
+/// Protocol name of a trajectory result ("SUCCESS", "CANCELED", "FAILURE"), or "INVALID".
+const char* toString(TrajectoryResult result);
+/// Protocol name of a trajectory point type ("JOINT", "CARTESIAN", "SPLINE"), or "INVALID".
+const char* toString(TrajectoryPointType type);
+
+/// Converts a wire value to a control mode. Returns false, leaving @p mode unchanged, for an unknown value.
+bool controlModeFromWire(int32_t value, ControlMode& mode);
+/// Converts a wire value to a trajectory result. Returns false, leaving @p result unchanged, for an unknown value.
+bool trajectoryResultFromWire(int32_t value, TrajectoryResult& result);
+
+}  // namespace ur_reverse_interface

@@ -1,0 +1,148 @@
+/**
+ * @file reverse_interface.h
+ * @brief The reverse interface: streams 8 x int32 motion frames to the robot program.
+ */
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/robot_server.h"
+
+namespace ur_reverse_interface
+{
+/// Settings of a ReverseInterface.
+struct ReverseInterfaceConfig
+{
+  /// TCP port to listen on; 0 picks a free port (see ReverseInterface::port()).
+  uint16_t port = DEFAULT_REVERSE_PORT;
+  /// Local address to listen on; empty means all IPv4 interfaces.
+  std::string bind_address;
+  /// When not empty, only this address may connect.
+  std::string robot_ip;
+  /// The robot's control period, used by the read-timeout policy: E_SERIES_STEP_TIME or CB3_STEP_TIME.
+  std::chrono::milliseconds step_time = E_SERIES_STEP_TIME;
+  /// Longest time a write may block when the robot stops reading; then the robot is disconnected.
+  std::chrono::milliseconds write_timeout{ 10 };
+  /// SO_SNDBUF of the robot connection, bounding how many frames can queue up unread; 0 keeps the kernel default.
+  int send_buffer_bytes = 64 * 1024;
+  /// Receives all log messages; empty means stderr.
+  LogHandler log_handler;
+};
+
+/// Counters of a ReverseInterface; all monotonically increasing.
+struct ReverseInterfaceStatistics
+{
+  /// Frames handed completely to the kernel.
+  uint64_t frames_sent = 0;
+  /// Writes refused because of their input (non-finite or out-of-range value, wrong mode, bad timeout).
+  uint64_t rejected_writes = 0;
+  /// Writes that failed with valid input: no robot connected, or the send failed or timed out.
+  uint64_t failed_writes = 0;
+  /// Bytes the robot sent on the reverse socket; they are ignored.
+  uint64_t ignored_bytes_received = 0;
+  /// Counters of the underlying server (connections, bytes).
+  RobotServerStatistics server;
+};
+
+/**
+ * @brief The PC side of the reverse socket: a TCP server that the robot program connects to and that sends it frames
+ *        of 8 int32 (read timeout, six values, control mode).
+ *
+ * One robot at a time (see RobotServer for who may connect). Writes may come from any thread and are serialized;
+ * connection events arrive on an internal thread. A write never blocks longer than write_timeout: a robot that does
+ * not drain its socket is disconnected and reported. Every refused or failed write returns false and logs why (the
+ * first of a series at once, repeats at most once per second) and sends nothing.
+ */
+class ReverseInterface
+{
+public:
+  /// Called on the internal thread with true when the robot program connected and false when it disconnected.
+  using ProgramStateCallback = std::function<void(bool program_running)>;
+  /// Called on the internal thread when the robot's connection ended.
+  using DisconnectionCallback = std::function<void(const ConnectionInfo& connection)>;
+
+  /**
+   * @brief Starts listening.
+   * @throws std::runtime_error naming the port when it cannot be bound; std::invalid_argument for a non-positive
+   *         step_time or write_timeout.
+   */
+  explicit ReverseInterface(ReverseInterfaceConfig config, ProgramStateCallback program_state_callback = {});
+
+  /// Stops listening, closes the connection and joins the internal thread. No callback runs after it started.
+  ~ReverseInterface();
+
+  ReverseInterface(const ReverseInterface&) = delete;
+  ReverseInterface& operator=(const ReverseInterface&) = delete;
+
+  /// The port actually bound. Any thread.
+  uint16_t port() const;
+
+  /// True while a robot program is connected. Any thread.
+  bool isRobotConnected() const;
+
+  /// The connected robot, or an id of 0 when none is. Any thread.
+  ConnectionInfo robotConnection() const;
+
+  /**
+   * @brief Sends a motion target, or an IDLE or STOPPED frame.
+   *
+   * @param positions the six values for SERVOJ, SPEEDJ, SPEEDL and POSE; must be nullptr for IDLE and STOPPED (their
+   *        fields 1-6 are sent as 0).
+   * @param control_mode any mode but FORWARD and FREEDRIVE (use the dedicated writers) and the status-only modes.
+   * @param read_timeout the robot's timeout for its next read, resolved by resolveReadTimeout() (STOPPED always
+   *        sends 100 ms).
+   * @return false, sending nothing, when no robot is connected, the input is invalid, or the send fails or times
+   *         out. Any thread. Does not allocate on success.
+   */
+  bool write(const Vector6d* positions, ControlMode control_mode = ControlMode::IDLE,
+             std::chrono::milliseconds read_timeout = DEFAULT_REALTIME_READ_TIMEOUT);
+
+  /**
+   * @brief Sends a FORWARD frame: a trajectory action and the number of points that follow on the trajectory socket.
+   * @param point_number points announced with START; must be >= 0.
+   * @return false, sending nothing, as for write(). Any thread.
+   */
+  bool writeTrajectoryControlMessage(TrajectoryControlMessage trajectory_action, int32_t point_number = 0,
+                                     std::chrono::milliseconds read_timeout = DEFAULT_NON_REALTIME_READ_TIMEOUT);
+
+  /**
+   * @brief Sends a FREEDRIVE frame (START, STOP, or NOOP as keepalive).
+   * @return false, sending nothing, as for write(). Any thread.
+   */
+  bool writeFreedriveControlMessage(FreedriveControlMessage freedrive_action,
+                                    std::chrono::milliseconds read_timeout = DEFAULT_NON_REALTIME_READ_TIMEOUT);
+
+  /**
+   * @brief Sends an already built frame after checking its mode and timeout against the protocol.
+   * @return false, sending nothing, as for write(). Any thread.
+   */
+  bool writeFrame(const ReverseFrame& frame);
+
+  /**
+   * @brief Registers a callback for the end of a robot connection. Any thread.
+   * @return an id for unregisterDisconnectionCallback().
+   */
+  uint32_t registerDisconnectionCallback(DisconnectionCallback callback);
+
+  /// Removes a disconnection callback; unknown ids are ignored. Any thread, but not from inside a callback.
+  void unregisterDisconnectionCallback(uint32_t callback_id);
+
+  /// A snapshot of the counters. Any thread.
+  ReverseInterfaceStatistics statistics() const;
+
+  /// The robot control period this interface was configured with.
+  std::chrono::milliseconds stepTime() const;
+
+private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ur_reverse_interface

@@ -1,0 +1,143 @@
+/**
+ * @file robot_server.h
+ * @brief A TCP server for exactly one robot at a time, the transport under the ReverseInterface and the
+ *        TrajectoryPointInterface.
+ */
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "ur_reverse_interface/core/logging.h"
+
+namespace ur_reverse_interface
+{
+/// Identifies one accepted robot connection.
+struct ConnectionInfo
+{
+  /// Unique per server instance, increasing with every accepted connection, never 0.
+  uint64_t id = 0;
+  /// The robot's address (IPv4-mapped IPv6 addresses are shown as IPv4).
+  std::string address;
+  /// The robot's source port.
+  uint16_t port = 0;
+};
+
+/// Settings of a RobotServer.
+struct RobotServerConfig
+{
+  /// Name used in log messages, e.g. "reverse interface".
+  std::string name = "robot server";
+  /// TCP port to listen on; 0 picks a free port (see RobotServer::port()).
+  uint16_t port = 0;
+  /// Local address to listen on; empty means all IPv4 interfaces. "::" listens on all IPv6 and IPv4 interfaces.
+  std::string bind_address;
+  /// When not empty, only this address may connect; every other connection is closed at once and logged.
+  std::string robot_ip;
+  /// Longest time send() may wait for room in the socket's send buffer before it drops the connection.
+  std::chrono::milliseconds write_timeout{ 10 };
+  /// SO_SNDBUF of accepted connections; 0 keeps the kernel's default. Small values bound how much stale data queues.
+  int send_buffer_bytes = 0;
+  /// Receives all log messages; empty means stderr.
+  LogHandler log_handler;
+};
+
+/// Counters of a RobotServer; all monotonically increasing.
+struct RobotServerStatistics
+{
+  uint64_t accepted_connections = 0;
+  /// Connections closed at once: from an address other than robot_ip, or while another address was connected.
+  uint64_t refused_connections = 0;
+  /// Connections closed because the same address connected again.
+  uint64_t replaced_connections = 0;
+  uint64_t disconnections = 0;
+  uint64_t bytes_sent = 0;
+  uint64_t bytes_received = 0;
+  /// send() calls that failed: no robot, send error, or the robot not draining its socket within write_timeout.
+  uint64_t failed_sends = 0;
+};
+
+/// Outcome of RobotServer::send().
+enum class SendResult
+{
+  SENT,           ///< Every byte was handed to the kernel.
+  NOT_CONNECTED,  ///< No robot is connected; nothing was sent.
+  TIMED_OUT,      ///< The robot did not drain its socket within write_timeout; the connection was dropped.
+  FAILED,         ///< The send failed (e.g. connection reset); the connection was dropped.
+};
+
+/**
+ * @brief A TCP server that serves exactly one robot at a time.
+ *
+ * Rules (PROTOCOL.md): while a robot is connected, a new connection from the same address replaces the old one (a
+ * restarted robot program is never locked out); a connection from any other address is closed at once and logged.
+ * With robot_ip set, no other address may connect at all. After a disconnect the server keeps listening.
+ *
+ * Connections are accepted and read on one internal thread (Boost.Asio). send() runs on the caller's thread and may be
+ * called from any thread. Accepted sockets use TCP_NODELAY; sends never raise SIGPIPE.
+ */
+class RobotServer
+{
+public:
+  /// Called on the internal thread when a robot connected.
+  using ConnectCallback = std::function<void(const ConnectionInfo& connection)>;
+  /// Called on the internal thread when a robot's connection ended, with the reason.
+  using DisconnectCallback = std::function<void(const ConnectionInfo& connection, const std::string& reason)>;
+  /// Called on the internal thread with bytes received from the robot. The bytes are valid during the call only.
+  using DataCallback = std::function<void(const ConnectionInfo& connection, const uint8_t* data, std::size_t size)>;
+
+  /// The callbacks of a server; each may be empty. None is called once the destructor has started.
+  struct Callbacks
+  {
+    ConnectCallback on_connect;
+    DisconnectCallback on_disconnect;
+    DataCallback on_data;
+  };
+
+  /**
+   * @brief Binds, listens and starts the internal thread.
+   * @throws std::runtime_error naming the address and port when the socket cannot be bound or listened on, or when
+   *         bind_address or robot_ip is not an IP address.
+   */
+  RobotServer(RobotServerConfig config, Callbacks callbacks);
+
+  /// Closes the listening socket and any connection and joins the internal thread. Runs no callback.
+  ~RobotServer();
+
+  RobotServer(const RobotServer&) = delete;
+  RobotServer& operator=(const RobotServer&) = delete;
+
+  /// The port actually bound (the chosen one when the config said 0). Any thread.
+  uint16_t port() const;
+
+  /// True while a robot is connected. Any thread.
+  bool isConnected() const;
+
+  /// The connected robot, or an id of 0 when none is. Any thread.
+  ConnectionInfo connection() const;
+
+  /**
+   * @brief Sends @p size bytes to the connected robot. Any thread; concurrent calls are serialized.
+   *
+   * Blocks at most write_timeout (plus scheduling), however the robot behaves. On TIMED_OUT or FAILED the connection is
+   * dropped (on_disconnect follows on the internal thread) and @p error says why. A dropped connection may have
+   * received part of the data. Does not allocate on success.
+   */
+  SendResult send(const uint8_t* data, std::size_t size, std::string* error = nullptr);
+
+  /// A snapshot of the counters. Any thread.
+  RobotServerStatistics statistics() const;
+
+private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Name of a send result ("SENT", ...).
+const char* toString(SendResult result);
+
+}  // namespace ur_reverse_interface

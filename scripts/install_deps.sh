@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages this driver needs to build, test and run.
+# Only packages that are missing are installed, so a second run is fast and offline.
+set -euo pipefail
+
+packages=(
+  build-essential cmake git
+  ros-core-dev libnodeletlib-dev libnodeletlib-tools librostest-dev python3-rostest rosbash
+  python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev
+  libtf2-ros-dev libtf2-eigen-dev libtf2-geometry-msgs-dev
+  libsensor-msgs-dev libgeometry-msgs-dev libtrajectory-msgs-dev libstd-msgs-dev libstd-srvs-dev
+  libdiagnostic-updater-dev ros-message-generation python3-genmsg python3-gencpp
+  libeigen3-dev libboost-dev libboost-system-dev libboost-thread-dev libgtest-dev
+)
+
+missing=()
+for package in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$package")
+  fi
+done
+
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "install_deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "install_deps: installing ${#missing[@]} missing packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+if [ "$(id -u)" -ne 0 ]; then
+  echo "install_deps: not root; run as root or install the packages above by hand" >&2
+  exit 1
+fi
+apt-get update -q
+apt-get install -y -q --no-install-recommends "${missing[@]}"

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# README command 2: installs what is missing, builds, runs every unit test and rostest through ctest.
+# Exits non-zero on any failure.
+set -euo pipefail
+repo_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+
+# shellcheck source=build.sh
+source "$repo_root/scripts/build.sh" --tests
+
+cd "$repo_root/build"
+ctest --output-on-failure --timeout 300

@@ -1,0 +1,462 @@
+#include "ur_reverse_interface/core/frame_codec.h"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+
+#include "ur_reverse_interface/core/read_timeout.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+constexpr double MAX_SCALED = static_cast<double>(std::numeric_limits<int32_t>::max());
+
+std::string formatNumber(double value)
+{
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.10g", value);
+  return text;
+}
+
+Status scaleVectorToWire(const Vector6d& values, int32_t* wire_values, const char* what)
+{
+  for (std::size_t i = 0; i < values.size(); ++i)
+  {
+    const Status status = scaleToWire(values[i], wire_values[i], what);
+    if (!status.ok())
+    {
+      return Status::failure(status.reason() + " (index " + std::to_string(i) + ")");
+    }
+  }
+  return Status::success();
+}
+
+Status checkNonNegative(double value, const char* what)
+{
+  // NaN fails the comparison too; scaleToWire() reports it more precisely later.
+  if (value < 0.0)
+  {
+    return Status::failure(std::string(what) + " = " + formatNumber(value) + " is negative");
+  }
+  return Status::success();
+}
+
+bool isZero(const Vector6d& values)
+{
+  for (const double value : values)
+  {
+    if (value != 0.0)
+    {
+      return false;
+    }
+  }
+  return true;
+}
+
+template <std::size_t N>
+bool fieldsAreZero(const std::array<int32_t, N>& fields, std::size_t first, std::size_t last)
+{
+  for (std::size_t i = first; i <= last; ++i)
+  {
+    if (fields[i] != 0)
+    {
+      return false;
+    }
+  }
+  return true;
+}
+
+ReverseFrame makeFrame(int32_t read_timeout_ms, ControlMode mode)
+{
+  ReverseFrame frame{};
+  frame[FRAME_READ_TIMEOUT_INDEX] = read_timeout_ms;
+  frame[FRAME_CONTROL_MODE_INDEX] = static_cast<int32_t>(mode);
+  return frame;
+}
+
+bool isKnownAction(TrajectoryControlMessage action)
+{
+  return action == TrajectoryControlMessage::CANCEL || action == TrajectoryControlMessage::NOOP ||
+         action == TrajectoryControlMessage::START;
+}
+
+bool isKnownAction(FreedriveControlMessage action)
+{
+  return action == FreedriveControlMessage::STOP || action == FreedriveControlMessage::NOOP ||
+         action == FreedriveControlMessage::START;
+}
+
+}  // namespace
+
+Status scaleToWire(double value, int32_t& wire_value, const char* what)
+{
+  if (std::isnan(value))
+  {
+    return Status::failure(std::string(what) + " is NaN");
+  }
+  if (std::isinf(value))
+  {
+    return Status::failure(std::string(what) + " is " + (value > 0 ? "+" : "-") + "infinite");
+  }
+  const double scaled = std::round(value * MULT_JOINTSTATE);
+  if (scaled > MAX_SCALED || scaled < -MAX_SCALED)
+  {
+    return Status::failure(std::string(what) + " = " + formatNumber(value) +
+                           " does not fit the wire format (|value| <= 2147.483647)");
+  }
+  wire_value = static_cast<int32_t>(scaled);
+  return Status::success();
+}
+
+double scaleFromWire(int32_t wire_value)
+{
+  return static_cast<double>(wire_value) / MULT_JOINTSTATE;
+}
+
+Status buildMotionFrame(ControlMode mode, const Vector6d& target, int32_t read_timeout_ms, ReverseFrame& frame)
+{
+  if (!isRealtimeMode(mode))
+  {
+    return Status::failure(std::string("control mode ") + toString(mode) +
+                           " is not a motion mode (SERVOJ, SPEEDJ, SPEEDL, POSE)");
+  }
+  ReverseFrame built = makeFrame(read_timeout_ms, mode);
+  const Status status = scaleVectorToWire(target, &built[FRAME_FIRST_VALUE_INDEX], "motion target value");
+  if (!status.ok())
+  {
+    return status;
+  }
+  frame = built;
+  return Status::success();
+}
+
+Status buildTrajectoryControlFrame(TrajectoryControlMessage action, int32_t point_number, int32_t read_timeout_ms,
+                                   ReverseFrame& frame)
+{
+  if (!isKnownAction(action))
+  {
+    return Status::failure("unknown trajectory action " + std::to_string(static_cast<int32_t>(action)));
+  }
+  if (point_number < 0)
+  {
+    return Status::failure("trajectory point count " + std::to_string(point_number) + " is negative");
+  }
+  frame = makeFrame(read_timeout_ms, ControlMode::FORWARD);
+  frame[1] = static_cast<int32_t>(action);
+  frame[2] = point_number;
+  return Status::success();
+}
+
+Status buildFreedriveFrame(FreedriveControlMessage action, int32_t read_timeout_ms, ReverseFrame& frame)
+{
+  if (!isKnownAction(action))
+  {
+    return Status::failure("unknown freedrive action " + std::to_string(static_cast<int32_t>(action)));
+  }
+  frame = makeFrame(read_timeout_ms, ControlMode::FREEDRIVE);
+  frame[1] = static_cast<int32_t>(action);
+  return Status::success();
+}
+
+ReverseFrame buildIdleFrame(int32_t read_timeout_ms)
+{
+  return makeFrame(read_timeout_ms, ControlMode::IDLE);
+}
+
+ReverseFrame buildStoppedFrame()
+{
+  return makeFrame(static_cast<int32_t>(STOPPED_READ_TIMEOUT.count()), ControlMode::STOPPED);
+}
+
+Status validateReverseFrame(const ReverseFrame& frame, std::chrono::milliseconds step_time)
+{
+  ControlMode mode = ControlMode::UNINITIALIZED;
+  if (!controlModeFromWire(frame[FRAME_CONTROL_MODE_INDEX], mode))
+  {
+    return Status::failure("unknown control mode " + std::to_string(frame[FRAME_CONTROL_MODE_INDEX]));
+  }
+  const int32_t timeout = frame[FRAME_READ_TIMEOUT_INDEX];
+  int32_t resolved = 0;
+  const Status timeout_status = resolveReadTimeout(mode, std::chrono::milliseconds(timeout), step_time, resolved);
+  if (!timeout_status.ok())
+  {
+    return timeout_status;
+  }
+  if (resolved != timeout)
+  {
+    return Status::failure(std::string("read timeout ") + std::to_string(timeout) + " ms is not allowed for " +
+                           toString(mode) + " (the policy makes it " + std::to_string(resolved) + " ms)");
+  }
+  switch (mode)
+  {
+    case ControlMode::FORWARD:
+      if (!isKnownAction(static_cast<TrajectoryControlMessage>(frame[1])))
+      {
+        return Status::failure("unknown trajectory action " + std::to_string(frame[1]));
+      }
+      if (frame[2] < 0)
+      {
+        return Status::failure("trajectory point count " + std::to_string(frame[2]) + " is negative");
+      }
+      if (!fieldsAreZero(frame, 3, 6))
+      {
+        return Status::failure("FORWARD frame has data in fields 3-6");
+      }
+      break;
+    case ControlMode::FREEDRIVE:
+      if (!isKnownAction(static_cast<FreedriveControlMessage>(frame[1])))
+      {
+        return Status::failure("unknown freedrive action " + std::to_string(frame[1]));
+      }
+      if (!fieldsAreZero(frame, 2, 6))
+      {
+        return Status::failure("FREEDRIVE frame has data in fields 2-6");
+      }
+      break;
+    case ControlMode::IDLE:
+    case ControlMode::STOPPED:
+      if (!fieldsAreZero(frame, 1, 6))
+      {
+        return Status::failure(std::string(toString(mode)) + " frame has data in fields 1-6");
+      }
+      break;
+    default:
+      break;
+  }
+  return Status::success();
+}
+
+void encodeFields(const int32_t* fields, std::size_t field_count, uint8_t* bytes)
+{
+  for (std::size_t i = 0; i < field_count; ++i)
+  {
+    const uint32_t value = static_cast<uint32_t>(fields[i]);
+    bytes[4 * i + 0] = static_cast<uint8_t>(value >> 24);
+    bytes[4 * i + 1] = static_cast<uint8_t>(value >> 16);
+    bytes[4 * i + 2] = static_cast<uint8_t>(value >> 8);
+    bytes[4 * i + 3] = static_cast<uint8_t>(value);
+  }
+}
+
+void decodeFields(const uint8_t* bytes, std::size_t field_count, int32_t* fields)
+{
+  for (std::size_t i = 0; i < field_count; ++i)
+  {
+    const uint32_t value = (static_cast<uint32_t>(bytes[4 * i + 0]) << 24) |
+                           (static_cast<uint32_t>(bytes[4 * i + 1]) << 16) |
+                           (static_cast<uint32_t>(bytes[4 * i + 2]) << 8) | static_cast<uint32_t>(bytes[4 * i + 3]);
+    fields[i] = static_cast<int32_t>(value);
+  }
+}
+
+ReverseFrameBytes encodeReverseFrame(const ReverseFrame& frame)
+{
+  ReverseFrameBytes bytes;
+  encodeFields(frame.data(), frame.size(), bytes.data());
+  return bytes;
+}
+
+ReverseFrame decodeReverseFrame(const ReverseFrameBytes& bytes)
+{
+  ReverseFrame frame;
+  decodeFields(bytes.data(), frame.size(), frame.data());
+  return frame;
+}
+
+TrajectoryPoint TrajectoryPoint::joint(const Vector6d& positions, double duration, double blend_radius, double velocity,
+                                       double acceleration)
+{
+  TrajectoryPoint point;
+  point.type = TrajectoryPointType::JOINT;
+  point.positions = positions;
+  point.duration = duration;
+  point.blend_radius = blend_radius;
+  point.velocity = velocity;
+  point.acceleration = acceleration;
+  return point;
+}
+
+TrajectoryPoint TrajectoryPoint::cartesian(const Vector6d& pose, double duration, double blend_radius, double velocity,
+                                           double acceleration)
+{
+  TrajectoryPoint point = joint(pose, duration, blend_radius, velocity, acceleration);
+  point.type = TrajectoryPointType::CARTESIAN;
+  return point;
+}
+
+TrajectoryPoint TrajectoryPoint::cubicSpline(const Vector6d& positions, const Vector6d& velocities, double duration)
+{
+  TrajectoryPoint point;
+  point.type = TrajectoryPointType::SPLINE;
+  point.spline_type = SplineType::CUBIC;
+  point.positions = positions;
+  point.velocities = velocities;
+  point.duration = duration;
+  return point;
+}
+
+TrajectoryPoint TrajectoryPoint::quinticSpline(const Vector6d& positions, const Vector6d& velocities,
+                                               const Vector6d& accelerations, double duration)
+{
+  TrajectoryPoint point = cubicSpline(positions, velocities, duration);
+  point.spline_type = SplineType::QUINTIC;
+  point.accelerations = accelerations;
+  return point;
+}
+
+Status durationToWire(double duration_s, int32_t& wire_microseconds)
+{
+  const Status negative = checkNonNegative(duration_s, "trajectory point duration");
+  if (!negative.ok())
+  {
+    return negative;
+  }
+  return scaleToWire(duration_s, wire_microseconds, "trajectory point duration");
+}
+
+Status encodeTrajectoryPoint(const TrajectoryPoint& point, TrajectoryPointFields& fields)
+{
+  TrajectoryPointFields built{};
+  Status status = scaleVectorToWire(point.positions, &built[0], "trajectory point position");
+  if (!status.ok())
+  {
+    return status;
+  }
+  status = durationToWire(point.duration, built[18]);
+  if (!status.ok())
+  {
+    return status;
+  }
+  built[20] = static_cast<int32_t>(point.type);
+
+  switch (point.type)
+  {
+    case TrajectoryPointType::SPLINE: {
+      if (point.velocity != 0.0 || point.acceleration != 0.0 || point.blend_radius != 0.0)
+      {
+        return Status::failure("spline point carries a movej/movel velocity, acceleration or blend radius");
+      }
+      if (point.spline_type != SplineType::CUBIC && point.spline_type != SplineType::QUINTIC)
+      {
+        return Status::failure("unknown spline type " + std::to_string(static_cast<int32_t>(point.spline_type)));
+      }
+      status = scaleVectorToWire(point.velocities, &built[6], "trajectory point velocity");
+      if (!status.ok())
+      {
+        return status;
+      }
+      if (point.spline_type == SplineType::QUINTIC)
+      {
+        status = scaleVectorToWire(point.accelerations, &built[12], "trajectory point acceleration");
+        if (!status.ok())
+        {
+          return status;
+        }
+      }
+      else if (!isZero(point.accelerations))
+      {
+        return Status::failure("cubic spline point carries accelerations; use a quintic spline");
+      }
+      built[19] = static_cast<int32_t>(point.spline_type);
+      break;
+    }
+    case TrajectoryPointType::JOINT:
+    case TrajectoryPointType::CARTESIAN: {
+      if (!isZero(point.velocities) || !isZero(point.accelerations))
+      {
+        return Status::failure(std::string(toString(point.type)) +
+                               " point carries per-joint velocities or accelerations; use a spline point");
+      }
+      for (const auto& [value, what] : { std::pair<double, const char*>{ point.velocity, "point velocity" },
+                                         { point.acceleration, "point acceleration" },
+                                         { point.blend_radius, "blend radius" } })
+      {
+        status = checkNonNegative(value, what);
+        if (!status.ok())
+        {
+          return status;
+        }
+      }
+      status = scaleToWire(point.velocity, built[12], "point velocity");
+      if (status.ok())
+      {
+        status = scaleToWire(point.acceleration, built[13], "point acceleration");
+      }
+      if (status.ok())
+      {
+        status = scaleToWire(point.blend_radius, built[19], "blend radius");
+      }
+      if (!status.ok())
+      {
+        return status;
+      }
+      break;
+    }
+    default:
+      return Status::failure("unknown trajectory point type " + std::to_string(static_cast<int32_t>(point.type)));
+  }
+  fields = built;
+  return Status::success();
+}
+
+Status decodeTrajectoryPoint(const TrajectoryPointFields& fields, TrajectoryPoint& point)
+{
+  TrajectoryPoint decoded;
+  decoded.type = static_cast<TrajectoryPointType>(fields[20]);
+  for (std::size_t i = 0; i < 6; ++i)
+  {
+    decoded.positions[i] = scaleFromWire(fields[i]);
+  }
+  decoded.duration = scaleFromWire(fields[18]);
+  switch (decoded.type)
+  {
+    case TrajectoryPointType::SPLINE:
+      decoded.spline_type = static_cast<SplineType>(fields[19]);
+      if (decoded.spline_type != SplineType::CUBIC && decoded.spline_type != SplineType::QUINTIC)
+      {
+        return Status::failure("unknown spline type " + std::to_string(fields[19]));
+      }
+      if (decoded.spline_type == SplineType::CUBIC && !fieldsAreZero(fields, 12, 17))
+      {
+        return Status::failure("cubic spline point has data in the acceleration fields 12-17");
+      }
+      for (std::size_t i = 0; i < 6; ++i)
+      {
+        decoded.velocities[i] = scaleFromWire(fields[6 + i]);
+        decoded.accelerations[i] = scaleFromWire(fields[12 + i]);
+      }
+      break;
+    case TrajectoryPointType::JOINT:
+    case TrajectoryPointType::CARTESIAN:
+      if (!fieldsAreZero(fields, 6, 11) || !fieldsAreZero(fields, 14, 17))
+      {
+        return Status::failure(std::string(toString(decoded.type)) + " point has data in fields 6-11 or 14-17");
+      }
+      decoded.velocity = scaleFromWire(fields[12]);
+      decoded.acceleration = scaleFromWire(fields[13]);
+      decoded.blend_radius = scaleFromWire(fields[19]);
+      break;
+    default:
+      return Status::failure("unknown trajectory point type " + std::to_string(fields[20]));
+  }
+  point = decoded;
+  return Status::success();
+}
+
+TrajectoryPointBytes encodeTrajectoryPointFields(const TrajectoryPointFields& fields)
+{
+  TrajectoryPointBytes bytes;
+  encodeFields(fields.data(), fields.size(), bytes.data());
+  return bytes;
+}
+
+TrajectoryPointFields decodeTrajectoryPointFields(const TrajectoryPointBytes& bytes)
+{
+  TrajectoryPointFields fields;
+  decodeFields(bytes.data(), fields.size(), fields.data());
+  return fields;
+}
+
+}  // namespace ur_reverse_interface

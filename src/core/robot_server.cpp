@@ -1,0 +1,514 @@
+#include "ur_reverse_interface/core/robot_server.h"
+
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
+
+#include <array>
+#include <atomic>
+#include <boost/asio.hpp>
+#include <cerrno>
+#include <cstring>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+namespace ur_reverse_interface
+{
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using boost::system::error_code;
+
+namespace
+{
+asio::ip::address normalized(const asio::ip::address& address)
+{
+  if (address.is_v6() && address.to_v6().is_v4_mapped())
+  {
+    return asio::ip::make_address_v4(asio::ip::v4_mapped, address.to_v6());
+  }
+  return address;
+}
+
+asio::ip::address parseAddress(const std::string& text, const std::string& server_name, const char* what)
+{
+  error_code ec;
+  const asio::ip::address address = asio::ip::make_address(text, ec);
+  if (ec)
+  {
+    throw std::runtime_error(server_name + ": " + what + " '" + text + "' is not an IP address: " + ec.message());
+  }
+  return normalized(address);
+}
+
+std::string endpointText(const std::string& address, uint16_t port)
+{
+  return (address.find(':') == std::string::npos ? address : "[" + address + "]") + ":" + std::to_string(port);
+}
+
+}  // namespace
+
+const char* toString(SendResult result)
+{
+  switch (result)
+  {
+    case SendResult::SENT:
+      return "SENT";
+    case SendResult::NOT_CONNECTED:
+      return "NOT_CONNECTED";
+    case SendResult::TIMED_OUT:
+      return "TIMED_OUT";
+    case SendResult::FAILED:
+      return "FAILED";
+  }
+  return "INVALID";
+}
+
+class RobotServer::Impl
+{
+public:
+  Impl(RobotServerConfig config, Callbacks callbacks)
+    : config_(std::move(config)), callbacks_(std::move(callbacks)), acceptor_(io_), accept_retry_timer_(io_)
+  {
+    if (config_.write_timeout.count() <= 0)
+    {
+      throw std::invalid_argument(config_.name + ": write_timeout must be positive");
+    }
+    const asio::ip::address bind_address = config_.bind_address.empty()
+                                               ? asio::ip::address(asio::ip::address_v4::any())
+                                               : parseAddress(config_.bind_address, config_.name, "bind_address");
+    if (!config_.robot_ip.empty())
+    {
+      robot_ip_ = parseAddress(config_.robot_ip, config_.name, "robot_ip");
+      restrict_to_robot_ip_ = true;
+    }
+    listen(tcp::endpoint(bind_address, config_.port));
+    bound_port_ = acceptor_.local_endpoint().port();
+    log(LogLevel::INFO, "listening on " + endpointText(bind_address.to_string(), bound_port_) +
+                            (restrict_to_robot_ip_ ? ", accepting only " + robot_ip_.to_string() : ""));
+    startAccept();
+    thread_ = std::thread([this] { io_.run(); });
+  }
+
+  ~Impl()
+  {
+    stopping_ = true;
+    asio::post(io_, [this] {
+      error_code ignored;
+      acceptor_.close(ignored);
+      accept_retry_timer_.cancel();
+      std::shared_ptr<Connection> connection;
+      {
+        std::lock_guard<std::mutex> lock(connection_mutex_);
+        connection = std::move(connection_);
+      }
+      if (connection)
+      {
+        closeSocket(*connection);
+      }
+    });
+    thread_.join();
+  }
+
+  uint16_t port() const
+  {
+    return bound_port_;
+  }
+
+  bool isConnected() const
+  {
+    std::lock_guard<std::mutex> lock(connection_mutex_);
+    return connection_ != nullptr;
+  }
+
+  ConnectionInfo connection() const
+  {
+    std::lock_guard<std::mutex> lock(connection_mutex_);
+    return connection_ ? connection_->info : ConnectionInfo{};
+  }
+
+  SendResult send(const uint8_t* data, std::size_t size, std::string* error)
+  {
+    std::unique_lock<std::mutex> lock(connection_mutex_);
+    if (!connection_)
+    {
+      ++failed_sends_;
+      if (error)
+      {
+        *error = "no robot is connected";
+      }
+      return SendResult::NOT_CONNECTED;
+    }
+    const int fd = connection_->socket.native_handle();
+    const auto deadline = std::chrono::steady_clock::now() + config_.write_timeout;
+    std::size_t sent = 0;
+    while (sent < size)
+    {
+      const ssize_t result = ::send(fd, data + sent, size - sent, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (result > 0)
+      {
+        sent += static_cast<std::size_t>(result);
+        continue;
+      }
+      const int send_errno = errno;
+      if (result < 0 && send_errno == EINTR)
+      {
+        continue;
+      }
+      if (result < 0 && (send_errno == EAGAIN || send_errno == EWOULDBLOCK))
+      {
+        const auto remaining = deadline - std::chrono::steady_clock::now();
+        if (remaining > std::chrono::steady_clock::duration::zero())
+        {
+          pollfd writable{ fd, POLLOUT, 0 };
+          const auto remaining_ms = std::chrono::ceil<std::chrono::milliseconds>(remaining).count();
+          ::poll(&writable, 1, static_cast<int>(remaining_ms));
+          continue;
+        }
+        return dropWhileSending(lock, SendResult::TIMED_OUT,
+                                "the robot did not read its socket for " +
+                                    std::to_string(config_.write_timeout.count()) + " ms (" + std::to_string(sent) +
+                                    " of " + std::to_string(size) + " bytes sent)",
+                                error);
+      }
+      return dropWhileSending(lock, SendResult::FAILED,
+                              std::string("send failed: ") + (result == 0 ? "no progress" : std::strerror(send_errno)),
+                              error);
+    }
+    bytes_sent_ += size;
+    return SendResult::SENT;
+  }
+
+  RobotServerStatistics statistics() const
+  {
+    RobotServerStatistics statistics;
+    statistics.accepted_connections = accepted_connections_;
+    statistics.refused_connections = refused_connections_;
+    statistics.replaced_connections = replaced_connections_;
+    statistics.disconnections = disconnections_;
+    statistics.bytes_sent = bytes_sent_;
+    statistics.bytes_received = bytes_received_;
+    statistics.failed_sends = failed_sends_;
+    return statistics;
+  }
+
+private:
+  struct Connection
+  {
+    Connection(tcp::socket accepted, ConnectionInfo connection_info)
+      : socket(std::move(accepted)), info(std::move(connection_info))
+    {
+    }
+
+    tcp::socket socket;
+    ConnectionInfo info;
+    std::array<uint8_t, 4096> read_buffer{};
+    /// Set on the internal thread once the socket is closed; later completions for it are stale.
+    bool closed = false;
+    /// Set by a sender that dropped the connection: why, and whether to reset rather than close gracefully.
+    std::string drop_reason;
+    bool abort_on_close = false;
+  };
+
+  void log(LogLevel level, const std::string& message) const
+  {
+    logTo(config_.log_handler, level, config_.name + ": " + message);
+  }
+
+  void listen(const tcp::endpoint& endpoint)
+  {
+    error_code ec;
+    acceptor_.open(endpoint.protocol(), ec);
+    if (!ec)
+    {
+      acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
+    }
+    if (!ec && endpoint.address().is_v6())
+    {
+      // "::" serves IPv4 clients too, as IPv4-mapped addresses.
+      acceptor_.set_option(asio::ip::v6_only(false), ec);
+    }
+    if (!ec)
+    {
+      acceptor_.bind(endpoint, ec);
+    }
+    if (!ec)
+    {
+      acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+    }
+    if (ec)
+    {
+      throw std::runtime_error(config_.name + ": cannot listen on " +
+                               endpointText(endpoint.address().to_string(), endpoint.port()) + ": " + ec.message());
+    }
+  }
+
+  void startAccept()
+  {
+    acceptor_.async_accept([this](const error_code& ec, tcp::socket socket) { onAccept(ec, std::move(socket)); });
+  }
+
+  void onAccept(const error_code& ec, tcp::socket socket)
+  {
+    if (stopping_ || ec == asio::error::operation_aborted)
+    {
+      return;
+    }
+    if (ec)
+    {
+      // For example too many open files: wait a little instead of spinning on the error.
+      accept_error_throttle_.log(config_.log_handler, LogLevel::ERROR,
+                                 [&] { return config_.name + ": accepting a connection failed: " + ec.message(); });
+      accept_retry_timer_.expires_after(std::chrono::milliseconds(100));
+      accept_retry_timer_.async_wait([this](const error_code& timer_ec) {
+        if (!timer_ec && !stopping_)
+        {
+          startAccept();
+        }
+      });
+      return;
+    }
+    handleNewConnection(std::move(socket));
+    startAccept();
+  }
+
+  void handleNewConnection(tcp::socket socket)
+  {
+    error_code ec;
+    const tcp::endpoint remote = socket.remote_endpoint(ec);
+    if (ec)
+    {
+      log(LogLevel::WARN, "dropping a connection whose peer is already gone: " + ec.message());
+      return;
+    }
+    const asio::ip::address remote_address = normalized(remote.address());
+    ConnectionInfo info{ 0, remote_address.to_string(), remote.port() };
+
+    if (restrict_to_robot_ip_ && remote_address != robot_ip_)
+    {
+      refuse(socket, info, "only robot_ip " + robot_ip_.to_string() + " may connect");
+      return;
+    }
+
+    std::string busy_reason;
+    {
+      std::lock_guard<std::mutex> lock(connection_mutex_);
+      if (connection_ && connection_->info.address != info.address)
+      {
+        busy_reason =
+            "robot " + endpointText(connection_->info.address, connection_->info.port) + " is already connected";
+      }
+    }
+    if (!busy_reason.empty())
+    {
+      refuse(socket, info, busy_reason);
+      return;
+    }
+
+    configureSocket(socket);
+    info.id = ++last_connection_id_;
+    auto connection = std::make_shared<Connection>(std::move(socket), info);
+    std::shared_ptr<Connection> replaced;
+    {
+      std::lock_guard<std::mutex> lock(connection_mutex_);
+      replaced = std::move(connection_);
+      connection_ = connection;
+    }
+    ++accepted_connections_;
+    if (replaced)
+    {
+      ++replaced_connections_;
+      log(LogLevel::WARN, "robot " + endpointText(info.address, info.port) + " connected again; replacing its old " +
+                              "connection from port " + std::to_string(replaced->info.port));
+      finishConnection(replaced, "replaced by a new connection from the same address");
+    }
+    log(LogLevel::INFO, "robot connected from " + endpointText(info.address, info.port));
+    if (callbacks_.on_connect)
+    {
+      callbacks_.on_connect(info);
+    }
+    startRead(connection);
+  }
+
+  void refuse(tcp::socket& socket, const ConnectionInfo& info, const std::string& reason)
+  {
+    ++refused_connections_;
+    refusal_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+      return config_.name + ": refused connection from " + endpointText(info.address, info.port) + ": " + reason;
+    });
+    error_code ignored;
+    socket.set_option(asio::socket_base::linger(true, 0), ignored);
+    socket.close(ignored);
+  }
+
+  void configureSocket(tcp::socket& socket)
+  {
+    error_code ec;
+    socket.set_option(tcp::no_delay(true), ec);
+    if (ec)
+    {
+      log(LogLevel::WARN, "cannot set TCP_NODELAY: " + ec.message());
+    }
+    if (config_.send_buffer_bytes > 0)
+    {
+      socket.set_option(asio::socket_base::send_buffer_size(config_.send_buffer_bytes), ec);
+      if (ec)
+      {
+        log(LogLevel::WARN, "cannot set the send buffer size: " + ec.message());
+      }
+    }
+  }
+
+  void startRead(const std::shared_ptr<Connection>& connection)
+  {
+    connection->socket.async_read_some(
+        asio::buffer(connection->read_buffer),
+        [this, connection](const error_code& ec, std::size_t size) { onRead(connection, ec, size); });
+  }
+
+  void onRead(const std::shared_ptr<Connection>& connection, const error_code& ec, std::size_t size)
+  {
+    if (stopping_ || connection->closed)
+    {
+      return;
+    }
+    if (ec)
+    {
+      std::string reason;
+      {
+        std::lock_guard<std::mutex> lock(connection_mutex_);
+        reason = connection->drop_reason;
+        if (connection_ == connection)
+        {
+          connection_.reset();
+        }
+      }
+      if (reason.empty())
+      {
+        reason = ec == asio::error::eof ? "the robot closed the connection" : "connection lost: " + ec.message();
+      }
+      finishConnection(connection, reason);
+      return;
+    }
+    bytes_received_ += size;
+    if (callbacks_.on_data)
+    {
+      callbacks_.on_data(connection->info, connection->read_buffer.data(), size);
+    }
+    startRead(connection);
+  }
+
+  /// Closes a connection that is no longer the current one and reports it. Internal thread only.
+  void finishConnection(const std::shared_ptr<Connection>& connection, const std::string& reason)
+  {
+    closeSocket(*connection);
+    ++disconnections_;
+    log(LogLevel::INFO,
+        "robot " + endpointText(connection->info.address, connection->info.port) + " disconnected: " + reason);
+    if (callbacks_.on_disconnect)
+    {
+      callbacks_.on_disconnect(connection->info, reason);
+    }
+  }
+
+  void closeSocket(Connection& connection)
+  {
+    error_code ignored;
+    bool abort = false;
+    {
+      std::lock_guard<std::mutex> lock(connection_mutex_);
+      abort = connection.abort_on_close;
+    }
+    if (abort)
+    {
+      // The robot stopped reading: reset instead of leaving unsent frames for the kernel to deliver later.
+      connection.socket.set_option(asio::socket_base::linger(true, 0), ignored);
+    }
+    connection.socket.shutdown(tcp::socket::shutdown_both, ignored);
+    connection.socket.close(ignored);
+    connection.closed = true;
+  }
+
+  /// Called by send() with the lock held: detaches the connection and wakes the internal thread to close it.
+  SendResult dropWhileSending(std::unique_lock<std::mutex>& lock, SendResult result, const std::string& reason,
+                              std::string* error)
+  {
+    ++failed_sends_;
+    connection_->drop_reason = reason;
+    connection_->abort_on_close = true;
+    // shutdown() makes the pending read complete, so the internal thread closes the socket and reports; the
+    // descriptor stays open until then, so no other socket can reuse its number meanwhile.
+    ::shutdown(connection_->socket.native_handle(), SHUT_RDWR);
+    connection_.reset();
+    lock.unlock();
+    log(LogLevel::ERROR, "dropping the robot connection: " + reason);
+    if (error)
+    {
+      *error = reason;
+    }
+    return result;
+  }
+
+  const RobotServerConfig config_;
+  const Callbacks callbacks_;
+  asio::ip::address robot_ip_;
+  bool restrict_to_robot_ip_ = false;
+  uint16_t bound_port_ = 0;
+
+  asio::io_context io_;
+  tcp::acceptor acceptor_;
+  asio::steady_timer accept_retry_timer_;
+  std::thread thread_;
+  std::atomic<bool> stopping_{ false };
+
+  /// Guards connection_ and the use of its descriptor by senders.
+  mutable std::mutex connection_mutex_;
+  std::shared_ptr<Connection> connection_;
+  uint64_t last_connection_id_ = 0;  // internal thread only
+
+  LogThrottle refusal_throttle_;
+  LogThrottle accept_error_throttle_;
+
+  std::atomic<uint64_t> accepted_connections_{ 0 };
+  std::atomic<uint64_t> refused_connections_{ 0 };
+  std::atomic<uint64_t> replaced_connections_{ 0 };
+  std::atomic<uint64_t> disconnections_{ 0 };
+  std::atomic<uint64_t> bytes_sent_{ 0 };
+  std::atomic<uint64_t> bytes_received_{ 0 };
+  std::atomic<uint64_t> failed_sends_{ 0 };
+};
+
+RobotServer::RobotServer(RobotServerConfig config, Callbacks callbacks)
+  : impl_(std::make_unique<Impl>(std::move(config), std::move(callbacks)))
+{
+}
+
+RobotServer::~RobotServer() = default;
+
+uint16_t RobotServer::port() const
+{
+  return impl_->port();
+}
+
+bool RobotServer::isConnected() const
+{
+  return impl_->isConnected();
+}
+
+ConnectionInfo RobotServer::connection() const
+{
+  return impl_->connection();
+}
+
+SendResult RobotServer::send(const uint8_t* data, std::size_t size, std::string* error)
+{
+  return impl_->send(data, size, error);
+}
+
+RobotServerStatistics RobotServer::statistics() const
+{
+  return impl_->statistics();
+}
+
+}  // namespace ur_reverse_interface

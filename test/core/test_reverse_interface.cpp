@@ -1,0 +1,568 @@
+// Tests of the ReverseInterface server against a fake robot that is a real loopback TCP client reading whole frames.
+// Frames are compared as raw bytes.
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <future>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <thread>
+
+#include "test_helpers.h"
+#include "ur_reverse_interface/core/reverse_interface.h"
+#include "ur_reverse_interface/fake_robot/robot_socket.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+using namespace std::chrono_literals;
+using testing_helpers::bigEndian;
+using testing_helpers::countProcEntries;
+using testing_helpers::EVENT_TIMEOUT;
+using testing_helpers::EventRecorder;
+using testing_helpers::LogCapture;
+using testing_helpers::waitUntil;
+
+constexpr std::chrono::milliseconds READ_TIMEOUT{ 2000 };
+constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double INF = std::numeric_limits<double>::infinity();
+
+std::vector<uint8_t> readRaw(RobotSocket& robot)
+{
+  ReverseFrame frame;
+  ReverseFrameBytes raw{};
+  const ReadResult result = robot.readFrame(frame, READ_TIMEOUT, &raw);
+  EXPECT_EQ(result, ReadResult::OK) << toString(result);
+  return std::vector<uint8_t>(raw.begin(), raw.end());
+}
+
+/// Connects from @p local_address and checks that the server closes the connection at once. The server resets refused
+/// connections, so on loopback the reset can already arrive while connect() completes.
+void expectRefused(uint16_t port, const std::string& local_address)
+{
+  RobotSocket intruder;
+  std::string error;
+  if (!intruder.connect("127.0.0.1", port, 2s, &error, local_address))
+  {
+    EXPECT_NE(error.find("reset by peer"), std::string::npos) << error;
+    return;
+  }
+  uint8_t byte = 0;
+  EXPECT_EQ(intruder.readExact(&byte, 1, READ_TIMEOUT), ReadResult::CLOSED);
+}
+
+class ReverseInterfaceTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    start(ReverseInterfaceConfig{});
+  }
+
+  /// (Re)creates the interface on a free loopback port with @p config's other settings.
+  void start(ReverseInterfaceConfig config)
+  {
+    interface_.reset();
+    config.port = 0;
+    if (config.bind_address.empty())
+    {
+      config.bind_address = "127.0.0.1";
+    }
+    config.log_handler = log_.handler();
+    states_ = std::make_unique<EventRecorder<bool>>();
+    interface_ = std::make_unique<ReverseInterface>(config, [this](bool running) { states_->record(running); });
+  }
+
+  /// Connects @p robot (optionally from @p local_address) and waits until the server reports the @p nth state event.
+  void connectRobot(RobotSocket& robot, std::size_t nth_state_event, const std::string& local_address = "")
+  {
+    std::string error;
+    ASSERT_TRUE(robot.connect("127.0.0.1", interface_->port(), 2s, &error, local_address)) << error;
+    ASSERT_TRUE(states_->waitForCount(nth_state_event)) << log_.all();
+  }
+
+  LogCapture log_;
+  std::unique_ptr<EventRecorder<bool>> states_;
+  std::unique_ptr<ReverseInterface> interface_;
+};
+
+TEST_F(ReverseInterfaceTest, BindsAFreePortWhenAskedForPortZero)
+{
+  EXPECT_NE(interface_->port(), 0);
+  EXPECT_FALSE(interface_->isRobotConnected());
+  EXPECT_EQ(interface_->robotConnection().id, 0u);
+}
+
+TEST_F(ReverseInterfaceTest, WritesEveryMotionModeByteExact)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  EXPECT_TRUE(interface_->isRobotConnected());
+  const Vector6d values{ 0.4e-6, -0.5e-6, 1.5e-6, -2.5e-6, 2147.483647, -2147.483647 };
+  for (const ControlMode mode : { ControlMode::SERVOJ, ControlMode::SPEEDJ, ControlMode::SPEEDL, ControlMode::POSE })
+  {
+    SCOPED_TRACE(toString(mode));
+    ASSERT_TRUE(interface_->write(&values, mode, 20ms));
+    EXPECT_EQ(readRaw(robot), bigEndian({ 20, 0, -1, 2, -3, 2147483647, -2147483647, static_cast<int32_t>(mode) }));
+  }
+  EXPECT_EQ(interface_->statistics().frames_sent, 4u);
+}
+
+TEST_F(ReverseInterfaceTest, WritesTrajectoryControlMessagesByteExact)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  ASSERT_TRUE(interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::START, 17, 300ms));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 300, 1, 17, 0, 0, 0, 0, 3 }));
+  ASSERT_TRUE(interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::NOOP));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 200, 0, 0, 0, 0, 0, 0, 3 }));
+  ASSERT_TRUE(interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::CANCEL, 0, BLOCKING_READ));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 0, -1, 0, 0, 0, 0, 0, 3 }));
+}
+
+TEST_F(ReverseInterfaceTest, WritesFreedriveMessagesByteExact)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  ASSERT_TRUE(interface_->writeFreedriveControlMessage(FreedriveControlMessage::START));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 200, 1, 0, 0, 0, 0, 0, 6 }));
+  ASSERT_TRUE(interface_->writeFreedriveControlMessage(FreedriveControlMessage::NOOP, 50ms));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 50, 0, 0, 0, 0, 0, 0, 6 }));
+  ASSERT_TRUE(interface_->writeFreedriveControlMessage(FreedriveControlMessage::STOP, 1ms));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 2, -1, 0, 0, 0, 0, 0, 6 })) << "raised to the 2 ms step time";
+}
+
+TEST_F(ReverseInterfaceTest, WritesIdleAndStoppedByteExact)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  ASSERT_TRUE(interface_->write(nullptr, ControlMode::IDLE, BLOCKING_READ));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 0, 0, 0, 0, 0, 0, 0, 0 }));
+  ASSERT_TRUE(interface_->write(nullptr, ControlMode::IDLE, 1ms));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 2, 0, 0, 0, 0, 0, 0, 0 }));
+  ASSERT_TRUE(interface_->write(nullptr, ControlMode::STOPPED, 20ms));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 100, 0, 0, 0, 0, 0, 0, -2 }));
+}
+
+TEST_F(ReverseInterfaceTest, WritesPrebuiltFramesAfterValidatingThem)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  ASSERT_TRUE(interface_->writeFrame({ 20, 1, 2, 3, 4, 5, 6, 2 }));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 20, 1, 2, 3, 4, 5, 6, 2 }));
+  EXPECT_FALSE(interface_->writeFrame({ 20, 0, 0, 0, 0, 0, 0, 7 }));
+  EXPECT_FALSE(interface_->writeFrame({ 1, 0, 0, 0, 0, 0, 0, 1 }));
+  ASSERT_TRUE(interface_->writeFrame(buildStoppedFrame()));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 100, 0, 0, 0, 0, 0, 0, -2 })) << "the refused frames must not be on the wire";
+}
+
+TEST_F(ReverseInterfaceTest, UsesTheProtocolDefaultTimeouts)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  const Vector6d zeros{};
+  ASSERT_TRUE(interface_->write(&zeros, ControlMode::SPEEDJ));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 20, 0, 0, 0, 0, 0, 0, 2 }));
+  ASSERT_TRUE(interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::START, 1));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 200, 1, 1, 0, 0, 0, 0, 3 }));
+  ASSERT_TRUE(interface_->writeFreedriveControlMessage(FreedriveControlMessage::START));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 200, 1, 0, 0, 0, 0, 0, 6 }));
+}
+
+TEST_F(ReverseInterfaceTest, ClampsTimeoutsWithTheConfiguredStepTime)
+{
+  ReverseInterfaceConfig cb3;
+  cb3.step_time = CB3_STEP_TIME;
+  start(cb3);
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  const Vector6d zeros{};
+  const std::pair<std::chrono::milliseconds, int32_t> realtime_cases[] = { { 0ms, 8 }, { 1ms, 8 },     { 7ms, 8 },
+                                                                           { 9ms, 9 }, { 200ms, 200 }, { 201ms, 200 } };
+  for (const auto& [requested, expected] : realtime_cases)
+  {
+    ASSERT_TRUE(interface_->write(&zeros, ControlMode::SERVOJ, requested));
+    EXPECT_EQ(readRaw(robot), bigEndian({ expected, 0, 0, 0, 0, 0, 0, 1 })) << requested.count();
+  }
+  ASSERT_TRUE(interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::NOOP, 0, 3ms));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 8, 0, 0, 0, 0, 0, 0, 3 }));
+  ASSERT_TRUE(interface_->write(nullptr, ControlMode::IDLE, 1000ms));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 1000, 0, 0, 0, 0, 0, 0, 0 }));
+  EXPECT_EQ(interface_->stepTime(), CB3_STEP_TIME);
+}
+
+TEST_F(ReverseInterfaceTest, RefusedWritesSendNothingAndSayWhy)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  const Vector6d good{ 0.1, 0.2, 0.3, 0.4, 0.5, 0.6 };
+  struct Refusal
+  {
+    std::function<bool()> write;
+    const char* reason_part;
+  };
+  const Vector6d with_nan{ 0, 0, NaN, 0, 0, 0 };
+  const Vector6d with_inf{ 0, 0, 0, 0, 0, INF };
+  const Vector6d with_minus_inf{ -INF, 0, 0, 0, 0, 0 };
+  const Vector6d too_large{ 0, 2147.4837, 0, 0, 0, 0 };
+  const Vector6d too_small{ 0, 0, 0, -2147.4837, 0, 0 };
+  const Refusal refusals[] = {
+    { [&] { return interface_->write(&with_nan, ControlMode::SERVOJ); }, "is NaN (index 2)" },
+    { [&] { return interface_->write(&with_inf, ControlMode::SPEEDJ); }, "+infinite (index 5)" },
+    { [&] { return interface_->write(&with_minus_inf, ControlMode::SPEEDL); }, "-infinite (index 0)" },
+    { [&] { return interface_->write(&too_large, ControlMode::POSE); }, "does not fit" },
+    { [&] { return interface_->write(&too_small, ControlMode::SERVOJ); }, "(index 3)" },
+    { [&] { return interface_->write(&good, ControlMode::SERVOJ, -1ms); }, "negative" },
+    { [&] { return interface_->write(nullptr, ControlMode::SERVOJ); }, "needs six values" },
+    { [&] { return interface_->write(&good, ControlMode::IDLE); }, "carries no values" },
+    { [&] { return interface_->write(&good, ControlMode::FORWARD); }, "writeTrajectoryControlMessage" },
+    { [&] { return interface_->write(&good, ControlMode::FREEDRIVE); }, "writeFreedriveControlMessage" },
+    { [&] { return interface_->write(&good, ControlMode::UNINITIALIZED); }, "status only" },
+    { [&] { return interface_->write(&good, ControlMode::TOOL_IN_CONTACT); }, "status only" },
+    { [&] { return interface_->write(&good, static_cast<ControlMode>(99)); }, "status only" },
+    { [&] { return interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::START, -3); }, "negative" },
+    { [&] { return interface_->writeTrajectoryControlMessage(static_cast<TrajectoryControlMessage>(4)); },
+      "unknown trajectory action" },
+    { [&] { return interface_->writeFreedriveControlMessage(static_cast<FreedriveControlMessage>(2)); },
+      "unknown freedrive action" },
+  };
+  std::size_t count = 0;
+  for (const Refusal& refusal : refusals)
+  {
+    SCOPED_TRACE(refusal.reason_part);
+    EXPECT_FALSE(refusal.write());
+    ++count;
+    EXPECT_EQ(interface_->statistics().rejected_writes, count);
+  }
+  EXPECT_TRUE(log_.contains("is NaN (index 2)")) << log_.all();
+  EXPECT_TRUE(log_.contains("nothing was sent")) << log_.all();
+  EXPECT_EQ(interface_->statistics().frames_sent, 0u);
+
+  ASSERT_TRUE(interface_->write(&good, ControlMode::SERVOJ));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 20, 100000, 200000, 300000, 400000, 500000, 600000, 1 }))
+      << "the first frame on the wire must be the valid one written after all refusals";
+  EXPECT_EQ(interface_->statistics().failed_writes, 0u);
+}
+
+TEST_F(ReverseInterfaceTest, EveryRefusalReasonIsLogged)
+{
+  // The log throttle lets one refusal a second through; a fresh interface for each reason sees its first message.
+  const Vector6d too_large{ 0, 2147.4837, 0, 0, 0, 0 };
+  const Vector6d good{};
+  const std::pair<std::function<bool(ReverseInterface&)>, const char*> cases[] = {
+    { [&](ReverseInterface& ri) { return ri.write(&too_large, ControlMode::POSE); }, "does not fit" },
+    { [&](ReverseInterface& ri) { return ri.write(&good, ControlMode::SERVOJ, -1ms); }, "negative" },
+    { [&](ReverseInterface& ri) { return ri.write(&good, ControlMode::TOOL_IN_CONTACT); }, "status only" },
+  };
+  for (const auto& [write, reason] : cases)
+  {
+    start(ReverseInterfaceConfig{});
+    EXPECT_FALSE(write(*interface_));
+    EXPECT_TRUE(log_.contains(reason)) << reason << "\n" << log_.all();
+  }
+}
+
+TEST_F(ReverseInterfaceTest, WriteWithoutARobotFails)
+{
+  const Vector6d zeros{};
+  EXPECT_FALSE(interface_->write(&zeros, ControlMode::SERVOJ));
+  EXPECT_FALSE(interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::NOOP));
+  EXPECT_FALSE(interface_->writeFreedriveControlMessage(FreedriveControlMessage::NOOP));
+  const ReverseInterfaceStatistics statistics = interface_->statistics();
+  EXPECT_EQ(statistics.failed_writes, 3u);
+  EXPECT_EQ(statistics.rejected_writes, 0u);
+  EXPECT_EQ(statistics.frames_sent, 0u);
+  EXPECT_TRUE(log_.contains("no robot program is connected")) << log_.all();
+}
+
+TEST_F(ReverseInterfaceTest, ARobotFromAnotherAddressIsClosedWhileTheFirstKeepsReceiving)
+{
+  RobotSocket first;
+  connectRobot(first, 1);
+  expectRefused(interface_->port(), "127.0.0.2");
+  EXPECT_TRUE(log_.waitFor("refused connection from 127.0.0.2")) << log_.all();
+  EXPECT_TRUE(log_.contains("127.0.0.1")) << log_.all();
+
+  const Vector6d values{ 1, 2, 3, 4, 5, 6 };
+  ASSERT_TRUE(interface_->write(&values, ControlMode::SERVOJ));
+  EXPECT_EQ(readRaw(first), bigEndian({ 20, 1000000, 2000000, 3000000, 4000000, 5000000, 6000000, 1 }));
+  EXPECT_EQ(interface_->robotConnection().address, "127.0.0.1");
+  EXPECT_EQ(interface_->statistics().server.refused_connections, 1u);
+  EXPECT_EQ(states_->events(), std::vector<bool>{ true }) << "the intruder must not touch the program state";
+}
+
+TEST_F(ReverseInterfaceTest, ANewConnectionFromTheSameAddressReplacesTheOldOne)
+{
+  EventRecorder<ConnectionInfo> disconnections;
+  interface_->registerDisconnectionCallback([&](const ConnectionInfo& info) { disconnections.record(info); });
+  RobotSocket old_program;
+  connectRobot(old_program, 1);
+  const uint16_t old_port = old_program.localPort();
+  const uint64_t old_id = interface_->robotConnection().id;
+
+  RobotSocket restarted_program;
+  connectRobot(restarted_program, 3);
+  EXPECT_EQ(states_->events(), (std::vector<bool>{ true, false, true }));
+  ASSERT_TRUE(disconnections.waitForCount(1));
+  EXPECT_EQ(disconnections.events()[0].port, old_port);
+  EXPECT_EQ(disconnections.events()[0].id, old_id);
+  EXPECT_EQ(interface_->robotConnection().port, restarted_program.localPort());
+  EXPECT_GT(interface_->robotConnection().id, old_id);
+
+  uint8_t byte = 0;
+  EXPECT_EQ(old_program.readExact(&byte, 1, READ_TIMEOUT), ReadResult::CLOSED);
+  ASSERT_TRUE(interface_->write(nullptr, ControlMode::IDLE));
+  EXPECT_EQ(readRaw(restarted_program), bigEndian({ 20, 0, 0, 0, 0, 0, 0, 0 }));
+  EXPECT_EQ(interface_->statistics().server.replaced_connections, 1u);
+}
+
+TEST_F(ReverseInterfaceTest, KeepsListeningAfterADisconnect)
+{
+  EventRecorder<ConnectionInfo> disconnections;
+  const uint32_t callback_id =
+      interface_->registerDisconnectionCallback([&](const ConnectionInfo& info) { disconnections.record(info); });
+  {
+    RobotSocket robot;
+    connectRobot(robot, 1);
+    robot.close();
+    ASSERT_TRUE(states_->waitForCount(2));
+  }
+  ASSERT_TRUE(disconnections.waitForCount(1));
+  EXPECT_FALSE(interface_->isRobotConnected());
+  EXPECT_FALSE(interface_->write(nullptr, ControlMode::IDLE));
+
+  interface_->unregisterDisconnectionCallback(callback_id);
+  RobotSocket robot_again;
+  connectRobot(robot_again, 3);
+  ASSERT_TRUE(interface_->writeTrajectoryControlMessage(TrajectoryControlMessage::START, 2));
+  EXPECT_EQ(readRaw(robot_again), bigEndian({ 200, 1, 2, 0, 0, 0, 0, 3 }));
+
+  robot_again.close();
+  ASSERT_TRUE(states_->waitForCount(4));
+  EXPECT_EQ(states_->events(), (std::vector<bool>{ true, false, true, false }));
+  EXPECT_EQ(disconnections.events().size(), 1u) << "an unregistered callback must not be called";
+}
+
+TEST_F(ReverseInterfaceTest, WithRobotIpSetNoOtherAddressMayConnect)
+{
+  ReverseInterfaceConfig config;
+  config.robot_ip = "127.0.0.2";
+  start(config);
+  expectRefused(interface_->port(), "127.0.0.1");
+  EXPECT_TRUE(log_.waitFor("only robot_ip 127.0.0.2 may connect")) << log_.all();
+  EXPECT_FALSE(interface_->isRobotConnected());
+
+  RobotSocket robot;
+  connectRobot(robot, 1, "127.0.0.2");
+  EXPECT_EQ(interface_->robotConnection().address, "127.0.0.2");
+  ASSERT_TRUE(interface_->write(nullptr, ControlMode::IDLE));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 20, 0, 0, 0, 0, 0, 0, 0 }));
+}
+
+TEST_F(ReverseInterfaceTest, ARobotThatStopsReadingDoesNotBlockAWriteBeyondItsBound)
+{
+  ReverseInterfaceConfig config;
+  config.write_timeout = 50ms;
+  config.send_buffer_bytes = 4096;
+  start(config);
+  EventRecorder<ConnectionInfo> disconnections;
+  interface_->registerDisconnectionCallback([&](const ConnectionInfo& info) { disconnections.record(info); });
+  RobotSocket stalled;
+  std::string error;
+  ASSERT_TRUE(stalled.connect("127.0.0.1", interface_->port(), 2s, &error, "", 4096)) << error;
+  ASSERT_TRUE(states_->waitForCount(1));
+
+  // The robot never reads: the buffers fill and a write must give up after write_timeout, not hang.
+  auto writer = std::async(std::launch::async, [&] {
+    const Vector6d zeros{};
+    std::chrono::steady_clock::duration longest_write{};
+    for (int i = 0; i < 1000000; ++i)
+    {
+      const auto started = std::chrono::steady_clock::now();
+      const bool written = interface_->write(&zeros, ControlMode::SPEEDJ);
+      longest_write = std::max(longest_write, std::chrono::steady_clock::now() - started);
+      if (!written)
+      {
+        return std::make_pair(i, longest_write);
+      }
+    }
+    return std::make_pair(-1, longest_write);
+  });
+  ASSERT_EQ(writer.wait_for(EVENT_TIMEOUT), std::future_status::ready) << "a write blocked on a stalled robot";
+  const auto [frames_before_failure, longest_write] = writer.get();
+  ASSERT_GT(frames_before_failure, 0) << "no write ever failed although the robot never read";
+  // Bound plus generous scheduling slack: the point is that it returns, not how fast.
+  EXPECT_LT(longest_write, config.write_timeout + 1000ms);
+
+  ASSERT_TRUE(disconnections.waitForCount(1)) << log_.all();
+  EXPECT_TRUE(log_.contains("did not read its socket for 50 ms")) << log_.all();
+  EXPECT_FALSE(interface_->isRobotConnected());
+  EXPECT_EQ(interface_->statistics().failed_writes, 1u);
+  EXPECT_EQ(states_->events(), (std::vector<bool>{ true, false }));
+}
+
+TEST_F(ReverseInterfaceTest, BytesFromTheRobotAreIgnoredAndLogged)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  const uint8_t junk[] = { 1, 2, 3, 4, 5, 6, 7, 8, 9, 10 };
+  ASSERT_TRUE(robot.writeAll(junk, sizeof(junk)));
+  ASSERT_TRUE(log_.waitFor("ignoring")) << log_.all();
+  ASSERT_TRUE(waitUntil([&] { return interface_->statistics().ignored_bytes_received == sizeof(junk); }));
+  ASSERT_TRUE(interface_->write(nullptr, ControlMode::IDLE));
+  EXPECT_EQ(readRaw(robot), bigEndian({ 20, 0, 0, 0, 0, 0, 0, 0 }));
+  EXPECT_TRUE(interface_->isRobotConnected());
+}
+
+TEST_F(ReverseInterfaceTest, ConcurrentWritersNeverInterleaveFrames)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  constexpr int FRAMES_PER_WRITER = 2000;
+  std::atomic<int> failures{ 0 };
+  auto writer = [&](ControlMode mode, double value) {
+    const Vector6d values{ value, value, value, value, value, value };
+    for (int i = 0; i < FRAMES_PER_WRITER; ++i)
+    {
+      if (!interface_->write(&values, mode))
+      {
+        ++failures;
+      }
+    }
+  };
+  std::thread servoj_writer(writer, ControlMode::SERVOJ, 1.0);
+  std::thread speedj_writer(writer, ControlMode::SPEEDJ, -2.0);
+  // Connection events on the internal thread meanwhile: intruders are refused while the robot streams.
+  for (int i = 0; i < 5; ++i)
+  {
+    expectRefused(interface_->port(), "127.0.0.3");
+  }
+  int servoj_frames = 0;
+  int speedj_frames = 0;
+  for (int i = 0; i < 2 * FRAMES_PER_WRITER; ++i)
+  {
+    ReverseFrame frame;
+    ASSERT_EQ(robot.readFrame(frame, READ_TIMEOUT), ReadResult::OK) << "after " << i << " frames";
+    if (frame == ReverseFrame{ 20, 1000000, 1000000, 1000000, 1000000, 1000000, 1000000, 1 })
+    {
+      ++servoj_frames;
+    }
+    else if (frame == ReverseFrame{ 20, -2000000, -2000000, -2000000, -2000000, -2000000, -2000000, 2 })
+    {
+      ++speedj_frames;
+    }
+    else
+    {
+      FAIL() << "garbled frame after " << i << " frames";
+    }
+  }
+  servoj_writer.join();
+  speedj_writer.join();
+  EXPECT_EQ(failures, 0);
+  EXPECT_EQ(servoj_frames, FRAMES_PER_WRITER);
+  EXPECT_EQ(speedj_frames, FRAMES_PER_WRITER);
+}
+
+TEST_F(ReverseInterfaceTest, DestroyingWhileConnectedClosesTheRobotAndRunsNoCallback)
+{
+  RobotSocket robot;
+  connectRobot(robot, 1);
+  interface_.reset();
+  uint8_t byte = 0;
+  EXPECT_EQ(robot.readExact(&byte, 1, READ_TIMEOUT), ReadResult::CLOSED);
+  EXPECT_EQ(states_->events(), std::vector<bool>{ true });
+}
+
+TEST_F(ReverseInterfaceTest, ConstructDestroyAndRecreateOnTheSamePortLeaksNothing)
+{
+  const uint16_t port = interface_->port();
+  interface_.reset();
+  const std::size_t descriptors_before = countProcEntries("fd");
+  const std::size_t threads_before = countProcEntries("task");
+  for (int round = 0; round < 30; ++round)
+  {
+    SCOPED_TRACE(round);
+    ReverseInterfaceConfig config;
+    config.port = port;
+    config.bind_address = "127.0.0.1";
+    config.log_handler = [](LogLevel, const std::string&) {};
+    EventRecorder<bool> states;
+    ReverseInterface reverse_interface(config, [&](bool running) { states.record(running); });
+    ASSERT_EQ(reverse_interface.port(), port);
+    RobotSocket robot;
+    std::string error;
+    ASSERT_TRUE(robot.connect("127.0.0.1", port, 2s, &error)) << error;
+    ASSERT_TRUE(states.waitForCount(1));
+    ASSERT_TRUE(reverse_interface.write(nullptr, ControlMode::IDLE));
+    EXPECT_EQ(readRaw(robot), bigEndian({ 20, 0, 0, 0, 0, 0, 0, 0 }));
+  }
+  EXPECT_EQ(countProcEntries("fd"), descriptors_before);
+  EXPECT_EQ(countProcEntries("task"), threads_before);
+}
+
+TEST(ReverseInterfaceConstruction, APortInUseIsAClearError)
+{
+  ReverseInterfaceConfig config;
+  config.port = 0;
+  config.bind_address = "127.0.0.1";
+  config.log_handler = [](LogLevel, const std::string&) {};
+  ReverseInterface first(config);
+  config.port = first.port();
+  try
+  {
+    ReverseInterface second(config);
+    FAIL() << "a second server bound the same port";
+  }
+  catch (const std::runtime_error& error)
+  {
+    EXPECT_NE(std::string(error.what()).find("127.0.0.1:" + std::to_string(first.port())), std::string::npos)
+        << error.what();
+  }
+}
+
+TEST(ReverseInterfaceConstruction, InvalidSettingsAreRefused)
+{
+  ReverseInterfaceConfig config;
+  config.port = 0;
+  config.log_handler = [](LogLevel, const std::string&) {};
+  config.step_time = 0ms;
+  EXPECT_THROW(ReverseInterface{ config }, std::invalid_argument);
+  config.step_time = E_SERIES_STEP_TIME;
+  config.write_timeout = 0ms;
+  EXPECT_THROW(ReverseInterface{ config }, std::invalid_argument);
+  config.write_timeout = 10ms;
+  config.bind_address = "not-an-address";
+  EXPECT_THROW(ReverseInterface{ config }, std::runtime_error);
+  config.bind_address = "";
+  config.robot_ip = "robot.local";
+  EXPECT_THROW(ReverseInterface{ config }, std::runtime_error);
+}
+
+TEST(ReverseInterfaceConstruction, ListensOnAllInterfacesByDefault)
+{
+  ReverseInterfaceConfig config;
+  config.port = 0;
+  LogCapture log;
+  config.log_handler = log.handler();
+  EventRecorder<bool> states;
+  ReverseInterface reverse_interface(config, [&](bool running) { states.record(running); });
+  EXPECT_TRUE(log.contains("listening on 0.0.0.0:" + std::to_string(reverse_interface.port()))) << log.all();
+  RobotSocket robot;
+  std::string error;
+  ASSERT_TRUE(robot.connect("127.0.0.1", reverse_interface.port(), 2s, &error, "127.0.0.5")) << error;
+  ASSERT_TRUE(states.waitForCount(1));
+  EXPECT_EQ(reverse_interface.robotConnection().address, "127.0.0.5");
+}
+
+}  // namespace
+}  // namespace ur_reverse_interface
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
