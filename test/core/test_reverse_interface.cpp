@@ -74,7 +74,10 @@ protected:
     }
     config.log_handler = log_.handler();
     states_ = std::make_unique<EventRecorder<bool>>();
+    disconnections_ = std::make_unique<EventRecorder<ConnectionInfo>>();
     interface_ = std::make_unique<ReverseInterface>(config, [this](bool running) { states_->record(running); });
+    interface_->registerDisconnectionCallback(
+        [this](const ConnectionInfo& connection) { disconnections_->record(connection); });
   }
 
   /// Connects @p robot (optionally from @p local_address) and waits until the server reports the @p nth state event.
@@ -87,6 +90,8 @@ protected:
 
   LogCapture log_;
   std::unique_ptr<EventRecorder<bool>> states_;
+  std::unique_ptr<EventRecorder<ConnectionInfo>> disconnections_;
+  // Last, so that it is destroyed first and no callback outlives the recorders.
   std::unique_ptr<ReverseInterface> interface_;
 };
 
@@ -297,8 +302,6 @@ TEST_F(ReverseInterfaceTest, ARobotFromAnotherAddressIsClosedWhileTheFirstKeepsR
 
 TEST_F(ReverseInterfaceTest, ANewConnectionFromTheSameAddressReplacesTheOldOne)
 {
-  EventRecorder<ConnectionInfo> disconnections;
-  interface_->registerDisconnectionCallback([&](const ConnectionInfo& info) { disconnections.record(info); });
   RobotSocket old_program;
   connectRobot(old_program, 1);
   const uint16_t old_port = old_program.localPort();
@@ -307,9 +310,9 @@ TEST_F(ReverseInterfaceTest, ANewConnectionFromTheSameAddressReplacesTheOldOne)
   RobotSocket restarted_program;
   connectRobot(restarted_program, 3);
   EXPECT_EQ(states_->events(), (std::vector<bool>{ true, false, true }));
-  ASSERT_TRUE(disconnections.waitForCount(1));
-  EXPECT_EQ(disconnections.events()[0].port, old_port);
-  EXPECT_EQ(disconnections.events()[0].id, old_id);
+  ASSERT_TRUE(disconnections_->waitForCount(1));
+  EXPECT_EQ(disconnections_->events()[0].port, old_port);
+  EXPECT_EQ(disconnections_->events()[0].id, old_id);
   EXPECT_EQ(interface_->robotConnection().port, restarted_program.localPort());
   EXPECT_GT(interface_->robotConnection().id, old_id);
 
@@ -322,16 +325,16 @@ TEST_F(ReverseInterfaceTest, ANewConnectionFromTheSameAddressReplacesTheOldOne)
 
 TEST_F(ReverseInterfaceTest, KeepsListeningAfterADisconnect)
 {
-  EventRecorder<ConnectionInfo> disconnections;
+  EventRecorder<ConnectionInfo> unregistered;
   const uint32_t callback_id =
-      interface_->registerDisconnectionCallback([&](const ConnectionInfo& info) { disconnections.record(info); });
+      interface_->registerDisconnectionCallback([&](const ConnectionInfo& info) { unregistered.record(info); });
   {
     RobotSocket robot;
     connectRobot(robot, 1);
     robot.close();
     ASSERT_TRUE(states_->waitForCount(2));
   }
-  ASSERT_TRUE(disconnections.waitForCount(1));
+  ASSERT_TRUE(unregistered.waitForCount(1));
   EXPECT_FALSE(interface_->isRobotConnected());
   EXPECT_FALSE(interface_->write(nullptr, ControlMode::IDLE));
 
@@ -344,7 +347,8 @@ TEST_F(ReverseInterfaceTest, KeepsListeningAfterADisconnect)
   robot_again.close();
   ASSERT_TRUE(states_->waitForCount(4));
   EXPECT_EQ(states_->events(), (std::vector<bool>{ true, false, true, false }));
-  EXPECT_EQ(disconnections.events().size(), 1u) << "an unregistered callback must not be called";
+  ASSERT_TRUE(disconnections_->waitForCount(2));
+  EXPECT_EQ(unregistered.events().size(), 1u) << "an unregistered callback must not be called";
 }
 
 TEST_F(ReverseInterfaceTest, WithRobotIpSetNoOtherAddressMayConnect)
@@ -369,8 +373,6 @@ TEST_F(ReverseInterfaceTest, ARobotThatStopsReadingDoesNotBlockAWriteBeyondItsBo
   config.write_timeout = 50ms;
   config.send_buffer_bytes = 4096;
   start(config);
-  EventRecorder<ConnectionInfo> disconnections;
-  interface_->registerDisconnectionCallback([&](const ConnectionInfo& info) { disconnections.record(info); });
   RobotSocket stalled;
   std::string error;
   ASSERT_TRUE(stalled.connect("127.0.0.1", interface_->port(), 2s, &error, "", 4096)) << error;
@@ -398,7 +400,7 @@ TEST_F(ReverseInterfaceTest, ARobotThatStopsReadingDoesNotBlockAWriteBeyondItsBo
   // Bound plus generous scheduling slack: the point is that it returns, not how fast.
   EXPECT_LT(longest_write, config.write_timeout + 1000ms);
 
-  ASSERT_TRUE(disconnections.waitForCount(1)) << log_.all();
+  ASSERT_TRUE(disconnections_->waitForCount(1)) << log_.all();
   EXPECT_TRUE(log_.contains("did not read its socket for 50 ms")) << log_.all();
   EXPECT_FALSE(interface_->isRobotConnected());
   EXPECT_EQ(interface_->statistics().failed_writes, 1u);
