@@ -29,7 +29,10 @@ add_library(ur_reverse_interface_core
   src/core/protocol.cpp
   src/core/read_timeout.cpp
   src/core/reverse_interface.cpp
+  src/core/robot_program.cpp
   src/core/robot_server.cpp
+  src/core/script_sender.cpp
+  src/core/trajectory_point_interface.cpp
 )
 target_include_directories(ur_reverse_interface_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -58,11 +61,16 @@ if(CATKIN_ENABLE_TESTING)
     test_protocol_and_codec
     test_read_timeout
     test_reverse_interface
+    test_robot_program
+    test_script_sender
+    test_trajectory_point_interface
   )
   foreach(test_name ${CORE_TESTS})
     catkin_add_gtest(${test_name} test/core/${test_name}.cpp)
     target_link_libraries(${test_name} ur_reverse_interface_core ur_reverse_interface_robot_socket)
     target_compile_options(${test_name} PRIVATE ${PROJECT_WARNINGS})
+    target_compile_definitions(${test_name} PRIVATE
+      ROBOT_PROGRAM_PATH="${CMAKE_CURRENT_SOURCE_DIR}/urscript/external_control.urscript")
   endforeach()
 
   add_test(NAME core_is_ros_free
@@ -83,3 +91,4 @@ install(TARGETS ur_reverse_interface_core ur_reverse_interface_robot_socket
 )
 install(TARGETS core_demo RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY urscript DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -14,40 +14,13 @@
 #include <stdexcept>
 #include <thread>
 
+#include "asio_helpers.h"
+
 namespace ur_reverse_interface
 {
 namespace asio = boost::asio;
 using asio::ip::tcp;
 using boost::system::error_code;
-
-namespace
-{
-asio::ip::address normalized(const asio::ip::address& address)
-{
-  if (address.is_v6() && address.to_v6().is_v4_mapped())
-  {
-    return asio::ip::make_address_v4(asio::ip::v4_mapped, address.to_v6());
-  }
-  return address;
-}
-
-asio::ip::address parseAddress(const std::string& text, const std::string& server_name, const char* what)
-{
-  error_code ec;
-  const asio::ip::address address = asio::ip::make_address(text, ec);
-  if (ec)
-  {
-    throw std::runtime_error(server_name + ": " + what + " '" + text + "' is not an IP address: " + ec.message());
-  }
-  return normalized(address);
-}
-
-std::string endpointText(const std::string& address, uint16_t port)
-{
-  return (address.find(':') == std::string::npos ? address : "[" + address + "]") + ":" + std::to_string(port);
-}
-
-}  // namespace
 
 const char* toString(SendResult result)
 {
@@ -77,13 +50,13 @@ public:
     }
     const asio::ip::address bind_address = config_.bind_address.empty()
                                                ? asio::ip::address(asio::ip::address_v4::any())
-                                               : parseAddress(config_.bind_address, config_.name, "bind_address");
+                                               : parseIpAddress(config_.bind_address, config_.name, "bind_address");
     if (!config_.robot_ip.empty())
     {
-      robot_ip_ = parseAddress(config_.robot_ip, config_.name, "robot_ip");
+      robot_ip_ = parseIpAddress(config_.robot_ip, config_.name, "robot_ip");
       restrict_to_robot_ip_ = true;
     }
-    listen(tcp::endpoint(bind_address, config_.port));
+    listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), config_.name);
     bound_port_ = acceptor_.local_endpoint().port();
     log(LogLevel::INFO, "listening on " + endpointText(bind_address.to_string(), bound_port_) +
                             (restrict_to_robot_ip_ ? ", accepting only " + robot_ip_.to_string() : ""));
@@ -216,34 +189,6 @@ private:
     logTo(config_.log_handler, level, config_.name + ": " + message);
   }
 
-  void listen(const tcp::endpoint& endpoint)
-  {
-    error_code ec;
-    acceptor_.open(endpoint.protocol(), ec);
-    if (!ec)
-    {
-      acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
-    }
-    if (!ec && endpoint.address().is_v6())
-    {
-      // "::" serves IPv4 clients too, as IPv4-mapped addresses.
-      acceptor_.set_option(asio::ip::v6_only(false), ec);
-    }
-    if (!ec)
-    {
-      acceptor_.bind(endpoint, ec);
-    }
-    if (!ec)
-    {
-      acceptor_.listen(asio::socket_base::max_listen_connections, ec);
-    }
-    if (ec)
-    {
-      throw std::runtime_error(config_.name + ": cannot listen on " +
-                               endpointText(endpoint.address().to_string(), endpoint.port()) + ": " + ec.message());
-    }
-  }
-
   void startAccept()
   {
     acceptor_.async_accept([this](const error_code& ec, tcp::socket socket) { onAccept(ec, std::move(socket)); });
@@ -282,7 +227,7 @@ private:
       log(LogLevel::WARN, "dropping a connection whose peer is already gone: " + ec.message());
       return;
     }
-    const asio::ip::address remote_address = normalized(remote.address());
+    const asio::ip::address remote_address = normalizedAddress(remote.address());
     ConnectionInfo info{ 0, remote_address.to_string(), remote.port() };
 
     if (restrict_to_robot_ip_ && remote_address != robot_ip_)

@@ -1,0 +1,75 @@
+/**
+ * @file robot_program.h
+ * @brief The robot program (urscript/external_control.urscript): loading it and filling its placeholders.
+ *
+ * The program contains placeholders of the form {{NAME}}. Protocol constants (control modes, MULT_JOINTSTATE, frame
+ * lengths, trajectory actions, result codes, point types) are filled from the C++ definitions in protocol.h, so the
+ * robot and the PC can never disagree on a number; the connection settings are filled from RobotProgramSettings.
+ */
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/status.h"
+
+namespace ur_reverse_interface
+{
+/// Allowed range of the servoj gain.
+constexpr double MIN_SERVOJ_GAIN = 100.0;
+constexpr double MAX_SERVOJ_GAIN = 2000.0;
+/// Allowed range of the servoj lookahead time, in s.
+constexpr double MIN_SERVOJ_LOOKAHEAD_TIME = 0.03;
+constexpr double MAX_SERVOJ_LOOKAHEAD_TIME = 0.2;
+
+/// What the robot program needs to know about the PC side.
+struct RobotProgramSettings
+{
+  /// The PC's address as the robot sees it. Empty: the ScriptSender uses the local address of each robot's
+  /// connection, which is by construction an address the robot can reach.
+  std::string pc_address;
+  /// The ports actually bound by the reverse interface and the trajectory point interface.
+  uint16_t reverse_port = DEFAULT_REVERSE_PORT;
+  uint16_t trajectory_port = DEFAULT_TRAJECTORY_PORT;
+  /// servoj gain, in [100, 2000].
+  double servoj_gain = 2000.0;
+  /// servoj lookahead time in s, in [0.03, 0.2].
+  double servoj_lookahead_time = 0.03;
+  /// The robot's control period the PC plans its read timeouts with.
+  std::chrono::milliseconds step_time = E_SERIES_STEP_TIME;
+};
+
+/// Checks ports (non-zero), gain and lookahead ranges and a positive step time.
+Status validateRobotProgramSettings(const RobotProgramSettings& settings);
+
+/**
+ * @brief Every placeholder the robot program may use, with its value for @p settings, in a fixed order.
+ *
+ * PC_ADDRESS is included with @p settings.pc_address, which may be empty here.
+ */
+std::vector<std::pair<std::string, std::string>> robotProgramPlaceholders(const RobotProgramSettings& settings);
+
+/**
+ * @brief Reads a program template from @p path.
+ * @return failure naming the path when the file cannot be read or is empty.
+ */
+Status loadRobotProgramTemplate(const std::string& path, std::string& template_text);
+
+/**
+ * @brief Replaces every {{NAME}} in @p template_text with its value for @p settings.
+ * @return failure, leaving @p program unchanged, for invalid settings, an empty pc_address, an unknown placeholder
+ *         (named with its line) or an unterminated "{{". On success no placeholder is left.
+ */
+Status fillRobotProgram(const std::string& template_text, const RobotProgramSettings& settings, std::string& program);
+
+/**
+ * @brief Wraps a program body in "def NAME():" ... "end", indenting every line, as the robot's primary and secondary
+ *        interfaces expect a complete program.
+ */
+std::string wrapAsProgram(const std::string& body, const std::string& name = "external_control");
+
+}  // namespace ur_reverse_interface

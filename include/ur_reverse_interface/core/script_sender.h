@@ -1,0 +1,105 @@
+/**
+ * @file script_sender.h
+ * @brief Hands the robot program to the robot: on request over the script-sender line protocol, or pushed to the
+ *        robot's secondary interface.
+ */
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/status.h"
+
+namespace ur_reverse_interface
+{
+/// The request line the robot's External Control program node sends, without its newline.
+constexpr const char* PROGRAM_REQUEST = "request_program";
+/// Default port of the robot's secondary interface, which runs programs sent to it.
+constexpr uint16_t DEFAULT_SECONDARY_INTERFACE_PORT = 30002;
+
+/// Settings of a ScriptSender.
+struct ScriptSenderConfig
+{
+  /// TCP port to listen on; 0 picks a free port (see ScriptSender::port()).
+  uint16_t port = DEFAULT_SCRIPT_SENDER_PORT;
+  /// Local address to listen on; empty means all IPv4 interfaces.
+  std::string bind_address;
+  /// When not empty, only this address is served; other connections are closed at once and logged.
+  std::string robot_ip;
+  /// Longest request line; a client that sends more without a newline is disconnected.
+  std::size_t max_request_bytes = 1024;
+  /// A client that sends no complete request for this long is disconnected.
+  std::chrono::milliseconds idle_timeout{ 30000 };
+  /// Most clients served at once; further connections are closed at once and logged.
+  std::size_t max_clients = 16;
+  /// Receives all log messages; empty means stderr.
+  LogHandler log_handler;
+};
+
+/// Counters of a ScriptSender; all monotonically increasing.
+struct ScriptSenderStatistics
+{
+  uint64_t accepted_connections = 0;
+  /// Connections closed at once: wrong address (robot_ip) or too many clients.
+  uint64_t refused_connections = 0;
+  /// request_program lines answered with the program.
+  uint64_t programs_sent = 0;
+  /// Complete request lines that were not request_program; they get no answer.
+  uint64_t ignored_requests = 0;
+  /// Clients disconnected for an overlong request line or for idling.
+  uint64_t dropped_clients = 0;
+};
+
+/**
+ * @brief A TCP server that answers "request_program\n" with the filled robot program followed by "\n".
+ *
+ * Any number of clients (up to max_clients) at once; any other request line gets no answer and is logged. The program
+ * is filled per connection, with the PC address the robot used to reach this server unless settings.pc_address is set.
+ * Runs one internal thread.
+ */
+class ScriptSender
+{
+public:
+  /**
+   * @brief Checks that @p program_template fills completely with @p settings, then starts listening.
+   * @throws std::runtime_error with the reason when a placeholder is unknown or unterminated, the settings are invalid,
+   *         or the port cannot be bound (named in the message).
+   */
+  ScriptSender(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings);
+
+  /// Closes the listening socket and every client and joins the internal thread.
+  ~ScriptSender();
+
+  ScriptSender(const ScriptSender&) = delete;
+  ScriptSender& operator=(const ScriptSender&) = delete;
+
+  /// The port actually bound. Any thread.
+  uint16_t port() const;
+
+  /// A snapshot of the counters. Any thread.
+  ScriptSenderStatistics statistics() const;
+
+private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/**
+ * @brief Fills @p program_template and sends it, wrapped as a complete program, to the robot's secondary interface,
+ *        which starts it at once. For cells without the External Control program node.
+ *
+ * When @p settings.pc_address is empty, the local address of the connection to the robot is used.
+ * @return failure with the reason when the program does not fill, the robot cannot be reached within @p timeout, or
+ *         the send fails. Blocks the caller at most about twice @p timeout.
+ */
+Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::string& program_template,
+                                       RobotProgramSettings settings, uint16_t port = DEFAULT_SECONDARY_INTERFACE_PORT,
+                                       std::chrono::milliseconds timeout = std::chrono::milliseconds(2000));
+
+}  // namespace ur_reverse_interface

@@ -1,0 +1,117 @@
+/**
+ * @file trajectory_point_interface.h
+ * @brief The trajectory socket: trajectory points (21 x int32) to the robot, results (1 x int32) back.
+ */
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/robot_server.h"
+
+namespace ur_reverse_interface
+{
+/// Settings of a TrajectoryPointInterface.
+struct TrajectoryPointInterfaceConfig
+{
+  /// TCP port to listen on; 0 picks a free port (see TrajectoryPointInterface::port()).
+  uint16_t port = DEFAULT_TRAJECTORY_PORT;
+  /// Local address to listen on; empty means all IPv4 interfaces.
+  std::string bind_address;
+  /// When not empty, only this address may connect.
+  std::string robot_ip;
+  /// Longest time a write may wait for room in the send buffer. The robot reads points as it executes them, so a
+  /// long trajectory can fill the buffer; then the write fails and the robot is disconnected.
+  std::chrono::milliseconds write_timeout{ 1000 };
+  /// SO_SNDBUF of the robot connection; 0 keeps the kernel default, which grows with the traffic.
+  int send_buffer_bytes = 0;
+  /// A result message split over several receives is reassembled if its bytes arrive within this window; bytes
+  /// older than that are discarded as malformed when the next ones arrive.
+  std::chrono::milliseconds result_reassembly_window{ 100 };
+  /// Receives all log messages; empty means stderr.
+  LogHandler log_handler;
+};
+
+/// Counters of a TrajectoryPointInterface; all monotonically increasing.
+struct TrajectoryPointInterfaceStatistics
+{
+  uint64_t points_sent = 0;
+  /// Writes refused because of their content: an invalid point (see encodeTrajectoryPoint()) or no point at all.
+  uint64_t rejected_writes = 0;
+  /// Writes with valid points that failed: no robot, or the send failed or timed out.
+  uint64_t failed_writes = 0;
+  /// Results with a known value passed to the callback.
+  uint64_t results_received = 0;
+  /// Complete 4-byte results with an unknown value; ignored.
+  uint64_t unknown_results = 0;
+  /// Bytes of incomplete results that were discarded; ignored.
+  uint64_t malformed_result_bytes = 0;
+  RobotServerStatistics server;
+};
+
+/**
+ * @brief The PC side of the trajectory socket. One robot at a time (see RobotServer).
+ *
+ * Writes may come from any thread; results and connection events arrive on an internal thread. The robot sends one
+ * int32 per finished trajectory; the byte stream is read as 4-byte messages, so a result split over TCP segments still
+ * decodes. A complete message with an unknown value, and bytes of a message that stays incomplete, are logged and
+ * ignored.
+ */
+class TrajectoryPointInterface
+{
+public:
+  /// Called on the internal thread with each trajectory result.
+  using ResultCallback = std::function<void(TrajectoryResult result)>;
+  /// Called on the internal thread with true when a robot connected and false when it disconnected.
+  using ConnectionCallback = std::function<void(bool connected)>;
+
+  /// Starts listening. @throws std::runtime_error naming the port when it cannot be bound.
+  explicit TrajectoryPointInterface(TrajectoryPointInterfaceConfig config, ResultCallback result_callback = {},
+                                    ConnectionCallback connection_callback = {});
+
+  /// Closes the connection and joins the internal thread. No callback runs after it started.
+  ~TrajectoryPointInterface();
+
+  TrajectoryPointInterface(const TrajectoryPointInterface&) = delete;
+  TrajectoryPointInterface& operator=(const TrajectoryPointInterface&) = delete;
+
+  /// The port actually bound. Any thread.
+  uint16_t port() const;
+
+  /// True while a robot is connected. Any thread.
+  bool isRobotConnected() const;
+
+  /// The connected robot, or an id of 0 when none is. Any thread.
+  ConnectionInfo robotConnection() const;
+
+  /**
+   * @brief Sends one point (84 bytes).
+   * @return false, sending nothing, when the point is invalid or no robot is connected; false when the send fails or
+   *         times out (the connection is then dropped). Logs why. Any thread.
+   */
+  bool writeTrajectoryPoint(const TrajectoryPoint& point);
+
+  /**
+   * @brief Validates all @p points and sends them in one go.
+   * @return false, sending nothing, when @p points is empty, any point is invalid (the log names its index) or no
+   *         robot is connected;
+   *         false when the send fails or times out. Any thread.
+   */
+  bool writeTrajectoryPoints(const std::vector<TrajectoryPoint>& points);
+
+  /// A snapshot of the counters. Any thread.
+  TrajectoryPointInterfaceStatistics statistics() const;
+
+private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ur_reverse_interface

@@ -1,0 +1,191 @@
+#include "ur_reverse_interface/core/robot_program.h"
+
+#include <array>
+#include <charconv>
+#include <fstream>
+#include <sstream>
+
+namespace ur_reverse_interface
+{
+namespace
+{
+/// Shortest text that reads back as the same double, e.g. "0.03", "2000".
+std::string formatDouble(double value)
+{
+  std::array<char, 64> text{};
+  const auto result = std::to_chars(text.data(), text.data() + text.size(), value);
+  return std::string(text.data(), result.ptr);
+}
+
+template <typename Enum>
+std::string wire(Enum value)
+{
+  return std::to_string(static_cast<int32_t>(value));
+}
+
+bool inRange(double value, double low, double high)
+{
+  return value >= low && value <= high;  // false for NaN
+}
+
+std::size_t lineOf(const std::string& text, std::size_t offset)
+{
+  std::size_t line = 1;
+  for (std::size_t i = 0; i < offset && i < text.size(); ++i)
+  {
+    line += text[i] == '\n' ? 1 : 0;
+  }
+  return line;
+}
+
+}  // namespace
+
+Status validateRobotProgramSettings(const RobotProgramSettings& settings)
+{
+  if (settings.reverse_port == 0 || settings.trajectory_port == 0)
+  {
+    return Status::failure("the robot program needs the ports actually bound; got reverse port " +
+                           std::to_string(settings.reverse_port) + " and trajectory port " +
+                           std::to_string(settings.trajectory_port));
+  }
+  if (!inRange(settings.servoj_gain, MIN_SERVOJ_GAIN, MAX_SERVOJ_GAIN))
+  {
+    return Status::failure("servoj_gain " + formatDouble(settings.servoj_gain) + " is outside [100, 2000]");
+  }
+  if (!inRange(settings.servoj_lookahead_time, MIN_SERVOJ_LOOKAHEAD_TIME, MAX_SERVOJ_LOOKAHEAD_TIME))
+  {
+    return Status::failure("servoj_lookahead_time " + formatDouble(settings.servoj_lookahead_time) +
+                           " s is outside [0.03, 0.2]");
+  }
+  if (settings.step_time.count() <= 0)
+  {
+    return Status::failure("step_time " + std::to_string(settings.step_time.count()) + " ms is not positive");
+  }
+  return Status::success();
+}
+
+std::vector<std::pair<std::string, std::string>> robotProgramPlaceholders(const RobotProgramSettings& settings)
+{
+  return {
+    { "PC_ADDRESS", settings.pc_address },
+    { "REVERSE_PORT", std::to_string(settings.reverse_port) },
+    { "TRAJECTORY_PORT", std::to_string(settings.trajectory_port) },
+    { "SERVOJ_GAIN", formatDouble(settings.servoj_gain) },
+    { "SERVOJ_LOOKAHEAD_TIME", formatDouble(settings.servoj_lookahead_time) },
+    { "STEP_TIME", formatDouble(static_cast<double>(settings.step_time.count()) / 1000.0) },
+    { "MULT_JOINTSTATE", std::to_string(MULT_JOINTSTATE) },
+    { "REVERSE_FRAME_FIELDS", std::to_string(REVERSE_FRAME_FIELDS) },
+    { "TRAJECTORY_POINT_FIELDS", std::to_string(TRAJECTORY_POINT_FIELDS) },
+    { "MODE_STOPPED", wire(ControlMode::STOPPED) },
+    { "MODE_UNINITIALIZED", wire(ControlMode::UNINITIALIZED) },
+    { "MODE_IDLE", wire(ControlMode::IDLE) },
+    { "MODE_SERVOJ", wire(ControlMode::SERVOJ) },
+    { "MODE_SPEEDJ", wire(ControlMode::SPEEDJ) },
+    { "MODE_FORWARD", wire(ControlMode::FORWARD) },
+    { "MODE_SPEEDL", wire(ControlMode::SPEEDL) },
+    { "MODE_POSE", wire(ControlMode::POSE) },
+    { "MODE_FREEDRIVE", wire(ControlMode::FREEDRIVE) },
+    { "MODE_TOOL_IN_CONTACT", wire(ControlMode::TOOL_IN_CONTACT) },
+    { "TRAJECTORY_START", wire(TrajectoryControlMessage::START) },
+    { "TRAJECTORY_CANCEL", wire(TrajectoryControlMessage::CANCEL) },
+    { "TRAJECTORY_NOOP", wire(TrajectoryControlMessage::NOOP) },
+    { "FREEDRIVE_START", wire(FreedriveControlMessage::START) },
+    { "FREEDRIVE_STOP", wire(FreedriveControlMessage::STOP) },
+    { "FREEDRIVE_NOOP", wire(FreedriveControlMessage::NOOP) },
+    { "RESULT_SUCCESS", wire(TrajectoryResult::SUCCESS) },
+    { "RESULT_CANCELED", wire(TrajectoryResult::CANCELED) },
+    { "RESULT_FAILURE", wire(TrajectoryResult::FAILURE) },
+    { "POINT_JOINT", wire(TrajectoryPointType::JOINT) },
+    { "POINT_CARTESIAN", wire(TrajectoryPointType::CARTESIAN) },
+    { "POINT_SPLINE", wire(TrajectoryPointType::SPLINE) },
+    { "SPLINE_CUBIC", wire(SplineType::CUBIC) },
+    { "SPLINE_QUINTIC", wire(SplineType::QUINTIC) },
+  };
+}
+
+Status loadRobotProgramTemplate(const std::string& path, std::string& template_text)
+{
+  std::ifstream file(path, std::ios::binary);
+  if (!file)
+  {
+    return Status::failure("cannot read the robot program '" + path + "'");
+  }
+  std::ostringstream contents;
+  contents << file.rdbuf();
+  if (file.bad())
+  {
+    return Status::failure("reading the robot program '" + path + "' failed");
+  }
+  if (contents.str().empty())
+  {
+    return Status::failure("the robot program '" + path + "' is empty");
+  }
+  template_text = contents.str();
+  return Status::success();
+}
+
+Status fillRobotProgram(const std::string& template_text, const RobotProgramSettings& settings, std::string& program)
+{
+  const Status valid = validateRobotProgramSettings(settings);
+  if (!valid.ok())
+  {
+    return valid;
+  }
+  if (settings.pc_address.empty())
+  {
+    return Status::failure("the robot program needs the PC address, but none was given");
+  }
+  const auto placeholders = robotProgramPlaceholders(settings);
+  std::string filled;
+  filled.reserve(template_text.size() + 256);
+  std::size_t position = 0;
+  while (true)
+  {
+    const std::size_t open = template_text.find("{{", position);
+    if (open == std::string::npos)
+    {
+      filled.append(template_text, position, std::string::npos);
+      break;
+    }
+    const std::size_t close = template_text.find("}}", open + 2);
+    if (close == std::string::npos)
+    {
+      return Status::failure("unterminated placeholder at line " + std::to_string(lineOf(template_text, open)) +
+                             " of the robot program");
+    }
+    const std::string name = template_text.substr(open + 2, close - open - 2);
+    const std::string* value = nullptr;
+    for (const auto& placeholder : placeholders)
+    {
+      if (placeholder.first == name)
+      {
+        value = &placeholder.second;
+      }
+    }
+    if (value == nullptr)
+    {
+      return Status::failure("unknown placeholder {{" + name + "}} at line " +
+                             std::to_string(lineOf(template_text, open)) + " of the robot program");
+    }
+    filled.append(template_text, position, open - position);
+    filled += *value;
+    position = close + 2;
+  }
+  program = std::move(filled);
+  return Status::success();
+}
+
+std::string wrapAsProgram(const std::string& body, const std::string& name)
+{
+  std::string program = "def " + name + "():\n";
+  std::istringstream lines(body);
+  std::string line;
+  while (std::getline(lines, line))
+  {
+    program += line.empty() ? "\n" : "  " + line + "\n";
+  }
+  program += "end\n";
+  return program;
+}
+
+}  // namespace ur_reverse_interface

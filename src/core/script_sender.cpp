@@ -1,0 +1,408 @@
+#include "ur_reverse_interface/core/script_sender.h"
+
+#include <atomic>
+#include <boost/asio.hpp>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <thread>
+
+#include "asio_helpers.h"
+
+namespace ur_reverse_interface
+{
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using boost::system::error_code;
+
+class ScriptSender::Impl
+{
+public:
+  Impl(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings)
+    : config_(std::move(config)),
+      program_template_(std::move(program_template)),
+      settings_(std::move(settings)),
+      acceptor_(io_)
+  {
+    RobotProgramSettings check = settings_;
+    if (check.pc_address.empty())
+    {
+      check.pc_address = "127.0.0.1";
+    }
+    std::string ignored;
+    const Status filled = fillRobotProgram(program_template_, check, ignored);
+    if (!filled.ok())
+    {
+      throw std::runtime_error("script sender: the robot program is not usable: " + filled.reason());
+    }
+    if (config_.max_request_bytes == 0 || config_.max_clients == 0 || config_.idle_timeout.count() <= 0)
+    {
+      throw std::invalid_argument("script sender: max_request_bytes, max_clients and idle_timeout must be positive");
+    }
+    const asio::ip::address bind_address = config_.bind_address.empty()
+                                               ? asio::ip::address(asio::ip::address_v4::any())
+                                               : parseIpAddress(config_.bind_address, "script sender", "bind_address");
+    if (!config_.robot_ip.empty())
+    {
+      robot_ip_ = parseIpAddress(config_.robot_ip, "script sender", "robot_ip");
+      restrict_to_robot_ip_ = true;
+    }
+    listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), "script sender");
+    bound_port_ = acceptor_.local_endpoint().port();
+    log(LogLevel::INFO, "listening on " + endpointText(bind_address.to_string(), bound_port_));
+    startAccept();
+    thread_ = std::thread([this] { io_.run(); });
+  }
+
+  ~Impl()
+  {
+    asio::post(io_, [this] {
+      stopping_ = true;
+      error_code ignored;
+      acceptor_.close(ignored);
+      for (const auto& session : sessions_)
+      {
+        session->close();
+      }
+    });
+    thread_.join();
+  }
+
+  uint16_t port() const
+  {
+    return bound_port_;
+  }
+
+  ScriptSenderStatistics statistics() const
+  {
+    ScriptSenderStatistics statistics;
+    statistics.accepted_connections = accepted_connections_;
+    statistics.refused_connections = refused_connections_;
+    statistics.programs_sent = programs_sent_;
+    statistics.ignored_requests = ignored_requests_;
+    statistics.dropped_clients = dropped_clients_;
+    return statistics;
+  }
+
+private:
+  /// One client. Lives on the internal thread; kept alive by its pending handlers and by sessions_.
+  class Session : public std::enable_shared_from_this<Session>
+  {
+  public:
+    Session(Impl& owner, tcp::socket socket, std::string peer)
+      : owner_(owner), socket_(std::move(socket)), idle_timer_(socket_.get_executor()), peer_(std::move(peer))
+    {
+    }
+
+    void start()
+    {
+      readRequest();
+    }
+
+    void close()
+    {
+      error_code ignored;
+      idle_timer_.cancel();
+      socket_.shutdown(tcp::socket::shutdown_both, ignored);
+      socket_.close(ignored);
+    }
+
+  private:
+    void readRequest()
+    {
+      armIdleTimer();
+      auto self = shared_from_this();
+      asio::async_read_until(
+          socket_, asio::dynamic_buffer(buffer_, owner_.config_.max_request_bytes), '\n',
+          [this, self](const error_code& ec, std::size_t line_length) { onRequest(ec, line_length); });
+    }
+
+    void armIdleTimer()
+    {
+      idle_timer_.expires_after(owner_.config_.idle_timeout);
+      auto self = shared_from_this();
+      idle_timer_.async_wait([this, self](const error_code& ec) {
+        if (!ec)
+        {
+          owner_.drop(*this,
+                      "sent no complete request for " + std::to_string(owner_.config_.idle_timeout.count()) + " ms");
+        }
+      });
+    }
+
+    void onRequest(const error_code& ec, std::size_t line_length)
+    {
+      if (ec)
+      {
+        if (ec == asio::error::not_found)
+        {
+          owner_.drop(
+              *this, "sent more than " + std::to_string(owner_.config_.max_request_bytes) + " bytes without a newline");
+        }
+        else
+        {
+          owner_.finished(*this);
+        }
+        return;
+      }
+      std::string line = buffer_.substr(0, line_length - 1);
+      buffer_.erase(0, line_length);
+      if (!line.empty() && line.back() == '\r')
+      {
+        line.pop_back();
+      }
+      if (line != PROGRAM_REQUEST)
+      {
+        owner_.ignoreRequest(peer_, line);
+        readRequest();
+        return;
+      }
+      idle_timer_.cancel();
+      const Status status = owner_.programFor(socket_, response_);
+      if (!status.ok())
+      {
+        owner_.drop(*this, "cannot fill the program: " + status.reason());
+        return;
+      }
+      response_ += '\n';
+      auto self = shared_from_this();
+      asio::async_write(socket_, asio::buffer(response_), [this, self](const error_code& write_ec, std::size_t) {
+        if (write_ec)
+        {
+          owner_.drop(*this, "sending the program failed: " + write_ec.message());
+          return;
+        }
+        owner_.programSent(peer_);
+        readRequest();
+      });
+    }
+
+    Impl& owner_;
+    tcp::socket socket_;
+    asio::steady_timer idle_timer_;
+    std::string peer_;
+    std::string buffer_;
+    std::string response_;
+
+    friend class Impl;
+  };
+
+  void log(LogLevel level, const std::string& message) const
+  {
+    logTo(config_.log_handler, level, "script sender: " + message);
+  }
+
+  void startAccept()
+  {
+    acceptor_.async_accept([this](const error_code& ec, tcp::socket socket) {
+      if (stopping_ || ec == asio::error::operation_aborted)
+      {
+        return;
+      }
+      if (ec)
+      {
+        accept_error_throttle_.log(config_.log_handler, LogLevel::ERROR,
+                                   [&] { return "script sender: accepting a connection failed: " + ec.message(); });
+      }
+      else
+      {
+        onAccept(std::move(socket));
+      }
+      startAccept();
+    });
+  }
+
+  void onAccept(tcp::socket socket)
+  {
+    error_code ec;
+    const tcp::endpoint remote = socket.remote_endpoint(ec);
+    if (ec)
+    {
+      return;
+    }
+    const asio::ip::address address = normalizedAddress(remote.address());
+    const std::string peer = endpointText(address.to_string(), remote.port());
+    std::string refusal;
+    if (restrict_to_robot_ip_ && address != robot_ip_)
+    {
+      refusal = "only robot_ip " + robot_ip_.to_string() + " is served";
+    }
+    else if (sessions_.size() >= config_.max_clients)
+    {
+      refusal = "already serving " + std::to_string(sessions_.size()) + " clients";
+    }
+    if (!refusal.empty())
+    {
+      ++refused_connections_;
+      refusal_throttle_.log(config_.log_handler, LogLevel::WARN,
+                            [&] { return "script sender: refused connection from " + peer + ": " + refusal; });
+      socket.set_option(asio::socket_base::linger(true, 0), ec);
+      socket.close(ec);
+      return;
+    }
+    ++accepted_connections_;
+    auto session = std::make_shared<Session>(*this, std::move(socket), peer);
+    sessions_.insert(session);
+    session->start();
+  }
+
+  Status programFor(const tcp::socket& socket, std::string& program) const
+  {
+    RobotProgramSettings settings = settings_;
+    if (settings.pc_address.empty())
+    {
+      error_code ec;
+      const tcp::endpoint local = socket.local_endpoint(ec);
+      if (ec)
+      {
+        return Status::failure("cannot tell the local address: " + ec.message());
+      }
+      settings.pc_address = normalizedAddress(local.address()).to_string();
+    }
+    return fillRobotProgram(program_template_, settings, program);
+  }
+
+  void ignoreRequest(const std::string& peer, const std::string& line)
+  {
+    ++ignored_requests_;
+    ignored_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+      std::string shown = line.substr(0, 64);
+      for (char& c : shown)
+      {
+        c = (c >= 0x20 && c < 0x7f) ? c : '?';
+      }
+      return "script sender: ignoring request '" + shown + (line.size() > 64 ? "...'" : "'") + " from " + peer +
+             " (only '" + PROGRAM_REQUEST + "' is answered)";
+    });
+  }
+
+  void programSent(const std::string& peer)
+  {
+    ++programs_sent_;
+    log(LogLevel::INFO, "sent the robot program to " + peer);
+  }
+
+  void drop(Session& session, const std::string& reason)
+  {
+    ++dropped_clients_;
+    log(LogLevel::WARN, "disconnecting " + session.peer_ + ": it " + reason);
+    finished(session);
+  }
+
+  void finished(Session& session)
+  {
+    session.close();
+    for (auto it = sessions_.begin(); it != sessions_.end(); ++it)
+    {
+      if (it->get() == &session)
+      {
+        sessions_.erase(it);
+        break;
+      }
+    }
+  }
+
+  const ScriptSenderConfig config_;
+  const std::string program_template_;
+  const RobotProgramSettings settings_;
+  asio::ip::address robot_ip_;
+  bool restrict_to_robot_ip_ = false;
+  uint16_t bound_port_ = 0;
+
+  asio::io_context io_;
+  tcp::acceptor acceptor_;
+  std::thread thread_;
+  bool stopping_ = false;                        // internal thread only
+  std::set<std::shared_ptr<Session>> sessions_;  // internal thread only
+
+  LogThrottle refusal_throttle_;
+  LogThrottle ignored_throttle_;
+  LogThrottle accept_error_throttle_;
+
+  std::atomic<uint64_t> accepted_connections_{ 0 };
+  std::atomic<uint64_t> refused_connections_{ 0 };
+  std::atomic<uint64_t> programs_sent_{ 0 };
+  std::atomic<uint64_t> ignored_requests_{ 0 };
+  std::atomic<uint64_t> dropped_clients_{ 0 };
+};
+
+ScriptSender::ScriptSender(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings)
+  : impl_(std::make_unique<Impl>(std::move(config), std::move(program_template), std::move(settings)))
+{
+}
+
+ScriptSender::~ScriptSender() = default;
+
+uint16_t ScriptSender::port() const
+{
+  return impl_->port();
+}
+
+ScriptSenderStatistics ScriptSender::statistics() const
+{
+  return impl_->statistics();
+}
+
+Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::string& program_template,
+                                       RobotProgramSettings settings, uint16_t port, std::chrono::milliseconds timeout)
+{
+  error_code ec;
+  const asio::ip::address address = asio::ip::make_address(robot_ip, ec);
+  if (ec)
+  {
+    return Status::failure("robot_ip '" + robot_ip + "' is not an IP address");
+  }
+  const std::string target = endpointText(address.to_string(), port);
+  asio::io_context io;
+  tcp::socket socket(io);
+
+  error_code connect_result = asio::error::would_block;
+  socket.async_connect(tcp::endpoint(address, port), [&](const error_code& result) { connect_result = result; });
+  io.run_for(timeout);
+  if (connect_result == asio::error::would_block)
+  {
+    socket.close(ec);
+    io.run();
+    return Status::failure("cannot reach the robot's secondary interface at " + target + " within " +
+                           std::to_string(timeout.count()) + " ms");
+  }
+  if (connect_result)
+  {
+    return Status::failure("cannot connect to the robot's secondary interface at " + target + ": " +
+                           connect_result.message());
+  }
+
+  if (settings.pc_address.empty())
+  {
+    settings.pc_address = normalizedAddress(socket.local_endpoint(ec).address()).to_string();
+  }
+  std::string program;
+  const Status filled = fillRobotProgram(program_template, settings, program);
+  if (!filled.ok())
+  {
+    return filled;
+  }
+  program = wrapAsProgram(program);
+
+  io.restart();
+  error_code write_result = asio::error::would_block;
+  asio::async_write(socket, asio::buffer(program),
+                    [&](const error_code& result, std::size_t) { write_result = result; });
+  io.run_for(timeout);
+  if (write_result == asio::error::would_block)
+  {
+    socket.close(ec);
+    io.run();
+    return Status::failure("sending the program to " + target + " timed out after " + std::to_string(timeout.count()) +
+                           " ms");
+  }
+  if (write_result)
+  {
+    return Status::failure("sending the program to " + target + " failed: " + write_result.message());
+  }
+  socket.shutdown(tcp::socket::shutdown_send, ec);
+  socket.close(ec);
+  return Status::success();
+}
+
+}  // namespace ur_reverse_interface

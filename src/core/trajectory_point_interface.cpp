@@ -1,0 +1,230 @@
+#include "ur_reverse_interface/core/trajectory_point_interface.h"
+
+#include <array>
+#include <atomic>
+#include <stdexcept>
+
+namespace ur_reverse_interface
+{
+class TrajectoryPointInterface::Impl
+{
+public:
+  Impl(TrajectoryPointInterfaceConfig config, ResultCallback result_callback, ConnectionCallback connection_callback)
+    : config_(std::move(config)),
+      result_callback_(std::move(result_callback)),
+      connection_callback_(std::move(connection_callback))
+  {
+    RobotServerConfig server_config;
+    server_config.name = "trajectory point interface";
+    server_config.port = config_.port;
+    server_config.bind_address = config_.bind_address;
+    server_config.robot_ip = config_.robot_ip;
+    server_config.write_timeout = config_.write_timeout;
+    server_config.send_buffer_bytes = config_.send_buffer_bytes;
+    server_config.log_handler = config_.log_handler;
+
+    RobotServer::Callbacks callbacks;
+    callbacks.on_connect = [this](const ConnectionInfo&) {
+      if (connection_callback_)
+      {
+        connection_callback_(true);
+      }
+    };
+    callbacks.on_disconnect = [this](const ConnectionInfo&, const std::string&) {
+      discardPartialResult("the connection ended");
+      if (connection_callback_)
+      {
+        connection_callback_(false);
+      }
+    };
+    callbacks.on_data = [this](const ConnectionInfo&, const uint8_t* data, std::size_t size) { onData(data, size); };
+    server_ = std::make_unique<RobotServer>(std::move(server_config), std::move(callbacks));
+  }
+
+  ~Impl()
+  {
+    server_.reset();
+  }
+
+  bool writePoints(const TrajectoryPoint* points, std::size_t count)
+  {
+    if (count == 0)
+    {
+      ++rejected_writes_;
+      logTo(config_.log_handler, LogLevel::ERROR, "trajectory point interface: refused an empty trajectory");
+      return false;
+    }
+    std::vector<uint8_t> bytes(count * TRAJECTORY_POINT_BYTES);
+    for (std::size_t i = 0; i < count; ++i)
+    {
+      TrajectoryPointFields fields;
+      const Status status = encodeTrajectoryPoint(points[i], fields);
+      if (!status.ok())
+      {
+        ++rejected_writes_;
+        rejection_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
+          return "trajectory point interface: refused " +
+                 (count == 1
+                      ? std::string("a trajectory point")
+                      : "a trajectory of " + std::to_string(count) + " points because of point " + std::to_string(i)) +
+                 ": " + status.reason() + "; nothing was sent";
+        });
+        return false;
+      }
+      encodeFields(fields.data(), fields.size(), bytes.data() + i * TRAJECTORY_POINT_BYTES);
+    }
+    const SendResult result = server_->send(bytes.data(), bytes.size());
+    if (result == SendResult::SENT)
+    {
+      points_sent_ += count;
+      return true;
+    }
+    ++failed_writes_;
+    if (result == SendResult::NOT_CONNECTED)
+    {
+      not_connected_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+        return "trajectory point interface: cannot send " + std::to_string(count) +
+               " trajectory points: no robot is connected";
+      });
+    }
+    return false;
+  }
+
+  TrajectoryPointInterfaceStatistics statistics() const
+  {
+    TrajectoryPointInterfaceStatistics statistics;
+    statistics.points_sent = points_sent_;
+    statistics.rejected_writes = rejected_writes_;
+    statistics.failed_writes = failed_writes_;
+    statistics.results_received = results_received_;
+    statistics.unknown_results = unknown_results_;
+    statistics.malformed_result_bytes = malformed_result_bytes_;
+    statistics.server = server_->statistics();
+    return statistics;
+  }
+
+  std::unique_ptr<RobotServer> server_;
+
+private:
+  /// Internal thread only, like every member it touches.
+  void onData(const uint8_t* data, std::size_t size)
+  {
+    const auto now = std::chrono::steady_clock::now();
+    if (pending_size_ > 0 && now - pending_since_ > config_.result_reassembly_window)
+    {
+      discardPartialResult("the rest did not arrive within " +
+                           std::to_string(config_.result_reassembly_window.count()) + " ms");
+    }
+    for (std::size_t i = 0; i < size; ++i)
+    {
+      if (pending_size_ == 0)
+      {
+        pending_since_ = now;
+      }
+      pending_[pending_size_++] = data[i];
+      if (pending_size_ == pending_.size())
+      {
+        pending_size_ = 0;
+        int32_t value = 0;
+        decodeFields(pending_.data(), 1, &value);
+        handleResult(value);
+      }
+    }
+  }
+
+  void handleResult(int32_t value)
+  {
+    TrajectoryResult result = TrajectoryResult::FAILURE;
+    if (!trajectoryResultFromWire(value, result))
+    {
+      ++unknown_results_;
+      unknown_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+        return "trajectory point interface: ignoring unknown trajectory result " + std::to_string(value);
+      });
+      return;
+    }
+    ++results_received_;
+    logTo(config_.log_handler, LogLevel::INFO,
+          std::string("trajectory point interface: the robot reports trajectory result ") + toString(result));
+    if (result_callback_)
+    {
+      result_callback_(result);
+    }
+  }
+
+  void discardPartialResult(const std::string& why)
+  {
+    if (pending_size_ == 0)
+    {
+      return;
+    }
+    malformed_result_bytes_ += pending_size_;
+    const std::size_t discarded = pending_size_;
+    pending_size_ = 0;
+    partial_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+      return "trajectory point interface: ignoring " + std::to_string(discarded) +
+             " bytes of an incomplete trajectory result: " + why;
+    });
+  }
+
+  const TrajectoryPointInterfaceConfig config_;
+  const ResultCallback result_callback_;
+  const ConnectionCallback connection_callback_;
+
+  std::array<uint8_t, TRAJECTORY_RESULT_BYTES> pending_{};
+  std::size_t pending_size_ = 0;
+  std::chrono::steady_clock::time_point pending_since_;
+
+  LogThrottle rejection_throttle_;
+  LogThrottle not_connected_throttle_;
+  LogThrottle unknown_result_throttle_;
+  LogThrottle partial_result_throttle_;
+
+  std::atomic<uint64_t> points_sent_{ 0 };
+  std::atomic<uint64_t> rejected_writes_{ 0 };
+  std::atomic<uint64_t> failed_writes_{ 0 };
+  std::atomic<uint64_t> results_received_{ 0 };
+  std::atomic<uint64_t> unknown_results_{ 0 };
+  std::atomic<uint64_t> malformed_result_bytes_{ 0 };
+};
+
+TrajectoryPointInterface::TrajectoryPointInterface(TrajectoryPointInterfaceConfig config,
+                                                   ResultCallback result_callback,
+                                                   ConnectionCallback connection_callback)
+  : impl_(std::make_unique<Impl>(std::move(config), std::move(result_callback), std::move(connection_callback)))
+{
+}
+
+TrajectoryPointInterface::~TrajectoryPointInterface() = default;
+
+uint16_t TrajectoryPointInterface::port() const
+{
+  return impl_->server_->port();
+}
+
+bool TrajectoryPointInterface::isRobotConnected() const
+{
+  return impl_->server_->isConnected();
+}
+
+ConnectionInfo TrajectoryPointInterface::robotConnection() const
+{
+  return impl_->server_->connection();
+}
+
+bool TrajectoryPointInterface::writeTrajectoryPoint(const TrajectoryPoint& point)
+{
+  return impl_->writePoints(&point, 1);
+}
+
+bool TrajectoryPointInterface::writeTrajectoryPoints(const std::vector<TrajectoryPoint>& points)
+{
+  return impl_->writePoints(points.data(), points.size());
+}
+
+TrajectoryPointInterfaceStatistics TrajectoryPointInterface::statistics() const
+{
+  return impl_->statistics();
+}
+
+}  // namespace ur_reverse_interface

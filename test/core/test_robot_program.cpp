@@ -1,0 +1,225 @@
+// Tests of the robot program template: every placeholder is filled, and every protocol constant the script uses
+// equals the C++ definition.
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+
+#include "ur_reverse_interface/core/robot_program.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+std::string loadTemplate()
+{
+  std::string text;
+  const Status status = loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, text);
+  EXPECT_TRUE(status.ok()) << status.reason();
+  return text;
+}
+
+RobotProgramSettings exampleSettings()
+{
+  RobotProgramSettings settings;
+  settings.pc_address = "10.0.0.5";
+  settings.reverse_port = 50011;
+  settings.trajectory_port = 50013;
+  settings.servoj_gain = 1000.0;
+  settings.servoj_lookahead_time = 0.1;
+  settings.step_time = CB3_STEP_TIME;
+  return settings;
+}
+
+/// Every top-level "NAME = value" line of a program.
+std::map<std::string, std::string> assignments(const std::string& program)
+{
+  std::map<std::string, std::string> values;
+  const std::regex assignment(R"(^([A-Z][A-Z0-9_]*) = (.+)$)");
+  std::istringstream lines(program);
+  std::string line;
+  while (std::getline(lines, line))
+  {
+    std::smatch match;
+    if (std::regex_match(line, match, assignment))
+    {
+      EXPECT_EQ(values.count(match[1]), 0u) << "assigned twice: " << match[1];
+      values[match[1]] = match[2];
+    }
+  }
+  return values;
+}
+
+TEST(RobotProgram, TheShippedProgramFillsCompletely)
+{
+  std::string program;
+  const Status status = fillRobotProgram(loadTemplate(), exampleSettings(), program);
+  ASSERT_TRUE(status.ok()) << status.reason();
+  EXPECT_EQ(program.find("{{"), std::string::npos);
+  EXPECT_EQ(program.find("}}"), std::string::npos);
+}
+
+TEST(RobotProgram, EveryPlaceholderIsUsedByTheShippedProgram)
+{
+  const std::string text = loadTemplate();
+  for (const auto& placeholder : robotProgramPlaceholders(exampleSettings()))
+  {
+    EXPECT_NE(text.find("{{" + placeholder.first + "}}"), std::string::npos) << placeholder.first;
+  }
+}
+
+TEST(RobotProgram, EveryProtocolConstantEqualsTheCppDefinition)
+{
+  std::string program;
+  ASSERT_TRUE(fillRobotProgram(loadTemplate(), exampleSettings(), program).ok());
+  const auto values = assignments(program);
+  auto expectConstant = [&](const std::string& name, int64_t expected) {
+    ASSERT_EQ(values.count(name), 1u) << "the robot program does not define " << name;
+    EXPECT_EQ(values.at(name), std::to_string(expected)) << name;
+  };
+
+  expectConstant("MULT_JOINTSTATE", 1000000);
+  expectConstant("REVERSE_FRAME_FIELDS", 8);
+  expectConstant("TRAJECTORY_POINT_FIELDS", 21);
+  for (int32_t value = -2; value <= 7; ++value)
+  {
+    ControlMode mode;
+    ASSERT_TRUE(controlModeFromWire(value, mode));
+    expectConstant(std::string("MODE_") + toString(mode), value);
+  }
+  for (const TrajectoryControlMessage action :
+       { TrajectoryControlMessage::START, TrajectoryControlMessage::CANCEL, TrajectoryControlMessage::NOOP })
+  {
+    expectConstant(std::string("TRAJECTORY_") + toString(action), static_cast<int32_t>(action));
+  }
+  for (const FreedriveControlMessage action :
+       { FreedriveControlMessage::START, FreedriveControlMessage::STOP, FreedriveControlMessage::NOOP })
+  {
+    expectConstant(std::string("FREEDRIVE_") + toString(action), static_cast<int32_t>(action));
+  }
+  for (const TrajectoryResult result :
+       { TrajectoryResult::SUCCESS, TrajectoryResult::CANCELED, TrajectoryResult::FAILURE })
+  {
+    expectConstant(std::string("RESULT_") + toString(result), static_cast<int32_t>(result));
+  }
+  for (const TrajectoryPointType type :
+       { TrajectoryPointType::JOINT, TrajectoryPointType::CARTESIAN, TrajectoryPointType::SPLINE })
+  {
+    expectConstant(std::string("POINT_") + toString(type), static_cast<int32_t>(type));
+  }
+  expectConstant("SPLINE_CUBIC", static_cast<int32_t>(SplineType::CUBIC));
+  expectConstant("SPLINE_QUINTIC", static_cast<int32_t>(SplineType::QUINTIC));
+}
+
+TEST(RobotProgram, TheSettingsAreFilledIn)
+{
+  std::string program;
+  ASSERT_TRUE(fillRobotProgram(loadTemplate(), exampleSettings(), program).ok());
+  const auto values = assignments(program);
+  EXPECT_EQ(values.at("PC_ADDRESS"), "\"10.0.0.5\"");
+  EXPECT_EQ(values.at("REVERSE_PORT"), "50011");
+  EXPECT_EQ(values.at("TRAJECTORY_PORT"), "50013");
+  EXPECT_EQ(values.at("SERVOJ_GAIN"), "1000");
+  EXPECT_EQ(values.at("SERVOJ_LOOKAHEAD_TIME"), "0.1");
+  EXPECT_EQ(values.at("PC_STEP_TIME"), "0.008");
+}
+
+TEST(RobotProgram, ThePlaceholderValuesUseShortExactNumbers)
+{
+  RobotProgramSettings settings = exampleSettings();
+  settings.servoj_lookahead_time = 0.03;
+  settings.step_time = E_SERIES_STEP_TIME;
+  std::string program;
+  ASSERT_TRUE(fillRobotProgram("{{SERVOJ_LOOKAHEAD_TIME}} {{STEP_TIME}} {{SERVOJ_GAIN}}", settings, program).ok());
+  EXPECT_EQ(program, "0.03 0.002 1000");
+}
+
+TEST(RobotProgram, UnknownAndUnterminatedPlaceholdersAreRefusedWithTheirLine)
+{
+  std::string program = "untouched";
+  Status status = fillRobotProgram("a = 1\nb = {{NO_SUCH_SETTING}}\n", exampleSettings(), program);
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("{{NO_SUCH_SETTING}}"), std::string::npos) << status.reason();
+  EXPECT_NE(status.reason().find("line 2"), std::string::npos) << status.reason();
+  status = fillRobotProgram("x = {{MODE_IDLE}}\ny = {{MODE_SERVOJ\n", exampleSettings(), program);
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("unterminated"), std::string::npos) << status.reason();
+  EXPECT_EQ(program, "untouched");
+}
+
+TEST(RobotProgram, InvalidSettingsAreRefused)
+{
+  const std::string text = loadTemplate();
+  std::string program;
+  auto refused = [&](RobotProgramSettings settings, const char* reason_part) {
+    const Status status = fillRobotProgram(text, settings, program);
+    EXPECT_FALSE(status.ok()) << reason_part;
+    EXPECT_NE(status.reason().find(reason_part), std::string::npos) << status.reason();
+  };
+  RobotProgramSettings settings = exampleSettings();
+  settings.pc_address.clear();
+  refused(settings, "PC address");
+  for (const double gain : { 99.0, 2001.0, std::nan("") })
+  {
+    settings = exampleSettings();
+    settings.servoj_gain = gain;
+    refused(settings, "servoj_gain");
+  }
+  for (const double lookahead : { 0.029, 0.201, std::nan("") })
+  {
+    settings = exampleSettings();
+    settings.servoj_lookahead_time = lookahead;
+    refused(settings, "servoj_lookahead_time");
+  }
+  settings = exampleSettings();
+  settings.reverse_port = 0;
+  refused(settings, "ports actually bound");
+  settings = exampleSettings();
+  settings.step_time = std::chrono::milliseconds(0);
+  refused(settings, "step_time");
+
+  settings = exampleSettings();
+  settings.servoj_gain = 100.0;
+  settings.servoj_lookahead_time = 0.2;
+  EXPECT_TRUE(fillRobotProgram(text, settings, program).ok()) << "the range ends are allowed";
+}
+
+TEST(RobotProgram, AnUnreadableOrEmptyFileIsAClearError)
+{
+  std::string text = "untouched";
+  Status status = loadRobotProgramTemplate("/nonexistent/external_control.urscript", text);
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("/nonexistent/external_control.urscript"), std::string::npos) << status.reason();
+
+  char path[] = "/tmp/empty_programXXXXXX";
+  const int fd = mkstemp(path);
+  ASSERT_GE(fd, 0);
+  close(fd);
+  status = loadRobotProgramTemplate(path, text);
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("empty"), std::string::npos) << status.reason();
+  EXPECT_EQ(text, "untouched");
+  std::remove(path);
+}
+
+TEST(RobotProgram, WrapsABodyAsAProgram)
+{
+  EXPECT_EQ(wrapAsProgram("a = 1\n\nb = 2\n"), "def external_control():\n  a = 1\n\n  b = 2\nend\n");
+  EXPECT_EQ(wrapAsProgram("x", "prog"), "def prog():\n  x\nend\n");
+}
+
+}  // namespace
+}  // namespace ur_reverse_interface
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

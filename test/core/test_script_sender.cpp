@@ -1,0 +1,314 @@
+// Tests of the ScriptSender line protocol and of sending the program to the secondary interface.
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include "test_helpers.h"
+#include "ur_reverse_interface/core/robot_server.h"
+#include "ur_reverse_interface/core/script_sender.h"
+#include "ur_reverse_interface/fake_robot/robot_socket.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+using namespace std::chrono_literals;
+using testing_helpers::EVENT_TIMEOUT;
+using testing_helpers::EventRecorder;
+using testing_helpers::LogCapture;
+using testing_helpers::waitUntil;
+
+std::string programTemplate()
+{
+  std::string text;
+  const Status status = loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, text);
+  EXPECT_TRUE(status.ok()) << status.reason();
+  return text;
+}
+
+RobotProgramSettings settings()
+{
+  RobotProgramSettings settings;
+  settings.reverse_port = 50101;
+  settings.trajectory_port = 50103;
+  return settings;
+}
+
+std::string expectedProgram(const std::string& pc_address)
+{
+  RobotProgramSettings filled = settings();
+  filled.pc_address = pc_address;
+  std::string program;
+  EXPECT_TRUE(fillRobotProgram(programTemplate(), filled, program).ok());
+  return program + "\n";
+}
+
+bool send(RobotSocket& socket, const std::string& text)
+{
+  return socket.writeAll(reinterpret_cast<const uint8_t*>(text.data()), text.size());
+}
+
+std::string receive(RobotSocket& socket, std::size_t size)
+{
+  std::string text(size, '\0');
+  const ReadResult result = socket.readExact(reinterpret_cast<uint8_t*>(&text[0]), size, EVENT_TIMEOUT);
+  EXPECT_EQ(result, ReadResult::OK) << toString(result);
+  return text;
+}
+
+class ScriptSenderTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    start(ScriptSenderConfig{});
+  }
+
+  void start(ScriptSenderConfig config)
+  {
+    sender_.reset();
+    config.port = 0;
+    if (config.bind_address.empty())
+    {
+      config.bind_address = "127.0.0.1";
+    }
+    config.log_handler = log_.handler();
+    sender_ = std::make_unique<ScriptSender>(config, programTemplate(), settings());
+  }
+
+  void connect(RobotSocket& socket, const std::string& host = "127.0.0.1", const std::string& local = "")
+  {
+    std::string error;
+    ASSERT_TRUE(socket.connect(host, sender_->port(), 2s, &error, local)) << error;
+  }
+
+  LogCapture log_;
+  std::unique_ptr<ScriptSender> sender_;
+};
+
+TEST_F(ScriptSenderTest, AnswersARequestWithTheWholeProgramAndAFinalNewline)
+{
+  RobotSocket robot;
+  connect(robot);
+  ASSERT_TRUE(send(robot, "request_program\n"));
+  const std::string expected = expectedProgram("127.0.0.1");
+  EXPECT_EQ(receive(robot, expected.size()), expected);
+  uint8_t extra = 0;
+  EXPECT_EQ(robot.readExact(&extra, 1, 100ms), ReadResult::TIMED_OUT) << "nothing may follow the program";
+  EXPECT_TRUE(waitUntil([&] { return sender_->statistics().programs_sent == 1; }));
+}
+
+TEST_F(ScriptSenderTest, FillsInThePcAddressTheRobotUsed)
+{
+  ScriptSenderConfig config;
+  config.bind_address = "0.0.0.0";
+  start(config);
+  RobotSocket robot;
+  connect(robot, "127.0.0.3");
+  ASSERT_TRUE(send(robot, "request_program\r\n"));
+  const std::string expected = expectedProgram("127.0.0.3");
+  EXPECT_EQ(receive(robot, expected.size()), expected);
+}
+
+TEST_F(ScriptSenderTest, IgnoresOtherRequests)
+{
+  RobotSocket robot;
+  connect(robot);
+  ASSERT_TRUE(send(robot, "hello\nrequest_program please\n\n"));
+  ASSERT_TRUE(waitUntil([&] { return sender_->statistics().ignored_requests == 3; }));
+  EXPECT_TRUE(log_.contains("ignoring request 'hello'")) << log_.all();
+  ASSERT_TRUE(send(robot, "request_program\n"));
+  const std::string expected = expectedProgram("127.0.0.1");
+  EXPECT_EQ(receive(robot, expected.size()), expected) << "the first answer must be the program";
+  EXPECT_TRUE(waitUntil([&] { return sender_->statistics().programs_sent == 1; }));
+}
+
+TEST_F(ScriptSenderTest, ReassemblesARequestSplitOverPackets)
+{
+  RobotSocket robot;
+  connect(robot);
+  for (const char* part : { "req", "uest_pro", "gram", "\n" })
+  {
+    ASSERT_TRUE(send(robot, part));
+    std::this_thread::sleep_for(5ms);  // lets each part travel in its own segment
+  }
+  const std::string expected = expectedProgram("127.0.0.1");
+  EXPECT_EQ(receive(robot, expected.size()), expected);
+}
+
+TEST_F(ScriptSenderTest, ServesSeveralClientsAtOnceAndRepeatedRequests)
+{
+  const std::string expected = expectedProgram("127.0.0.1");
+  std::vector<std::unique_ptr<RobotSocket>> robots;
+  for (int i = 0; i < 4; ++i)
+  {
+    robots.push_back(std::make_unique<RobotSocket>());
+    connect(*robots.back());
+  }
+  for (auto& robot : robots)
+  {
+    ASSERT_TRUE(send(*robot, "request_program\nrequest_program\n"));
+  }
+  for (auto& robot : robots)
+  {
+    EXPECT_EQ(receive(*robot, expected.size()), expected);
+    EXPECT_EQ(receive(*robot, expected.size()), expected);
+  }
+  EXPECT_TRUE(waitUntil([&] { return sender_->statistics().programs_sent == 8; }));
+}
+
+TEST_F(ScriptSenderTest, DisconnectsAClientWhoseRequestNeverEnds)
+{
+  ScriptSenderConfig config;
+  config.max_request_bytes = 64;
+  start(config);
+  RobotSocket robot;
+  connect(robot);
+  ASSERT_TRUE(send(robot, std::string(200, 'x')));
+  uint8_t byte = 0;
+  EXPECT_EQ(robot.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
+  EXPECT_TRUE(log_.waitFor("without a newline")) << log_.all();
+  EXPECT_EQ(sender_->statistics().dropped_clients, 1u);
+  EXPECT_EQ(sender_->statistics().programs_sent, 0u);
+
+  RobotSocket next;
+  connect(next);
+  ASSERT_TRUE(send(next, "request_program\n"));
+  const std::string expected = expectedProgram("127.0.0.1");
+  EXPECT_EQ(receive(next, expected.size()), expected) << "the server keeps serving others";
+}
+
+TEST_F(ScriptSenderTest, DisconnectsAnIdleClient)
+{
+  ScriptSenderConfig config;
+  config.idle_timeout = 50ms;
+  start(config);
+  RobotSocket robot;
+  connect(robot);
+  uint8_t byte = 0;
+  EXPECT_EQ(robot.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
+  EXPECT_TRUE(log_.waitFor("sent no complete request")) << log_.all();
+}
+
+TEST_F(ScriptSenderTest, ServesOnlyTheRobotWhenRobotIpIsSet)
+{
+  ScriptSenderConfig config;
+  config.robot_ip = "127.0.0.2";
+  start(config);
+  RobotSocket other;
+  std::string error;
+  if (other.connect("127.0.0.1", sender_->port(), 2s, &error, "127.0.0.1"))
+  {
+    send(other, "request_program\n");
+    uint8_t byte = 0;
+    EXPECT_EQ(other.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
+  }
+  EXPECT_TRUE(log_.waitFor("only robot_ip 127.0.0.2 is served")) << log_.all();
+
+  RobotSocket robot;
+  connect(robot, "127.0.0.1", "127.0.0.2");
+  ASSERT_TRUE(send(robot, "request_program\n"));
+  const std::string expected = expectedProgram("127.0.0.1");
+  EXPECT_EQ(receive(robot, expected.size()), expected);
+  EXPECT_EQ(sender_->statistics().refused_connections, 1u);
+}
+
+TEST_F(ScriptSenderTest, RefusesClientsBeyondItsLimit)
+{
+  ScriptSenderConfig config;
+  config.max_clients = 1;
+  start(config);
+  RobotSocket first;
+  connect(first);
+  ASSERT_TRUE(send(first, "request_program\n"));
+  const std::string expected = expectedProgram("127.0.0.1");
+  EXPECT_EQ(receive(first, expected.size()), expected);
+  RobotSocket second;
+  std::string error;
+  if (second.connect("127.0.0.1", sender_->port(), 2s, &error))
+  {
+    uint8_t byte = 0;
+    EXPECT_EQ(second.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
+  }
+  EXPECT_TRUE(log_.waitFor("already serving 1 clients")) << log_.all();
+}
+
+TEST(ScriptSenderStartup, ABrokenProgramIsAStartupError)
+{
+  ScriptSenderConfig config;
+  config.port = 0;
+  config.log_handler = [](LogLevel, const std::string&) {};
+  try
+  {
+    ScriptSender sender(config, "x = {{NOT_A_SETTING}}\n", settings());
+    FAIL() << "a program with an unknown placeholder was accepted";
+  }
+  catch (const std::runtime_error& error)
+  {
+    EXPECT_NE(std::string(error.what()).find("NOT_A_SETTING"), std::string::npos) << error.what();
+  }
+  RobotProgramSettings bad = settings();
+  bad.servoj_gain = 5000.0;
+  EXPECT_THROW(ScriptSender(config, programTemplate(), bad), std::runtime_error);
+}
+
+TEST(SecondaryInterface, SendsTheFilledProgramWrappedAsAProgram)
+{
+  // A stand-in for the robot's secondary interface that records what it receives.
+  std::mutex mutex;
+  std::string received;
+  EventRecorder<bool> closed;
+  RobotServerConfig config;
+  config.name = "fake secondary interface";
+  config.bind_address = "127.0.0.1";
+  config.log_handler = [](LogLevel, const std::string&) {};
+  RobotServer::Callbacks callbacks;
+  callbacks.on_data = [&](const ConnectionInfo&, const uint8_t* data, std::size_t size) {
+    std::lock_guard<std::mutex> lock(mutex);
+    received.append(reinterpret_cast<const char*>(data), size);
+  };
+  callbacks.on_disconnect = [&](const ConnectionInfo&, const std::string&) { closed.record(true); };
+  RobotServer secondary_interface(config, callbacks);
+
+  const Status status =
+      sendProgramToSecondaryInterface("127.0.0.1", programTemplate(), settings(), secondary_interface.port());
+  ASSERT_TRUE(status.ok()) << status.reason();
+  ASSERT_TRUE(closed.waitForCount(1));
+  std::lock_guard<std::mutex> lock(mutex);
+  std::string body = expectedProgram("127.0.0.1");
+  body.pop_back();
+  EXPECT_EQ(received, wrapAsProgram(body));
+  EXPECT_EQ(received.rfind("def external_control():\n", 0), 0u);
+  EXPECT_NE(received.find("  PC_ADDRESS = \"127.0.0.1\"\n"), std::string::npos);
+}
+
+TEST(SecondaryInterface, ReportsAnUnreachableRobot)
+{
+  uint16_t unused_port = 0;
+  {
+    RobotServerConfig config;
+    config.bind_address = "127.0.0.1";
+    config.log_handler = [](LogLevel, const std::string&) {};
+    RobotServer placeholder(config, {});
+    unused_port = placeholder.port();
+  }
+  Status status = sendProgramToSecondaryInterface("127.0.0.1", programTemplate(), settings(), unused_port);
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("cannot connect"), std::string::npos) << status.reason();
+  status = sendProgramToSecondaryInterface("not-an-ip", programTemplate(), settings());
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("not an IP address"), std::string::npos) << status.reason();
+}
+
+}  // namespace
+}  // namespace ur_reverse_interface
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
