@@ -32,6 +32,7 @@ add_library(ur_reverse_interface_core
   src/core/robot_program.cpp
   src/core/robot_server.cpp
   src/core/script_sender.cpp
+  src/core/streaming_loop.cpp
   src/core/trajectory_point_interface.cpp
 )
 target_include_directories(ur_reverse_interface_core PUBLIC
@@ -63,6 +64,7 @@ if(CATKIN_ENABLE_TESTING)
     test_reverse_interface
     test_robot_program
     test_script_sender
+    test_streaming_loop
     test_trajectory_point_interface
   )
   foreach(test_name ${CORE_TESTS})

@@ -115,14 +115,14 @@ public:
     return send(frame);
   }
 
-  bool writeFrame(const ReverseFrame& frame)
+  bool writeFrame(const ReverseFrame& frame, uint64_t connection_id)
   {
     const Status status = validateReverseFrame(frame, config_.step_time);
     if (!status.ok())
     {
       return reject("frame: " + status.reason());
     }
-    return send(frame);
+    return send(frame, connection_id);
   }
 
   uint32_t registerDisconnectionCallback(DisconnectionCallback callback)
@@ -162,10 +162,10 @@ private:
     return false;
   }
 
-  bool send(const ReverseFrame& frame)
+  bool send(const ReverseFrame& frame, uint64_t connection_id = 0)
   {
     const ReverseFrameBytes bytes = encodeReverseFrame(frame);
-    const SendResult result = server_->send(bytes.data(), bytes.size());
+    const SendResult result = server_->send(bytes.data(), bytes.size(), nullptr, connection_id);
     if (result == SendResult::SENT)
     {
       ++frames_sent_;
@@ -177,7 +177,9 @@ private:
       not_connected_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
         return std::string("reverse interface: cannot write a ") +
                toString(static_cast<ControlMode>(frame[FRAME_CONTROL_MODE_INDEX])) +
-               " frame: no robot program is connected";
+               (connection_id != 0 && server_->isConnected()
+                    ? " frame: it was meant for a robot program connection that has ended"
+                    : " frame: no robot program is connected");
       });
     }
     // TIMED_OUT and FAILED were logged by the server when it dropped the connection.
@@ -276,9 +278,9 @@ bool ReverseInterface::writeFreedriveControlMessage(FreedriveControlMessage free
   return impl_->writeFreedriveControlMessage(freedrive_action, read_timeout);
 }
 
-bool ReverseInterface::writeFrame(const ReverseFrame& frame)
+bool ReverseInterface::writeFrame(const ReverseFrame& frame, uint64_t connection_id)
 {
-  return impl_->writeFrame(frame);
+  return impl_->writeFrame(frame, connection_id);
 }
 
 uint32_t ReverseInterface::registerDisconnectionCallback(DisconnectionCallback callback)

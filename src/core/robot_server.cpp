@@ -101,15 +101,16 @@ public:
     return connection_ ? connection_->info : ConnectionInfo{};
   }
 
-  SendResult send(const uint8_t* data, std::size_t size, std::string* error)
+  SendResult send(const uint8_t* data, std::size_t size, std::string* error, uint64_t expected_connection_id)
   {
     std::unique_lock<std::mutex> lock(connection_mutex_);
-    if (!connection_)
+    if (!connection_ || (expected_connection_id != 0 && connection_->info.id != expected_connection_id))
     {
       ++failed_sends_;
       if (error)
       {
-        *error = "no robot is connected";
+        *error = connection_ ? "the robot reconnected since; the data was meant for its previous connection"
+                             : "no robot is connected";
       }
       return SendResult::NOT_CONNECTED;
     }
@@ -254,13 +255,13 @@ private:
     configureSocket(socket);
     info.id = ++last_connection_id_;
     auto connection = std::make_shared<Connection>(std::move(socket), info);
+    // The old connection is detached and reported before the new one is installed, so nothing meant for the old
+    // robot program can reach the new one.
     std::shared_ptr<Connection> replaced;
     {
       std::lock_guard<std::mutex> lock(connection_mutex_);
       replaced = std::move(connection_);
-      connection_ = connection;
     }
-    ++accepted_connections_;
     if (replaced)
     {
       ++replaced_connections_;
@@ -268,6 +269,11 @@ private:
                               "connection from port " + std::to_string(replaced->info.port));
       finishConnection(replaced, "replaced by a new connection from the same address");
     }
+    {
+      std::lock_guard<std::mutex> lock(connection_mutex_);
+      connection_ = connection;
+    }
+    ++accepted_connections_;
     log(LogLevel::INFO, "robot connected from " + endpointText(info.address, info.port));
     if (callbacks_.on_connect)
     {
@@ -446,9 +452,9 @@ ConnectionInfo RobotServer::connection() const
   return impl_->connection();
 }
 
-SendResult RobotServer::send(const uint8_t* data, std::size_t size, std::string* error)
+SendResult RobotServer::send(const uint8_t* data, std::size_t size, std::string* error, uint64_t expected_connection_id)
 {
-  return impl_->send(data, size, error);
+  return impl_->send(data, size, error, expected_connection_id);
 }
 
 RobotServerStatistics RobotServer::statistics() const

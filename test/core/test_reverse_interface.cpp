@@ -323,6 +323,24 @@ TEST_F(ReverseInterfaceTest, ANewConnectionFromTheSameAddressReplacesTheOldOne)
   EXPECT_EQ(interface_->statistics().server.replaced_connections, 1u);
 }
 
+TEST_F(ReverseInterfaceTest, AFrameMeantForAReplacedConnectionIsNotSent)
+{
+  RobotSocket old_program;
+  connectRobot(old_program, 1);
+  const uint64_t old_id = interface_->robotConnection().id;
+  ASSERT_TRUE(interface_->writeFrame(buildIdleFrame(20), old_id));
+  EXPECT_EQ(readRaw(old_program), bigEndian({ 20, 0, 0, 0, 0, 0, 0, 0 }));
+
+  RobotSocket restarted_program;
+  connectRobot(restarted_program, 3);
+  const uint64_t new_id = interface_->robotConnection().id;
+  EXPECT_FALSE(interface_->writeFrame({ 20, 1, 1, 1, 1, 1, 1, 2 }, old_id));
+  EXPECT_TRUE(log_.contains("meant for a robot program connection that has ended")) << log_.all();
+  ASSERT_TRUE(interface_->writeFrame(buildStoppedFrame(), new_id));
+  EXPECT_EQ(readRaw(restarted_program), bigEndian({ 100, 0, 0, 0, 0, 0, 0, -2 }))
+      << "the frame for the old connection must not reach the new one";
+}
+
 TEST_F(ReverseInterfaceTest, KeepsListeningAfterADisconnect)
 {
   EventRecorder<ConnectionInfo> unregistered;

@@ -121,9 +121,11 @@ public:
 
   /**
    * @brief Sends an already built frame after checking its mode and timeout against the protocol.
+   * @param connection_id when not 0, send only while the robot connection with this ConnectionInfo::id is the current
+   *        one: a frame computed for a robot program that has since reconnected is not sent.
    * @return false, sending nothing, as for write(). Any thread.
    */
-  bool writeFrame(const ReverseFrame& frame);
+  bool writeFrame(const ReverseFrame& frame, uint64_t connection_id = 0);
 
   /**
    * @brief Registers a callback for the end of a robot connection. Any thread.

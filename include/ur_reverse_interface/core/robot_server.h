@@ -65,7 +65,7 @@ struct RobotServerStatistics
 enum class SendResult
 {
   SENT,           ///< Every byte was handed to the kernel.
-  NOT_CONNECTED,  ///< No robot is connected; nothing was sent.
+  NOT_CONNECTED,  ///< No robot (or not the expected connection) is connected; nothing was sent.
   TIMED_OUT,      ///< The robot did not drain its socket within write_timeout; the connection was dropped.
   FAILED,         ///< The send failed (e.g. connection reset); the connection was dropped.
 };
@@ -126,8 +126,11 @@ public:
    * Blocks at most write_timeout (plus scheduling), however the robot behaves. On TIMED_OUT or FAILED the connection is
    * dropped (on_disconnect follows on the internal thread) and @p error says why. A dropped connection may have
    * received part of the data. Does not allocate on success.
+   * @param expected_connection_id when not 0, send only if the connected robot still has this ConnectionInfo::id;
+   *        otherwise NOT_CONNECTED. Keeps data computed for one connection away from its successor.
    */
-  SendResult send(const uint8_t* data, std::size_t size, std::string* error = nullptr);
+  SendResult send(const uint8_t* data, std::size_t size, std::string* error = nullptr,
+                  uint64_t expected_connection_id = 0);
 
   /// A snapshot of the counters. Any thread.
   RobotServerStatistics statistics() const;

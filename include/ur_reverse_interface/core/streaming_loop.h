@@ -1,0 +1,207 @@
+/**
+ * @file streaming_loop.h
+ * @brief The fixed-rate sender: streams the latest realtime setpoint every control cycle, keeps the robot program
+ *        alive in the other modes, and stops the arm when the commands stop coming (deadman).
+ */
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/status.h"
+
+namespace ur_reverse_interface
+{
+/// Settings of the streaming loop; may change at runtime (StreamingLoop::setConfig()).
+struct StreamingConfig
+{
+  /// Cycles per second; 500 for e-Series, 125 for CB3.
+  double control_rate = 500.0;
+  /// Read timeout sent with realtime frames (SERVOJ, SPEEDJ, SPEEDL, POSE).
+  std::chrono::milliseconds robot_receive_timeout = DEFAULT_REALTIME_READ_TIMEOUT;
+  /// Read timeout sent with IDLE, FORWARD and FREEDRIVE keepalives; a keepalive goes out every quarter of it.
+  /// 0 makes the robot's reads block; keepalives then go out once a second.
+  std::chrono::milliseconds keepalive_timeout = DEFAULT_NON_REALTIME_READ_TIMEOUT;
+  /// Deadman: a realtime command older than this is replaced by zero velocity (SPEEDJ, SPEEDL) or the last position
+  /// (SERVOJ, POSE), and the loop falls back to IDLE.
+  std::chrono::milliseconds command_timeout{ 100 };
+};
+
+/// Checks rate (1..1000 Hz) and timeouts (non-negative; command_timeout positive).
+Status validateStreamingConfig(const StreamingConfig& config);
+
+/// Counters of the streaming loop; all monotonically increasing except the "last"/"max" figures.
+struct StreamingStatistics
+{
+  uint64_t cycles = 0;
+  uint64_t frames_sent = 0;
+  uint64_t write_failures = 0;
+  /// Cycles that started more than one period after their deadline.
+  uint64_t late_cycles = 0;
+  /// Worst lateness of a cycle against its deadline, in microseconds.
+  int64_t max_lateness_us = 0;
+  uint64_t deadman_trips = 0;
+  /// Commands refused (bad value, no robot, full action queue).
+  uint64_t rejected_commands = 0;
+};
+
+/**
+ * @brief Decides, once per control cycle, which frame goes to the robot, and writes it.
+ *
+ * Inputs come from any thread: the latest realtime setpoint (each new one supersedes the previous: that is what
+ * streaming means), and one-shot actions (trajectory START / CANCEL, freedrive START / STOP, IDLE, STOPPED) that are
+ * queued and sent in order, none dropped. Whichever came last decides the mode. Commands are refused while no robot
+ * program is connected; a connection change clears everything, so a reconnected robot never gets a stale command.
+ *
+ * cycle() does the work of one cycle at a given time, so the loop is testable with an injected clock; start() runs it
+ * on an own thread at control_rate with absolute deadlines. The setpoint path takes a mutex that the loop only ever
+ * try-locks, and allocates nothing.
+ */
+class StreamingLoop
+{
+public:
+  using Clock = std::chrono::steady_clock;
+  /// Sends one frame to the robot connection @p connection_id (as given to setRobotConnected()); returns false when
+  /// it could not, or when that connection is no longer the current one. Called on the loop's thread.
+  using FrameWriter = std::function<bool(const ReverseFrame& frame, uint64_t connection_id)>;
+
+  /**
+   * @param step_time the robot's control period, for the read-timeout policy.
+   * @throws std::invalid_argument for an invalid @p config or step time, or an empty @p writer.
+   */
+  StreamingLoop(StreamingConfig config, std::chrono::milliseconds step_time, FrameWriter writer,
+                LogHandler log_handler = {});
+
+  /// Stops the thread if it runs.
+  ~StreamingLoop();
+
+  StreamingLoop(const StreamingLoop&) = delete;
+  StreamingLoop& operator=(const StreamingLoop&) = delete;
+
+  /// Starts the loop thread (no-op when running). Any thread but the loop's.
+  void start();
+  /// Stops and joins the loop thread within about one period (no-op when stopped). Any thread but the loop's.
+  void stop();
+
+  /// Replaces the settings from the next cycle on. @return failure, keeping the old settings, for invalid ones.
+  Status setConfig(const StreamingConfig& config);
+  StreamingConfig config() const;
+
+  /// Tells the loop whether a robot program is connected, and which connection (ConnectionInfo::id). Any change
+  /// clears the setpoint and the queued actions, so nothing meant for one connection reaches the next.
+  void setRobotConnected(bool connected, uint64_t connection_id = 0);
+  bool robotConnected() const;
+
+  /**
+   * @brief Sets the realtime setpoint (SERVOJ, SPEEDJ, SPEEDL or POSE) the loop streams from the next cycle.
+   * @param received when the command arrived; the deadman counts from here.
+   * @return failure for another mode, an unrepresentable value or no connected robot. Any thread; no allocation on
+   *         success.
+   */
+  Status setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received = Clock::now());
+
+  /// Queues FORWARD START with the number of points the caller then sends on the trajectory socket.
+  Status startTrajectory(int32_t point_count);
+  /// Queues FORWARD CANCEL.
+  Status cancelTrajectory();
+  /// Reports a result from the trajectory socket; the loop leaves FORWARD when no trajectory is outstanding.
+  void onTrajectoryResult(TrajectoryResult result);
+  /// Queues FREEDRIVE START (true) or STOP (false); NOOP keepalives follow while active.
+  Status setFreedrive(bool active);
+  /// Queues IDLE: no motion.
+  Status stopMotion();
+  /// Queues STOPPED: the robot program leaves its loop and exits.
+  Status stopProgram();
+
+  /// Runs one control cycle at @p now: sends queued actions, the setpoint, a deadman frame or a keepalive as due.
+  void cycle(Clock::time_point now);
+
+  /// The mode the loop currently streams or keeps alive (UNINITIALIZED before anything was sent).
+  ControlMode activeMode() const;
+  /// Number of trajectories started and not yet reported back.
+  int outstandingTrajectories() const;
+  bool isRunning() const;
+  StreamingStatistics statistics() const;
+
+private:
+  struct Setpoint
+  {
+    ControlMode mode = ControlMode::IDLE;
+    Vector6d values{};
+    Clock::time_point received;
+    uint64_t sequence = 0;
+  };
+
+  struct Action
+  {
+    ReverseFrame frame{};
+    /// The mode the loop is in once the action was sent.
+    ControlMode resulting_mode = ControlMode::IDLE;
+    uint64_t sequence = 0;
+  };
+
+  static constexpr std::size_t ACTION_QUEUE_CAPACITY = 32;
+
+  Status queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what);
+  Status reject(const std::string& reason);
+  bool send(const ReverseFrame& frame, Clock::time_point now);
+  void sendKeepaliveIfDue(Clock::time_point now);
+  std::chrono::milliseconds keepaliveInterval() const;
+  int32_t resolvedTimeout(ControlMode mode, std::chrono::milliseconds requested) const;
+  void run();
+
+  const std::chrono::milliseconds step_time_;
+  const FrameWriter writer_;
+  const LogHandler log_handler_;
+
+  /// Guards config_, setpoint_, the action queue, connected_ and sequence_. The loop only try-locks it.
+  mutable std::mutex input_mutex_;
+  StreamingConfig config_;
+  Setpoint setpoint_;
+  std::array<Action, ACTION_QUEUE_CAPACITY> actions_{};
+  std::size_t action_head_ = 0;
+  std::size_t action_count_ = 0;
+  bool connected_ = false;
+  uint64_t connection_id_ = 0;
+  uint64_t sequence_ = 0;
+  /// Bumped on every connection change; atomic so that a cycle that cannot lock still notices the change.
+  std::atomic<uint64_t> connection_epoch_{ 0 };
+
+  // Loop-side state: only the thread running cycle() touches these (copies of the inputs live here too).
+  StreamingConfig loop_config_;
+  Setpoint loop_setpoint_;
+  uint64_t loop_epoch_ = 0;
+  bool loop_connected_ = false;
+  uint64_t loop_connection_id_ = 0;
+  bool last_frame_realtime_ = false;
+  uint64_t last_action_sequence_ = 0;
+  ControlMode base_mode_ = ControlMode::IDLE;
+  bool sent_anything_ = false;
+  Clock::time_point last_send_;
+  std::atomic<int32_t> active_mode_{ static_cast<int32_t>(ControlMode::UNINITIALIZED) };
+  std::atomic<int> outstanding_trajectories_{ 0 };
+
+  LogThrottle write_failure_throttle_;
+  LogThrottle rejection_throttle_;
+
+  std::atomic<uint64_t> cycles_{ 0 };
+  std::atomic<uint64_t> frames_sent_{ 0 };
+  std::atomic<uint64_t> write_failures_{ 0 };
+  std::atomic<uint64_t> late_cycles_{ 0 };
+  std::atomic<int64_t> max_lateness_us_{ 0 };
+  std::atomic<uint64_t> deadman_trips_{ 0 };
+  std::atomic<uint64_t> rejected_commands_{ 0 };
+
+  std::atomic<bool> running_{ false };
+  std::thread thread_;
+};
+
+}  // namespace ur_reverse_interface

@@ -1,0 +1,459 @@
+#include "ur_reverse_interface/core/streaming_loop.h"
+
+#include <time.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "ur_reverse_interface/core/read_timeout.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+std::chrono::nanoseconds periodOf(double control_rate)
+{
+  return std::chrono::nanoseconds(static_cast<int64_t>(std::llround(1e9 / control_rate)));
+}
+
+void sleepUntil(StreamingLoop::Clock::time_point deadline)
+{
+  // steady_clock is CLOCK_MONOTONIC on Linux; an absolute deadline keeps the rate free of drift.
+  const auto since_epoch = std::chrono::duration_cast<std::chrono::nanoseconds>(deadline.time_since_epoch());
+  timespec target{};
+  target.tv_sec = static_cast<time_t>(since_epoch.count() / 1000000000);
+  target.tv_nsec = static_cast<long>(since_epoch.count() % 1000000000);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &target, nullptr) == EINTR)
+  {
+  }
+}
+
+}  // namespace
+
+Status validateStreamingConfig(const StreamingConfig& config)
+{
+  if (!(config.control_rate >= 1.0 && config.control_rate <= 1000.0))
+  {
+    return Status::failure("control_rate " + std::to_string(config.control_rate) + " Hz is outside [1, 1000]");
+  }
+  if (config.robot_receive_timeout.count() < 0 || config.keepalive_timeout.count() < 0)
+  {
+    return Status::failure("read timeouts must not be negative");
+  }
+  if (config.command_timeout.count() <= 0)
+  {
+    return Status::failure("command_timeout must be positive");
+  }
+  return Status::success();
+}
+
+StreamingLoop::StreamingLoop(StreamingConfig config, std::chrono::milliseconds step_time, FrameWriter writer,
+                             LogHandler log_handler)
+  : step_time_(step_time), writer_(std::move(writer)), log_handler_(std::move(log_handler)), config_(config)
+{
+  const Status valid = validateStreamingConfig(config);
+  if (!valid.ok())
+  {
+    throw std::invalid_argument("streaming loop: " + valid.reason());
+  }
+  if (step_time.count() <= 0 || !writer_)
+  {
+    throw std::invalid_argument("streaming loop: needs a positive step time and a frame writer");
+  }
+  loop_config_ = config;
+}
+
+StreamingLoop::~StreamingLoop()
+{
+  stop();
+}
+
+void StreamingLoop::start()
+{
+  if (running_.exchange(true))
+  {
+    return;
+  }
+  thread_ = std::thread([this] { run(); });
+}
+
+void StreamingLoop::stop()
+{
+  if (!running_.exchange(false))
+  {
+    return;
+  }
+  thread_.join();
+}
+
+bool StreamingLoop::isRunning() const
+{
+  return running_;
+}
+
+Status StreamingLoop::setConfig(const StreamingConfig& config)
+{
+  const Status valid = validateStreamingConfig(config);
+  if (!valid.ok())
+  {
+    return valid;
+  }
+  std::lock_guard<std::mutex> lock(input_mutex_);
+  config_ = config;
+  return Status::success();
+}
+
+StreamingConfig StreamingLoop::config() const
+{
+  std::lock_guard<std::mutex> lock(input_mutex_);
+  return config_;
+}
+
+void StreamingLoop::setRobotConnected(bool connected, uint64_t connection_id)
+{
+  std::lock_guard<std::mutex> lock(input_mutex_);
+  if (connected == connected_ && connection_id == connection_id_)
+  {
+    return;
+  }
+  connected_ = connected;
+  connection_id_ = connected ? connection_id : 0;
+  setpoint_ = Setpoint{};
+  action_count_ = 0;
+  outstanding_trajectories_ = 0;
+  ++connection_epoch_;
+}
+
+bool StreamingLoop::robotConnected() const
+{
+  std::lock_guard<std::mutex> lock(input_mutex_);
+  return connected_;
+}
+
+Status StreamingLoop::reject(const std::string& reason)
+{
+  ++rejected_commands_;
+  rejection_throttle_.log(log_handler_, LogLevel::ERROR,
+                          [&] { return "streaming loop: refused a command: " + reason + "; nothing was sent"; });
+  return Status::failure(reason);
+}
+
+Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received)
+{
+  ReverseFrame probe;
+  const Status valid = buildMotionFrame(mode, values, 0, probe);
+  if (!valid.ok())
+  {
+    return reject(valid.reason());
+  }
+  {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    if (connected_)
+    {
+      setpoint_.mode = mode;
+      setpoint_.values = values;
+      setpoint_.received = received;
+      setpoint_.sequence = ++sequence_;
+      return Status::success();
+    }
+  }
+  return reject("no robot program is connected; the command is not queued");
+}
+
+Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what)
+{
+  std::string refusal;
+  {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    if (!connected_)
+    {
+      refusal = std::string(what) + ": no robot program is connected; nothing is queued";
+    }
+    else if (action_count_ == actions_.size())
+    {
+      refusal = std::string(what) + ": " + std::to_string(actions_.size()) + " actions are already waiting to be sent";
+    }
+    else
+    {
+      Action& action = actions_[(action_head_ + action_count_) % actions_.size()];
+      action.frame = frame;
+      action.resulting_mode = resulting_mode;
+      action.sequence = ++sequence_;
+      ++action_count_;
+      if (frame[FRAME_CONTROL_MODE_INDEX] == static_cast<int32_t>(ControlMode::FORWARD) &&
+          frame[1] == static_cast<int32_t>(TrajectoryControlMessage::START))
+      {
+        ++outstanding_trajectories_;
+      }
+      return Status::success();
+    }
+  }
+  return reject(refusal);
+}
+
+Status StreamingLoop::startTrajectory(int32_t point_count)
+{
+  ReverseFrame frame;
+  const Status status =
+      buildTrajectoryControlFrame(TrajectoryControlMessage::START, point_count,
+                                  resolvedTimeout(ControlMode::FORWARD, config().keepalive_timeout), frame);
+  if (!status.ok())
+  {
+    return reject(status.reason());
+  }
+  if (point_count == 0)
+  {
+    return reject("a trajectory needs at least one point");
+  }
+  return queueAction(frame, ControlMode::FORWARD, "trajectory start");
+}
+
+Status StreamingLoop::cancelTrajectory()
+{
+  if (outstanding_trajectories_ == 0)
+  {
+    return reject("no trajectory is running");
+  }
+  ReverseFrame frame;
+  const Status status = buildTrajectoryControlFrame(
+      TrajectoryControlMessage::CANCEL, 0, resolvedTimeout(ControlMode::FORWARD, config().keepalive_timeout), frame);
+  if (!status.ok())
+  {
+    return reject(status.reason());
+  }
+  return queueAction(frame, ControlMode::FORWARD, "trajectory cancel");
+}
+
+void StreamingLoop::onTrajectoryResult(TrajectoryResult)
+{
+  int outstanding = outstanding_trajectories_.load();
+  while (outstanding > 0 && !outstanding_trajectories_.compare_exchange_weak(outstanding, outstanding - 1))
+  {
+  }
+}
+
+Status StreamingLoop::setFreedrive(bool active)
+{
+  ReverseFrame frame;
+  const Status status = buildFreedriveFrame(active ? FreedriveControlMessage::START : FreedriveControlMessage::STOP,
+                                            resolvedTimeout(ControlMode::FREEDRIVE, config().keepalive_timeout), frame);
+  if (!status.ok())
+  {
+    return reject(status.reason());
+  }
+  return queueAction(frame, active ? ControlMode::FREEDRIVE : ControlMode::IDLE,
+                     active ? "freedrive start" : "freedrive stop");
+}
+
+Status StreamingLoop::stopMotion()
+{
+  return queueAction(buildIdleFrame(resolvedTimeout(ControlMode::IDLE, config().keepalive_timeout)), ControlMode::IDLE,
+                     "stop");
+}
+
+Status StreamingLoop::stopProgram()
+{
+  return queueAction(buildStoppedFrame(), ControlMode::STOPPED, "stop program");
+}
+
+int32_t StreamingLoop::resolvedTimeout(ControlMode mode, std::chrono::milliseconds requested) const
+{
+  int32_t timeout_ms = 0;
+  // The config was validated and the mode is always sendable here, so this cannot fail.
+  (void)resolveReadTimeout(mode, requested, step_time_, timeout_ms);
+  return timeout_ms;
+}
+
+std::chrono::milliseconds StreamingLoop::keepaliveInterval() const
+{
+  if (loop_config_.keepalive_timeout.count() == 0)
+  {
+    return std::chrono::milliseconds(1000);
+  }
+  return std::max(std::chrono::milliseconds(1), loop_config_.keepalive_timeout / 4);
+}
+
+bool StreamingLoop::send(const ReverseFrame& frame, Clock::time_point now)
+{
+  ControlMode mode = ControlMode::UNINITIALIZED;
+  controlModeFromWire(frame[FRAME_CONTROL_MODE_INDEX], mode);
+  active_mode_ = static_cast<int32_t>(mode);
+  sent_anything_ = true;
+  last_send_ = now;
+  last_frame_realtime_ = isRealtimeMode(mode);
+  if (writer_(frame, loop_connection_id_))
+  {
+    ++frames_sent_;
+    return true;
+  }
+  ++write_failures_;
+  write_failure_throttle_.log(log_handler_, LogLevel::ERROR, [&] {
+    return std::string("streaming loop: could not send a ") + toString(mode) + " frame to the robot";
+  });
+  return false;
+}
+
+void StreamingLoop::sendKeepaliveIfDue(Clock::time_point now)
+{
+  if (base_mode_ == ControlMode::FORWARD && outstanding_trajectories_ == 0)
+  {
+    base_mode_ = ControlMode::IDLE;
+  }
+  if (base_mode_ == ControlMode::STOPPED)
+  {
+    return;  // the robot program is leaving; nothing more to say
+  }
+  const bool due = !sent_anything_ || last_frame_realtime_ || now - last_send_ >= keepaliveInterval() ||
+                   static_cast<int32_t>(base_mode_) != active_mode_;
+  if (!due)
+  {
+    return;
+  }
+  ReverseFrame frame;
+  const int32_t timeout = resolvedTimeout(base_mode_, loop_config_.keepalive_timeout);
+  switch (base_mode_)
+  {
+    case ControlMode::FORWARD:
+      (void)buildTrajectoryControlFrame(TrajectoryControlMessage::NOOP, 0, timeout, frame);
+      break;
+    case ControlMode::FREEDRIVE:
+      (void)buildFreedriveFrame(FreedriveControlMessage::NOOP, timeout, frame);
+      break;
+    default:
+      frame = buildIdleFrame(timeout);
+      break;
+  }
+  send(frame, now);
+}
+
+void StreamingLoop::cycle(Clock::time_point now)
+{
+  ++cycles_;
+  std::array<Action, ACTION_QUEUE_CAPACITY> actions;
+  std::size_t action_count = 0;
+  {
+    std::unique_lock<std::mutex> lock(input_mutex_, std::try_to_lock);
+    if (!lock.owns_lock())
+    {
+      if (connection_epoch_ != loop_epoch_)
+      {
+        return;  // the connection changed and the new state cannot be read yet: send nothing stale
+      }
+    }
+    else
+    {
+      loop_config_ = config_;
+      loop_setpoint_ = setpoint_;
+      loop_connected_ = connected_;
+      loop_connection_id_ = connection_id_;
+      for (; action_count < action_count_; ++action_count)
+      {
+        actions[action_count] = actions_[(action_head_ + action_count) % actions_.size()];
+      }
+      action_head_ = (action_head_ + action_count_) % actions_.size();
+      action_count_ = 0;
+      if (connection_epoch_ != loop_epoch_)
+      {
+        loop_epoch_ = connection_epoch_;
+        base_mode_ = ControlMode::IDLE;
+        last_action_sequence_ = 0;
+        sent_anything_ = false;
+        last_frame_realtime_ = false;
+        active_mode_ = static_cast<int32_t>(ControlMode::UNINITIALIZED);
+      }
+    }
+  }
+  if (!loop_connected_)
+  {
+    return;
+  }
+
+  for (std::size_t i = 0; i < action_count; ++i)
+  {
+    send(actions[i].frame, now);
+    base_mode_ = actions[i].resulting_mode;
+    last_action_sequence_ = actions[i].sequence;
+  }
+
+  const Setpoint& setpoint = loop_setpoint_;
+  const bool setpoint_is_newest = setpoint.sequence != 0 && setpoint.sequence > last_action_sequence_;
+  if (setpoint_is_newest)
+  {
+    const int32_t timeout = resolvedTimeout(setpoint.mode, loop_config_.robot_receive_timeout);
+    ReverseFrame frame;
+    if (now - setpoint.received > loop_config_.command_timeout)
+    {
+      // Deadman: the publisher went quiet. Stop moving, then fall back to IDLE from the next cycle on.
+      ++deadman_trips_;
+      const bool velocity_mode = setpoint.mode == ControlMode::SPEEDJ || setpoint.mode == ControlMode::SPEEDL;
+      (void)buildMotionFrame(setpoint.mode, velocity_mode ? Vector6d{} : setpoint.values, timeout, frame);
+      logTo(log_handler_, LogLevel::WARN,
+            std::string("streaming loop: no new ") + toString(setpoint.mode) + " command for " +
+                std::to_string(loop_config_.command_timeout.count()) +
+                " ms: " + (velocity_mode ? "sending zero velocity" : "holding the last position") + ", then IDLE");
+      base_mode_ = ControlMode::IDLE;
+      last_action_sequence_ = setpoint.sequence;  // the setpoint is done with
+    }
+    else
+    {
+      (void)buildMotionFrame(setpoint.mode, setpoint.values, timeout, frame);
+    }
+    send(frame, now);
+    return;
+  }
+  if (action_count == 0)
+  {
+    sendKeepaliveIfDue(now);
+  }
+}
+
+void StreamingLoop::run()
+{
+  Clock::time_point deadline = Clock::now();
+  while (running_)
+  {
+    const std::chrono::nanoseconds period = periodOf(loop_config_.control_rate);
+    deadline += period;
+    sleepUntil(deadline);
+    const Clock::time_point now = Clock::now();
+    const auto lateness = now - deadline;
+    const int64_t lateness_us = std::chrono::duration_cast<std::chrono::microseconds>(lateness).count();
+    if (lateness_us > max_lateness_us_)
+    {
+      max_lateness_us_ = lateness_us;
+    }
+    if (lateness > period)
+    {
+      ++late_cycles_;
+      // After a stall, start again from now instead of sending a burst of catch-up frames.
+      deadline = now;
+    }
+    cycle(now);
+  }
+}
+
+ControlMode StreamingLoop::activeMode() const
+{
+  return static_cast<ControlMode>(active_mode_.load());
+}
+
+int StreamingLoop::outstandingTrajectories() const
+{
+  return outstanding_trajectories_;
+}
+
+StreamingStatistics StreamingLoop::statistics() const
+{
+  StreamingStatistics statistics;
+  statistics.cycles = cycles_;
+  statistics.frames_sent = frames_sent_;
+  statistics.write_failures = write_failures_;
+  statistics.late_cycles = late_cycles_;
+  statistics.max_lateness_us = max_lateness_us_;
+  statistics.deadman_trips = deadman_trips_;
+  statistics.rejected_commands = rejected_commands_;
+  return statistics;
+}
+
+}  // namespace ur_reverse_interface

@@ -1,0 +1,357 @@
+// Tests of the streaming loop with an injected clock: what goes out in each cycle, the deadman, keepalives,
+// actions and their order, and connection changes.
+
+#include <gtest/gtest.h>
+
+#include <limits>
+#include <mutex>
+#include <vector>
+
+#include "test_helpers.h"
+#include "ur_reverse_interface/core/streaming_loop.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+using namespace std::chrono_literals;
+using Clock = StreamingLoop::Clock;
+using testing_helpers::LogCapture;
+using testing_helpers::waitUntil;
+
+constexpr uint64_t CONNECTION = 7;
+
+struct SentFrame
+{
+  ReverseFrame frame;
+  uint64_t connection_id;
+};
+
+class StreamingLoopTest : public ::testing::Test
+{
+protected:
+  StreamingLoopTest()
+    : loop_(
+          StreamingConfig{}, E_SERIES_STEP_TIME,
+          [this](const ReverseFrame& frame, uint64_t connection_id) {
+            std::lock_guard<std::mutex> lock(mutex_);
+            sent_.push_back({ frame, connection_id });
+            return writer_succeeds_;
+          },
+          log_.handler())
+  {
+  }
+
+  /// Runs one cycle at t0 + @p at and returns the frames it sent.
+  std::vector<ReverseFrame> cycleAt(std::chrono::milliseconds at)
+  {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      sent_.clear();
+    }
+    loop_.cycle(t0_ + at);
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<ReverseFrame> frames;
+    for (const SentFrame& sent : sent_)
+    {
+      EXPECT_EQ(sent.connection_id, expected_connection_);
+      frames.push_back(sent.frame);
+    }
+    return frames;
+  }
+
+  void connect(uint64_t connection_id = CONNECTION)
+  {
+    expected_connection_ = connection_id;
+    loop_.setRobotConnected(true, connection_id);
+  }
+
+  Status command(ControlMode mode, const Vector6d& values, std::chrono::milliseconds at)
+  {
+    return loop_.setRealtimeCommand(mode, values, t0_ + at);
+  }
+
+  std::mutex mutex_;
+  std::vector<SentFrame> sent_;
+  bool writer_succeeds_ = true;
+  uint64_t expected_connection_ = CONNECTION;
+  LogCapture log_;
+  const Clock::time_point t0_ = Clock::now();
+  StreamingLoop loop_;
+};
+
+using Frames = std::vector<ReverseFrame>;
+const ReverseFrame IDLE_KEEPALIVE{ 200, 0, 0, 0, 0, 0, 0, 0 };
+
+TEST_F(StreamingLoopTest, SendsNothingAndRefusesCommandsWithoutARobot)
+{
+  const Status status = command(ControlMode::SERVOJ, { 1, 2, 3, 4, 5, 6 }, 0ms);
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("no robot program is connected"), std::string::npos) << status.reason();
+  EXPECT_FALSE(loop_.startTrajectory(2).ok());
+  EXPECT_FALSE(loop_.setFreedrive(true).ok());
+  EXPECT_FALSE(loop_.stopMotion().ok());
+  EXPECT_EQ(cycleAt(2ms), Frames{});
+  EXPECT_EQ(loop_.statistics().rejected_commands, 4u);
+  EXPECT_TRUE(log_.contains("not queued")) << log_.all();
+}
+
+TEST_F(StreamingLoopTest, StreamsTheLatestSetpointEveryCycle)
+{
+  connect();
+  EXPECT_EQ(cycleAt(0ms), Frames{ IDLE_KEEPALIVE }) << "a fresh connection starts in IDLE";
+  ASSERT_TRUE(command(ControlMode::SERVOJ, { 0.1, 0.2, 0.3, 0.4, 0.5, 0.6 }, 1ms).ok());
+  const ReverseFrame servoj{ 20, 100000, 200000, 300000, 400000, 500000, 600000, 1 };
+  EXPECT_EQ(cycleAt(2ms), Frames{ servoj });
+  EXPECT_EQ(cycleAt(4ms), Frames{ servoj });
+  ASSERT_TRUE(command(ControlMode::SERVOJ, { -1, -1, -1, -1, -1, -1 }, 5ms).ok());
+  ASSERT_TRUE(command(ControlMode::SPEEDJ, { 1, 0, 0, 0, 0, 0 }, 5ms).ok());
+  EXPECT_EQ(cycleAt(6ms), (Frames{ { 20, 1000000, 0, 0, 0, 0, 0, 2 } })) << "only the newest setpoint is streamed";
+  EXPECT_EQ(loop_.activeMode(), ControlMode::SPEEDJ);
+}
+
+TEST_F(StreamingLoopTest, RefusesUnrepresentableSetpoints)
+{
+  connect();
+  EXPECT_FALSE(command(ControlMode::SERVOJ, { 0, 0, std::numeric_limits<double>::quiet_NaN(), 0, 0, 0 }, 0ms).ok());
+  EXPECT_FALSE(command(ControlMode::SPEEDL, { 3000, 0, 0, 0, 0, 0 }, 0ms).ok());
+  EXPECT_FALSE(command(ControlMode::IDLE, {}, 0ms).ok());
+  EXPECT_EQ(cycleAt(2ms), Frames{ IDLE_KEEPALIVE });
+  EXPECT_EQ(loop_.statistics().rejected_commands, 3u);
+}
+
+TEST_F(StreamingLoopTest, DeadmanSendsZeroVelocityThenIdle)
+{
+  connect();
+  for (const ControlMode mode : { ControlMode::SPEEDJ, ControlMode::SPEEDL })
+  {
+    SCOPED_TRACE(toString(mode));
+    loop_.setRobotConnected(false);
+    connect();
+    ASSERT_TRUE(command(mode, { 0.5, 0.5, 0.5, 0.5, 0.5, 0.5 }, 0ms).ok());
+    const int32_t wire_mode = static_cast<int32_t>(mode);
+    EXPECT_EQ(cycleAt(50ms), (Frames{ { 20, 500000, 500000, 500000, 500000, 500000, 500000, wire_mode } }));
+    EXPECT_EQ(cycleAt(100ms), (Frames{ { 20, 500000, 500000, 500000, 500000, 500000, 500000, wire_mode } }))
+        << "exactly command_timeout old is still fresh";
+    EXPECT_EQ(cycleAt(101ms), (Frames{ { 20, 0, 0, 0, 0, 0, 0, wire_mode } })) << "deadman: zero velocity";
+    EXPECT_EQ(cycleAt(103ms), Frames{ IDLE_KEEPALIVE }) << "then IDLE";
+    EXPECT_EQ(cycleAt(105ms), Frames{}) << "IDLE keepalives only every keepalive_timeout / 4";
+    EXPECT_EQ(cycleAt(153ms), Frames{ IDLE_KEEPALIVE });
+  }
+  EXPECT_EQ(loop_.statistics().deadman_trips, 2u);
+  EXPECT_TRUE(log_.contains("sending zero velocity")) << log_.all();
+}
+
+TEST_F(StreamingLoopTest, DeadmanHoldsTheLastPositionThenIdle)
+{
+  connect();
+  for (const ControlMode mode : { ControlMode::SERVOJ, ControlMode::POSE })
+  {
+    SCOPED_TRACE(toString(mode));
+    loop_.setRobotConnected(false);
+    connect();
+    ASSERT_TRUE(command(mode, { 0.1, -0.1, 0.2, -0.2, 0.3, -0.3 }, 0ms).ok());
+    const ReverseFrame hold{ 20, 100000, -100000, 200000, -200000, 300000, -300000, static_cast<int32_t>(mode) };
+    EXPECT_EQ(cycleAt(2ms), Frames{ hold });
+    EXPECT_EQ(cycleAt(102ms), Frames{ hold }) << "deadman: hold the last position";
+    EXPECT_EQ(cycleAt(104ms), Frames{ IDLE_KEEPALIVE });
+  }
+  EXPECT_EQ(loop_.statistics().deadman_trips, 2u);
+  EXPECT_TRUE(log_.contains("holding the last position")) << log_.all();
+}
+
+TEST_F(StreamingLoopTest, FreshCommandsKeepTheDeadmanAway)
+{
+  connect();
+  for (int i = 0; i < 100; ++i)
+  {
+    const auto at = std::chrono::milliseconds(i * 50);
+    ASSERT_TRUE(command(ControlMode::SPEEDJ, { 0.1, 0, 0, 0, 0, 0 }, at).ok());
+    EXPECT_EQ(cycleAt(at + 40ms), (Frames{ { 20, 100000, 0, 0, 0, 0, 0, 2 } }));
+  }
+  EXPECT_EQ(loop_.statistics().deadman_trips, 0u);
+}
+
+TEST_F(StreamingLoopTest, UsesTheConfiguredTimeouts)
+{
+  connect();
+  StreamingConfig config;
+  config.robot_receive_timeout = 8ms;
+  config.keepalive_timeout = 40ms;
+  config.command_timeout = 30ms;
+  ASSERT_TRUE(loop_.setConfig(config).ok());
+  EXPECT_EQ(cycleAt(0ms), (Frames{ { 40, 0, 0, 0, 0, 0, 0, 0 } }));
+  EXPECT_EQ(cycleAt(9ms), Frames{});
+  EXPECT_EQ(cycleAt(10ms), (Frames{ { 40, 0, 0, 0, 0, 0, 0, 0 } }));
+  ASSERT_TRUE(command(ControlMode::SPEEDL, { 0, 0, 0.1, 0, 0, 0 }, 10ms).ok());
+  EXPECT_EQ(cycleAt(12ms), (Frames{ { 8, 0, 0, 100000, 0, 0, 0, 4 } }));
+  EXPECT_EQ(cycleAt(41ms), (Frames{ { 8, 0, 0, 0, 0, 0, 0, 4 } })) << "deadman after 30 ms";
+
+  config.control_rate = 0.5;
+  EXPECT_FALSE(loop_.setConfig(config).ok());
+  config.control_rate = 500;
+  config.command_timeout = 0ms;
+  EXPECT_FALSE(loop_.setConfig(config).ok());
+  EXPECT_EQ(loop_.config().command_timeout, 30ms) << "a refused config leaves the old one";
+}
+
+TEST_F(StreamingLoopTest, TrajectoryStartKeepaliveAndResult)
+{
+  connect();
+  ASSERT_TRUE(loop_.startTrajectory(3).ok());
+  EXPECT_EQ(loop_.outstandingTrajectories(), 1);
+  EXPECT_EQ(cycleAt(0ms), (Frames{ { 200, 1, 3, 0, 0, 0, 0, 3 } }));
+  EXPECT_EQ(cycleAt(2ms), Frames{});
+  EXPECT_EQ(cycleAt(50ms), (Frames{ { 200, 0, 0, 0, 0, 0, 0, 3 } })) << "NOOP keepalive while it runs";
+  EXPECT_EQ(loop_.activeMode(), ControlMode::FORWARD);
+  loop_.onTrajectoryResult(TrajectoryResult::SUCCESS);
+  EXPECT_EQ(loop_.outstandingTrajectories(), 0);
+  EXPECT_EQ(cycleAt(52ms), Frames{ IDLE_KEEPALIVE }) << "back to IDLE once the result is in";
+  EXPECT_FALSE(loop_.startTrajectory(0).ok());
+  EXPECT_FALSE(loop_.startTrajectory(-1).ok());
+}
+
+TEST_F(StreamingLoopTest, CancelNeedsARunningTrajectory)
+{
+  connect();
+  const Status status = loop_.cancelTrajectory();
+  EXPECT_FALSE(status.ok());
+  EXPECT_EQ(status.reason(), "no trajectory is running");
+  ASSERT_TRUE(loop_.startTrajectory(2).ok());
+  ASSERT_TRUE(loop_.cancelTrajectory().ok());
+  EXPECT_EQ(cycleAt(0ms), (Frames{ { 200, 1, 2, 0, 0, 0, 0, 3 }, { 200, -1, 0, 0, 0, 0, 0, 3 } }))
+      << "queued actions go out in order, none dropped";
+  loop_.onTrajectoryResult(TrajectoryResult::CANCELED);
+  EXPECT_EQ(cycleAt(2ms), Frames{ IDLE_KEEPALIVE });
+}
+
+TEST_F(StreamingLoopTest, ANewTrajectoryReplacesARunningOne)
+{
+  connect();
+  ASSERT_TRUE(loop_.startTrajectory(2).ok());
+  EXPECT_EQ(cycleAt(0ms), (Frames{ { 200, 1, 2, 0, 0, 0, 0, 3 } }));
+  ASSERT_TRUE(loop_.startTrajectory(5).ok());
+  EXPECT_EQ(cycleAt(2ms), (Frames{ { 200, 1, 5, 0, 0, 0, 0, 3 } }));
+  loop_.onTrajectoryResult(TrajectoryResult::CANCELED);  // the first one
+  EXPECT_EQ(loop_.outstandingTrajectories(), 1);
+  EXPECT_EQ(cycleAt(60ms), (Frames{ { 200, 0, 0, 0, 0, 0, 0, 3 } })) << "still FORWARD for the second";
+  loop_.onTrajectoryResult(TrajectoryResult::SUCCESS);
+  EXPECT_EQ(cycleAt(62ms), Frames{ IDLE_KEEPALIVE });
+}
+
+TEST_F(StreamingLoopTest, FreedriveStartKeepaliveStop)
+{
+  connect();
+  ASSERT_TRUE(loop_.setFreedrive(true).ok());
+  EXPECT_EQ(cycleAt(0ms), (Frames{ { 200, 1, 0, 0, 0, 0, 0, 6 } }));
+  EXPECT_EQ(cycleAt(30ms), Frames{});
+  EXPECT_EQ(cycleAt(50ms), (Frames{ { 200, 0, 0, 0, 0, 0, 0, 6 } }));
+  ASSERT_TRUE(loop_.setFreedrive(false).ok());
+  EXPECT_EQ(cycleAt(52ms), (Frames{ { 200, -1, 0, 0, 0, 0, 0, 6 } }));
+  EXPECT_EQ(cycleAt(54ms), Frames{ IDLE_KEEPALIVE });
+}
+
+TEST_F(StreamingLoopTest, WhicheverCameLastDecidesTheMode)
+{
+  connect();
+  ASSERT_TRUE(command(ControlMode::SERVOJ, { 1, 1, 1, 1, 1, 1 }, 0ms).ok());
+  ASSERT_TRUE(loop_.stopMotion().ok());
+  EXPECT_EQ(cycleAt(1ms), Frames{ IDLE_KEEPALIVE }) << "stop after the command: IDLE, no SERVOJ";
+  EXPECT_EQ(cycleAt(3ms), Frames{});
+  ASSERT_TRUE(command(ControlMode::SERVOJ, { 2, 2, 2, 2, 2, 2 }, 4ms).ok());
+  EXPECT_EQ(cycleAt(5ms), (Frames{ { 20, 2000000, 2000000, 2000000, 2000000, 2000000, 2000000, 1 } }));
+  ASSERT_TRUE(loop_.startTrajectory(1).ok());
+  EXPECT_EQ(cycleAt(7ms), (Frames{ { 200, 1, 1, 0, 0, 0, 0, 3 } }));
+  ASSERT_TRUE(command(ControlMode::SPEEDJ, { 0, 0, 0, 0, 0, 1 }, 8ms).ok());
+  EXPECT_EQ(cycleAt(9ms), (Frames{ { 20, 0, 0, 0, 0, 0, 1000000, 2 } })) << "a command after a trajectory wins";
+}
+
+TEST_F(StreamingLoopTest, StoppedIsSentOnceAndThenNothing)
+{
+  connect();
+  ASSERT_TRUE(loop_.stopProgram().ok());
+  EXPECT_EQ(cycleAt(0ms), (Frames{ { 100, 0, 0, 0, 0, 0, 0, -2 } }));
+  EXPECT_EQ(cycleAt(100ms), Frames{});
+  EXPECT_EQ(cycleAt(1000ms), Frames{});
+}
+
+TEST_F(StreamingLoopTest, AConnectionChangeClearsEverything)
+{
+  connect(1);
+  ASSERT_TRUE(command(ControlMode::SPEEDJ, { 1, 1, 1, 1, 1, 1 }, 0ms).ok());
+  ASSERT_TRUE(loop_.startTrajectory(4).ok());
+  loop_.setRobotConnected(false);
+  EXPECT_EQ(cycleAt(1ms), Frames{});
+  connect(2);
+  EXPECT_EQ(cycleAt(2ms), Frames{ IDLE_KEEPALIVE }) << "the reconnected robot gets no stale command";
+  EXPECT_EQ(loop_.outstandingTrajectories(), 0);
+
+  ASSERT_TRUE(command(ControlMode::SPEEDJ, { 1, 1, 1, 1, 1, 1 }, 3ms).ok());
+  connect(3);  // the same robot address reconnected: a new connection id
+  EXPECT_EQ(cycleAt(4ms), Frames{ IDLE_KEEPALIVE });
+}
+
+TEST_F(StreamingLoopTest, TheActionQueueIsBoundedAndSaysSo)
+{
+  connect();
+  int accepted = 0;
+  while (loop_.setFreedrive(accepted % 2 == 0).ok())
+  {
+    ++accepted;
+    ASSERT_LT(accepted, 1000);
+  }
+  EXPECT_EQ(accepted, 32);
+  EXPECT_TRUE(log_.contains("already waiting")) << log_.all();
+  EXPECT_EQ(cycleAt(0ms).size(), 32u) << "every accepted action is sent";
+}
+
+TEST_F(StreamingLoopTest, CountsWriteFailures)
+{
+  connect();
+  writer_succeeds_ = false;
+  cycleAt(0ms);
+  EXPECT_EQ(loop_.statistics().write_failures, 1u);
+  EXPECT_EQ(loop_.statistics().frames_sent, 0u);
+  EXPECT_TRUE(log_.contains("could not send")) << log_.all();
+}
+
+TEST(StreamingLoopThread, RunsAtItsRateAndStopsPromptly)
+{
+  std::atomic<int> frames{ 0 };
+  StreamingConfig config;
+  config.keepalive_timeout = 4ms;  // a keepalive every cycle at 1 kHz
+  config.control_rate = 1000;
+  StreamingLoop loop(
+      config, E_SERIES_STEP_TIME, [&](const ReverseFrame&, uint64_t) { return ++frames > 0; },
+      [](LogLevel, const std::string&) {});
+  loop.setRobotConnected(true, 1);
+  loop.start();
+  EXPECT_TRUE(loop.isRunning());
+  EXPECT_TRUE(waitUntil([&] { return loop.statistics().cycles >= 20; }));
+  loop.stop();
+  EXPECT_FALSE(loop.isRunning());
+  const uint64_t cycles = loop.statistics().cycles;
+  EXPECT_GT(frames.load(), 0);
+  EXPECT_EQ(loop.statistics().cycles, cycles) << "no cycle after stop()";
+  loop.start();
+  EXPECT_TRUE(waitUntil([&] { return loop.statistics().cycles > cycles; })) << "it can be started again";
+}
+
+TEST(StreamingLoopConstruction, RefusesInvalidSettings)
+{
+  const auto writer = [](const ReverseFrame&, uint64_t) { return true; };
+  StreamingConfig config;
+  config.control_rate = 0;
+  EXPECT_THROW(StreamingLoop(config, E_SERIES_STEP_TIME, writer), std::invalid_argument);
+  EXPECT_THROW(StreamingLoop(StreamingConfig{}, 0ms, writer), std::invalid_argument);
+  EXPECT_THROW(StreamingLoop(StreamingConfig{}, E_SERIES_STEP_TIME, nullptr), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace ur_reverse_interface
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
