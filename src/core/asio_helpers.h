@@ -7,6 +7,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Shows IPv4-mapped IPv6 addresses (from a server bound to "::") as plain IPv4.
 inline boost::asio::ip::address normalizedAddress(const boost::asio::ip::address& address)
 {
@@ -66,4 +68,5 @@ inline void listenOn(boost::asio::ip::tcp::acceptor& acceptor, const boost::asio
   }
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -9,6 +9,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
 constexpr double MAX_SCALED = static_cast<double>(std::numeric_limits<int32_t>::max());
@@ -459,4 +461,5 @@ TrajectoryPointFields decodeTrajectoryPointFields(const TrajectoryPointBytes& by
   return fields;
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -4,6 +4,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 const char* toString(LogLevel level)
 {
   switch (level)
@@ -60,4 +62,5 @@ bool LogThrottle::admit(uint64_t& suppressed)
   return true;
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

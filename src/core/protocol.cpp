@@ -2,6 +2,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 const char* toString(ControlMode mode)
 {
   switch (mode)
@@ -107,4 +109,5 @@ bool trajectoryResultFromWire(int32_t value, TrajectoryResult& result)
   return true;
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -6,6 +6,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 Status resolveReadTimeout(ControlMode mode, std::chrono::milliseconds requested, std::chrono::milliseconds step_time,
                           int32_t& timeout_ms)
 {
@@ -45,4 +47,5 @@ Status resolveReadTimeout(ControlMode mode, std::chrono::milliseconds requested,
   return Status::success();
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -10,6 +10,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 class ReverseInterface::Impl
 {
 public:
@@ -303,4 +305,5 @@ std::chrono::milliseconds ReverseInterface::stepTime() const
   return impl_->config_.step_time;
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

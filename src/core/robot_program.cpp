@@ -7,6 +7,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
 /// Shortest text that reads back as the same double, e.g. "0.03", "2000".
@@ -188,4 +190,5 @@ std::string wrapAsProgram(const std::string& body, const std::string& name)
   return program;
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -18,6 +18,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace asio = boost::asio;
 using asio::ip::tcp;
 using boost::system::error_code;
@@ -462,4 +464,5 @@ RobotServerStatistics RobotServer::statistics() const
   return impl_->statistics();
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

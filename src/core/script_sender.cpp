@@ -11,6 +11,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace asio = boost::asio;
 using asio::ip::tcp;
 using boost::system::error_code;
@@ -405,4 +407,5 @@ Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::s
   return Status::success();
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

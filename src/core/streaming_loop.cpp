@@ -10,6 +10,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
 std::chrono::nanoseconds periodOf(double control_rate)
@@ -456,4 +458,5 @@ StreamingStatistics StreamingLoop::statistics() const
   return statistics;
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -6,6 +6,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 class TrajectoryPointInterface::Impl
 {
 public:
@@ -227,4 +229,5 @@ TrajectoryPointInterfaceStatistics TrajectoryPointInterface::statistics() const
   return impl_->statistics();
 }
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -15,7 +15,8 @@
 #include "ur_reverse_interface/core/reverse_interface.h"
 #include "ur_reverse_interface/fake_robot/robot_socket.h"
 
-namespace uri = ur_reverse_interface;
+namespace uri = ur_reverse_interface::core;
+namespace fake = ur_reverse_interface::fake_robot;
 using namespace std::chrono_literals;
 
 namespace
@@ -81,7 +82,7 @@ public:
 private:
   void run(uint16_t port)
   {
-    uri::RobotSocket socket;
+    fake::RobotSocket socket;
     std::string error;
     if (!socket.connect("127.0.0.1", port, 2s, &error))
     {
@@ -96,10 +97,10 @@ private:
     {
       uri::ReverseFrame frame;
       uri::ReverseFrameBytes raw;
-      const uri::ReadResult result = socket.readFrame(frame, read_timeout, &raw);
-      if (result != uri::ReadResult::OK)
+      const fake::ReadResult result = socket.readFrame(frame, read_timeout, &raw);
+      if (result != fake::ReadResult::OK)
       {
-        print(std::string("robot: read ended: ") + uri::toString(result) + "; the real robot would stop the arm");
+        print(std::string("robot: read ended: ") + fake::toString(result) + "; the real robot would stop the arm");
         break;
       }
       print("robot got: " + describeFrame(frame, raw));

@@ -13,6 +13,8 @@
 
 namespace ur_reverse_interface
 {
+namespace fake_robot
+{
 namespace
 {
 /// Fills @p address from text and port; returns false for a string that is no IP address.
@@ -199,7 +201,7 @@ ReadResult RobotSocket::readFrame(ReverseFrame& frame, std::chrono::milliseconds
   const ReadResult result = readExact(bytes.data(), bytes.size(), timeout);
   if (result == ReadResult::OK)
   {
-    frame = decodeReverseFrame(bytes);
+    frame = core::decodeReverseFrame(bytes);
     if (raw)
     {
       *raw = bytes;
@@ -262,4 +264,5 @@ uint16_t RobotSocket::localPort() const
   return ntohs(reinterpret_cast<sockaddr_in6*>(&local)->sin6_port);
 }
 
+}  // namespace fake_robot
 }  // namespace ur_reverse_interface

@@ -17,8 +17,11 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace testing_helpers
 {
+
 using namespace std::chrono_literals;
 
 /// Generous bound for anything that happens on loopback; only reached when the code under test is broken.
@@ -165,4 +168,5 @@ inline std::vector<uint8_t> bigEndian(std::initializer_list<int64_t> values)
 }
 
 }  // namespace testing_helpers
+}  // namespace core
 }  // namespace ur_reverse_interface

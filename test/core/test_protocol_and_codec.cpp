@@ -13,6 +13,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
 using testing_helpers::bigEndian;
@@ -453,6 +455,7 @@ TEST(TrajectoryPointCodec, DecodeRefusesMalformedPoints)
 }
 
 }  // namespace
+}  // namespace core
 }  // namespace ur_reverse_interface
 
 int main(int argc, char** argv)

@@ -9,6 +9,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
 using std::chrono::milliseconds;
@@ -118,6 +120,7 @@ TEST(ReadTimeout, RefusesNegativeAndOversizedTimeoutsAndBadStepTimes)
 }
 
 }  // namespace
+}  // namespace core
 }  // namespace ur_reverse_interface
 
 int main(int argc, char** argv)

@@ -17,8 +17,12 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
+using fake_robot::ReadResult;
+using fake_robot::RobotSocket;
 using namespace std::chrono_literals;
 using testing_helpers::bigEndian;
 using testing_helpers::countProcEntries;
@@ -579,6 +583,7 @@ TEST(ReverseInterfaceConstruction, ListensOnAllInterfacesByDefault)
 }
 
 }  // namespace
+}  // namespace core
 }  // namespace ur_reverse_interface
 
 int main(int argc, char** argv)

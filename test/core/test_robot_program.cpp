@@ -16,6 +16,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
 std::string loadTemplate()
@@ -216,6 +218,7 @@ TEST(RobotProgram, WrapsABodyAsAProgram)
 }
 
 }  // namespace
+}  // namespace core
 }  // namespace ur_reverse_interface
 
 int main(int argc, char** argv)

@@ -14,8 +14,12 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
+using fake_robot::ReadResult;
+using fake_robot::RobotSocket;
 using namespace std::chrono_literals;
 using testing_helpers::EVENT_TIMEOUT;
 using testing_helpers::EventRecorder;
@@ -305,6 +309,7 @@ TEST(SecondaryInterface, ReportsAnUnreachableRobot)
 }
 
 }  // namespace
+}  // namespace core
 }  // namespace ur_reverse_interface
 
 int main(int argc, char** argv)

@@ -12,6 +12,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
 using namespace std::chrono_literals;
@@ -348,6 +350,7 @@ TEST(StreamingLoopConstruction, RefusesInvalidSettings)
 }
 
 }  // namespace
+}  // namespace core
 }  // namespace ur_reverse_interface
 
 int main(int argc, char** argv)

@@ -12,8 +12,12 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 namespace
 {
+using fake_robot::ReadResult;
+using fake_robot::RobotSocket;
 using namespace std::chrono_literals;
 using testing_helpers::bigEndian;
 using testing_helpers::EVENT_TIMEOUT;
@@ -247,6 +251,7 @@ TEST_F(TrajectoryPointInterfaceTest, ReportsConnectionsAndRefusesASecondRobot)
 }
 
 }  // namespace
+}  // namespace core
 }  // namespace ur_reverse_interface
 
 int main(int argc, char** argv)

@@ -17,6 +17,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Six values of a motion target: joint values, a twist or a pose, depending on the control mode.
 using Vector6d = std::array<double, 6>;
 
@@ -151,4 +153,5 @@ TrajectoryPointBytes encodeTrajectoryPointFields(const TrajectoryPointFields& fi
 /// Deserializes trajectory point fields.
 TrajectoryPointFields decodeTrajectoryPointFields(const TrajectoryPointBytes& bytes);
 
+}  // namespace core
 }  // namespace ur_reverse_interface

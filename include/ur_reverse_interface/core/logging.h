@@ -12,6 +12,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Severity of a log message.
 enum class LogLevel
 {
@@ -81,4 +83,5 @@ private:
   uint64_t suppressed_ = 0;
 };
 
+}  // namespace core
 }  // namespace ur_reverse_interface

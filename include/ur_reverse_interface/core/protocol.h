@@ -13,6 +13,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Scale between a floating-point value and its int32 wire representation: wire = round(value * MULT_JOINTSTATE).
 constexpr int32_t MULT_JOINTSTATE = 1000000;
 
@@ -143,4 +145,5 @@ bool controlModeFromWire(int32_t value, ControlMode& mode);
 /// Converts a wire value to a trajectory result. Returns false, leaving @p result unchanged, for an unknown value.
 bool trajectoryResultFromWire(int32_t value, TrajectoryResult& result);
 
+}  // namespace core
 }  // namespace ur_reverse_interface

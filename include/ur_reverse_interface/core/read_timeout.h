@@ -12,6 +12,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /**
  * @brief Resolves the read timeout the robot should use for its next read after a frame of @p mode.
  *
@@ -28,4 +30,5 @@ namespace ur_reverse_interface
 Status resolveReadTimeout(ControlMode mode, std::chrono::milliseconds requested, std::chrono::milliseconds step_time,
                           int32_t& timeout_ms);
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -17,6 +17,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Settings of a ReverseInterface.
 struct ReverseInterfaceConfig
 {
@@ -147,4 +149,5 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -19,6 +19,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Allowed range of the servoj gain.
 constexpr double MIN_SERVOJ_GAIN = 100.0;
 constexpr double MAX_SERVOJ_GAIN = 2000.0;
@@ -72,4 +74,5 @@ Status fillRobotProgram(const std::string& template_text, const RobotProgramSett
  */
 std::string wrapAsProgram(const std::string& body, const std::string& name = "external_control");
 
+}  // namespace core
 }  // namespace ur_reverse_interface

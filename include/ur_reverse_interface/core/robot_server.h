@@ -16,6 +16,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Identifies one accepted robot connection.
 struct ConnectionInfo
 {
@@ -143,4 +145,5 @@ private:
 /// Name of a send result ("SENT", ...).
 const char* toString(SendResult result);
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -18,6 +18,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// The request line the robot's External Control program node sends, without its newline.
 constexpr const char* PROGRAM_REQUEST = "request_program";
 /// Default port of the robot's secondary interface, which runs programs sent to it.
@@ -102,4 +104,5 @@ Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::s
                                        RobotProgramSettings settings, uint16_t port = DEFAULT_SECONDARY_INTERFACE_PORT,
                                        std::chrono::milliseconds timeout = std::chrono::milliseconds(2000));
 
+}  // namespace core
 }  // namespace ur_reverse_interface

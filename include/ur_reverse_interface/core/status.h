@@ -9,6 +9,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /**
  * @brief Outcome of an operation that can be refused: success, or failure with a human-readable reason.
  *
@@ -51,4 +53,5 @@ private:
   std::string reason_;
 };
 
+}  // namespace core
 }  // namespace ur_reverse_interface

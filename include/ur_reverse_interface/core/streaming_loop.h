@@ -20,6 +20,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Settings of the streaming loop; may change at runtime (StreamingLoop::setConfig()).
 struct StreamingConfig
 {
@@ -204,4 +206,5 @@ private:
   std::thread thread_;
 };
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -18,6 +18,8 @@
 
 namespace ur_reverse_interface
 {
+namespace core
+{
 /// Settings of a TrajectoryPointInterface.
 struct TrajectoryPointInterfaceConfig
 {
@@ -114,4 +116,5 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+}  // namespace core
 }  // namespace ur_reverse_interface

@@ -15,6 +15,11 @@
 
 namespace ur_reverse_interface
 {
+namespace fake_robot
+{
+using core::ReverseFrame;
+using core::ReverseFrameBytes;
+
 /// Outcome of RobotSocket::readExact().
 enum class ReadResult
 {
@@ -74,4 +79,5 @@ private:
   int fd_ = -1;
 };
 
+}  // namespace fake_robot
 }  // namespace ur_reverse_interface
