@@ -8,13 +8,24 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
-find_package(catkin REQUIRED)
+set(ROS_COMPONENTS
+  roscpp roslib nodelet pluginlib dynamic_reconfigure diagnostic_updater
+  std_msgs std_srvs sensor_msgs geometry_msgs trajectory_msgs tf2 tf2_ros tf2_eigen
+)
+find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Boost 1.66 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Eigen3 REQUIRED)
+
+add_message_files(FILES ControlModeState.msg SentFrame.msg TrajectoryExecutionResult.msg)
+generate_messages(DEPENDENCIES std_msgs)
+generate_dynamic_reconfigure_options(config/ReverseInterface.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES ur_reverse_interface_core ur_reverse_interface_robot_socket
+  LIBRARIES ur_reverse_interface_core ur_reverse_interface_robot_socket ur_reverse_interface_mapping
+            ur_reverse_interface_nodelet
+  CATKIN_DEPENDS ${ROS_COMPONENTS} message_runtime
 )
 
 # Our own code compiles warning-free with these; they are not applied to third-party headers.
@@ -48,6 +59,27 @@ target_link_libraries(ur_reverse_interface_robot_socket PUBLIC ur_reverse_interf
 target_compile_options(ur_reverse_interface_robot_socket PRIVATE ${PROJECT_WARNINGS})
 
 ###########
+## ROS layers: the mapping functions and the nodelet
+###########
+add_library(ur_reverse_interface_mapping src/ros/command_mapping.cpp)
+target_include_directories(ur_reverse_interface_mapping SYSTEM PUBLIC ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIRS})
+target_link_libraries(ur_reverse_interface_mapping PUBLIC ur_reverse_interface_core ${catkin_LIBRARIES})
+target_compile_options(ur_reverse_interface_mapping PRIVATE ${PROJECT_WARNINGS})
+add_dependencies(ur_reverse_interface_mapping ${catkin_EXPORTED_TARGETS})
+
+add_library(ur_reverse_interface_nodelet src/nodelet/reverse_interface_nodelet.cpp)
+target_include_directories(ur_reverse_interface_nodelet SYSTEM PUBLIC ${CATKIN_DEVEL_PREFIX}/include)
+target_link_libraries(ur_reverse_interface_nodelet PUBLIC ur_reverse_interface_mapping ${catkin_LIBRARIES})
+target_compile_options(ur_reverse_interface_nodelet PRIVATE ${PROJECT_WARNINGS})
+add_dependencies(ur_reverse_interface_nodelet ${PROJECT_NAME}_gencfg ${PROJECT_NAME}_generate_messages_cpp
+                 ${catkin_EXPORTED_TARGETS})
+
+add_executable(reverse_interface_node src/nodelet/reverse_interface_node.cpp)
+target_include_directories(reverse_interface_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(reverse_interface_node ${catkin_LIBRARIES})
+target_compile_options(reverse_interface_node PRIVATE ${PROJECT_WARNINGS})
+
+###########
 ## Demo: the server and a loopback robot that prints what it receives (README command 1).
 ###########
 add_executable(core_demo src/demo/core_demo.cpp)
@@ -75,6 +107,10 @@ if(CATKIN_ENABLE_TESTING)
       ROBOT_PROGRAM_PATH="${CMAKE_CURRENT_SOURCE_DIR}/urscript/external_control.urscript")
   endforeach()
 
+  catkin_add_gtest(test_command_mapping test/ros/test_command_mapping.cpp)
+  target_link_libraries(test_command_mapping ur_reverse_interface_mapping)
+  target_compile_options(test_command_mapping PRIVATE ${PROJECT_WARNINGS})
+
   add_test(NAME core_is_ros_free
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/check_core_is_ros_free.sh
             $<TARGET_FILE:ur_reverse_interface_core>
@@ -86,11 +122,14 @@ endif()
 ###########
 ## Install
 ###########
-install(TARGETS ur_reverse_interface_core ur_reverse_interface_robot_socket
+install(TARGETS ur_reverse_interface_core ur_reverse_interface_robot_socket ur_reverse_interface_mapping
+                ur_reverse_interface_nodelet
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS core_demo RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS core_demo reverse_interface_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY urscript DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -32,7 +32,7 @@ public:
     server_config.log_handler = config_.log_handler;
 
     RobotServer::Callbacks callbacks;
-    callbacks.on_connect = [this](const ConnectionInfo&) { onConnect(); };
+    callbacks.on_connect = [this](const ConnectionInfo& connection) { onConnect(connection); };
     callbacks.on_disconnect = [this](const ConnectionInfo& connection, const std::string&) {
       onDisconnect(connection);
     };
@@ -188,11 +188,11 @@ private:
     return false;
   }
 
-  void onConnect()
+  void onConnect(const ConnectionInfo& connection)
   {
     if (program_state_callback_)
     {
-      program_state_callback_(true);
+      program_state_callback_(true, connection);
     }
   }
 
@@ -200,7 +200,7 @@ private:
   {
     if (program_state_callback_)
     {
-      program_state_callback_(false);
+      program_state_callback_(false, connection);
     }
     std::vector<DisconnectionCallback> callbacks;
     {

@@ -151,7 +151,7 @@ int main()
   std::mutex state_mutex;
   std::condition_variable state_changed;
   bool program_running = false;
-  uri::ReverseInterface reverse_interface(config, [&](bool running) {
+  uri::ReverseInterface reverse_interface(config, [&](bool running, const uri::ConnectionInfo&) {
     {
       std::lock_guard<std::mutex> lock(state_mutex);
       program_running = running;

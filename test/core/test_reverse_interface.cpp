@@ -79,7 +79,7 @@ protected:
     config.log_handler = log_.handler();
     states_ = std::make_unique<EventRecorder<bool>>();
     disconnections_ = std::make_unique<EventRecorder<ConnectionInfo>>();
-    interface_ = std::make_unique<ReverseInterface>(config, [this](bool running) { states_->record(running); });
+    interface_ = std::make_unique<ReverseInterface>(config, [this](bool running, const ConnectionInfo&) { states_->record(running); });
     interface_->registerDisconnectionCallback(
         [this](const ConnectionInfo& connection) { disconnections_->record(connection); });
   }
@@ -515,7 +515,7 @@ TEST_F(ReverseInterfaceTest, ConstructDestroyAndRecreateOnTheSamePortLeaksNothin
     config.bind_address = "127.0.0.1";
     config.log_handler = [](LogLevel, const std::string&) {};
     EventRecorder<bool> states;
-    ReverseInterface reverse_interface(config, [&](bool running) { states.record(running); });
+    ReverseInterface reverse_interface(config, [&](bool running, const ConnectionInfo&) { states.record(running); });
     ASSERT_EQ(reverse_interface.port(), port);
     RobotSocket robot;
     std::string error;
@@ -573,7 +573,7 @@ TEST(ReverseInterfaceConstruction, ListensOnAllInterfacesByDefault)
   LogCapture log;
   config.log_handler = log.handler();
   EventRecorder<bool> states;
-  ReverseInterface reverse_interface(config, [&](bool running) { states.record(running); });
+  ReverseInterface reverse_interface(config, [&](bool running, const ConnectionInfo&) { states.record(running); });
   EXPECT_TRUE(log.contains("listening on 0.0.0.0:" + std::to_string(reverse_interface.port()))) << log.all();
   RobotSocket robot;
   std::string error;

@@ -65,8 +65,9 @@ struct ReverseInterfaceStatistics
 class ReverseInterface
 {
 public:
-  /// Called on the internal thread with true when the robot program connected and false when it disconnected.
-  using ProgramStateCallback = std::function<void(bool program_running)>;
+  /// Called on the internal thread with true when the robot program connected and false when it disconnected, and
+  /// the connection concerned.
+  using ProgramStateCallback = std::function<void(bool program_running, const ConnectionInfo& connection)>;
   /// Called on the internal thread when the robot's connection ended.
   using DisconnectionCallback = std::function<void(const ConnectionInfo& connection)>;
 

@@ -1,0 +1,174 @@
+/**
+ * @file reverse_interface_nodelet.h
+ * @brief The ROS shell around the core: parameters, topics, services, status and diagnostics.
+ */
+#pragma once
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/Twist.h>
+#include <geometry_msgs/TwistStamped.h>
+#include <nodelet/nodelet.h>
+#include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
+#include <std_srvs/SetBool.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+#include <trajectory_msgs/JointTrajectory.h>
+
+#include <array>
+#include <atomic>
+#include <boost/thread/recursive_mutex.hpp>
+#include <memory>
+#include <mutex>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "ur_reverse_interface/ReverseInterfaceConfig.h"
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/spsc_ring.h"
+#include "ur_reverse_interface/core/streaming_loop.h"
+#include "ur_reverse_interface/ros/command_mapping.h"
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+class ReverseInterface;
+class ScriptSender;
+class TrajectoryPointInterface;
+}  // namespace core
+
+/**
+ * @brief Nodelet `ur_reverse_interface/ReverseInterfaceNodelet`: owns the reverse interface, the trajectory point
+ *        interface, the script sender and the streaming thread, and maps ROS inputs to control modes.
+ *
+ * Inputs (private namespace): joint_command, twist_command, twist_stamped_command, pose_command, joint_trajectory;
+ * services cancel_trajectory, set_freedrive, stop, stop_program. Outputs: robot_program_running and control_mode
+ * (latched), trajectory_result, sent_frames (only while subscribed), /diagnostics. Parameters come from the parameter
+ * server and dynamic_reconfigure (config/ReverseInterface.cfg); a port change rebinds the servers without reloading.
+ *
+ * Callbacks may run concurrently on the manager's threads. The setpoint path (message -> mapping -> streaming loop)
+ * takes only a shared lock and allocates nothing.
+ */
+class ReverseInterfaceNodelet : public nodelet::Nodelet
+{
+public:
+  ReverseInterfaceNodelet();
+  /// Stops the streaming thread and closes every server (ports are free when it returns).
+  ~ReverseInterfaceNodelet() override;
+
+private:
+  /// Settings whose change needs new servers.
+  struct ServerSettings
+  {
+    uint16_t reverse_port = 0;
+    uint16_t trajectory_port = 0;
+    uint16_t script_sender_port = 0;
+    std::string robot_ip;
+    double servoj_gain = 0.0;
+    double servoj_lookahead_time = 0.0;
+
+    bool operator==(const ServerSettings& other) const;
+  };
+
+  /// One generation of servers and the streaming loop that writes to them.
+  struct Servers;
+
+  /// A frame as the streaming thread sent it, queued for the sent_frames topic.
+  struct MonitoredFrame
+  {
+    core::ReverseFrame frame{};
+    int64_t sent_ns = 0;
+  };
+
+  void onInit() override;
+  void loadStaticParameters();
+  core::LogHandler logHandler();
+
+  void onReconfigure(ReverseInterfaceConfig& config, uint32_t level);
+  void applyPendingConfig();
+  std::unique_ptr<Servers> makeServers(const ServerSettings& settings, const core::StreamingConfig& streaming);
+  void stopServers();
+
+  void onJointCommand(const sensor_msgs::JointState::ConstPtr& message);
+  void onTwistCommand(const geometry_msgs::Twist::ConstPtr& message);
+  void onTwistStampedCommand(const geometry_msgs::TwistStamped::ConstPtr& message);
+  void onPoseCommand(const geometry_msgs::PoseStamped::ConstPtr& message);
+  void onJointTrajectory(const trajectory_msgs::JointTrajectory::ConstPtr& message);
+  bool onCancelTrajectory(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
+  bool onSetFreedrive(std_srvs::SetBool::Request& request, std_srvs::SetBool::Response& response);
+  bool onStop(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
+  bool onStopProgram(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
+
+  void sendRealtime(core::ControlMode mode, const core::Vector6d& values, core::StreamingLoop::Clock::time_point at);
+  bool lookupRotation(const std::string& frame, Eigen::Isometry3d& base_from_frame, std::string& error);
+  void reject(mapping::Rejection rejection, const std::string& input, const std::string& message);
+  template <typename Response>
+  bool answer(const core::Status& status, Response& response, const char* done);
+
+  void onRobotProgramState(bool running, uint64_t connection_id);
+  void onTrajectoryResult(core::TrajectoryResult result);
+  void onStatusTimer(const ros::WallTimerEvent& event);
+  void updateDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& status);
+
+  // Parameters read once at start.
+  std::vector<std::string> joint_names_;
+  std::string base_frame_;
+  std::string bind_address_;
+  std::string script_file_;
+  std::string program_template_;
+  std::chrono::milliseconds step_time_{ 2 };
+  std::size_t max_trajectory_points_ = 10000;
+  double bind_retry_interval_ = 1.0;
+
+  // dynamic_reconfigure: the callback only copies into pending_config_.
+  boost::recursive_mutex reconfigure_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<ReverseInterfaceConfig>> reconfigure_server_;
+  std::mutex pending_mutex_;
+  ReverseInterfaceConfig pending_config_;
+  bool config_pending_ = false;
+  ros::WallTime next_start_attempt_;
+
+  // The servers; callbacks hold the shared lock while they use them, a restart holds the exclusive one.
+  std::shared_mutex servers_mutex_;
+  std::unique_ptr<Servers> servers_;
+  ServerSettings active_settings_;
+  std::string start_error_;
+
+  ros::Subscriber joint_command_subscriber_;
+  ros::Subscriber twist_command_subscriber_;
+  ros::Subscriber twist_stamped_command_subscriber_;
+  ros::Subscriber pose_command_subscriber_;
+  ros::Subscriber joint_trajectory_subscriber_;
+  ros::ServiceServer cancel_trajectory_service_;
+  ros::ServiceServer set_freedrive_service_;
+  ros::ServiceServer stop_service_;
+  ros::ServiceServer stop_program_service_;
+  ros::Publisher robot_program_running_publisher_;
+  ros::Publisher control_mode_publisher_;
+  ros::Publisher trajectory_result_publisher_;
+  ros::Publisher sent_frames_publisher_;
+  ros::WallTimer status_timer_;
+
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::unique_ptr<diagnostic_updater::Updater> diagnostics_;
+
+  // Monitoring of sent frames: the streaming thread produces, the status timer consumes.
+  std::atomic<bool> monitor_frames_{ false };
+  core::SpscRing<MonitoredFrame, 4096> sent_frames_;
+  std::atomic<uint64_t> monitor_overflows_{ 0 };
+  int32_t published_mode_ = -100;
+
+  std::atomic<bool> robot_program_running_{ false };
+  std::array<std::atomic<uint64_t>, mapping::REJECTION_COUNT> rejections_{};
+  std::array<core::LogThrottle, mapping::REJECTION_COUNT> rejection_throttles_;
+  uint64_t frames_at_last_diagnostics_ = 0;
+  ros::WallTime last_diagnostics_;
+};
+
+}  // namespace ur_reverse_interface

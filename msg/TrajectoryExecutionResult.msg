@@ -1,0 +1,7 @@
+# The robot's report at the end of a trajectory sent on joint_trajectory.
+int32 SUCCESS=0
+int32 CANCELED=1
+int32 FAILURE=2
+Header header
+int32 result
+string name

@@ -1,0 +1,630 @@
+#include "ur_reverse_interface/nodelet/reverse_interface_nodelet.h"
+
+#include <ros/package.h>
+#include <std_msgs/Bool.h>
+#include <tf2_eigen/tf2_eigen.h>
+
+#include <pluginlib/class_list_macros.hpp>
+
+#include "ur_reverse_interface/ControlModeState.h"
+#include "ur_reverse_interface/SentFrame.h"
+#include "ur_reverse_interface/TrajectoryExecutionResult.h"
+#include "ur_reverse_interface/core/reverse_interface.h"
+#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/script_sender.h"
+#include "ur_reverse_interface/core/trajectory_point_interface.h"
+
+namespace ur_reverse_interface
+{
+using mapping::MappingResult;
+using mapping::Rejection;
+
+struct ReverseInterfaceNodelet::Servers
+{
+  // Declared first, destroyed last: the servers' callbacks use it.
+  std::unique_ptr<core::StreamingLoop> loop;
+  std::unique_ptr<core::ReverseInterface> reverse_interface;
+  std::unique_ptr<core::TrajectoryPointInterface> trajectory_interface;
+  std::unique_ptr<core::ScriptSender> script_sender;
+
+  ~Servers()
+  {
+    // The loop writes to the reverse interface, so it stops before anything is torn down.
+    if (loop)
+    {
+      loop->stop();
+    }
+    script_sender.reset();
+    trajectory_interface.reset();
+    reverse_interface.reset();
+  }
+};
+
+bool ReverseInterfaceNodelet::ServerSettings::operator==(const ServerSettings& other) const
+{
+  return reverse_port == other.reverse_port && trajectory_port == other.trajectory_port &&
+         script_sender_port == other.script_sender_port && robot_ip == other.robot_ip &&
+         servoj_gain == other.servoj_gain && servoj_lookahead_time == other.servoj_lookahead_time;
+}
+
+ReverseInterfaceNodelet::ReverseInterfaceNodelet() = default;
+
+ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
+{
+  status_timer_.stop();
+  stopServers();
+}
+
+core::LogHandler ReverseInterfaceNodelet::logHandler()
+{
+  return [this](core::LogLevel level, const std::string& message) {
+    switch (level)
+    {
+      case core::LogLevel::DEBUG:
+        NODELET_DEBUG_STREAM(message);
+        break;
+      case core::LogLevel::INFO:
+        NODELET_INFO_STREAM(message);
+        break;
+      case core::LogLevel::WARN:
+        NODELET_WARN_STREAM(message);
+        break;
+      case core::LogLevel::ERROR:
+        NODELET_ERROR_STREAM(message);
+        break;
+    }
+  };
+}
+
+void ReverseInterfaceNodelet::onInit()
+{
+  ros::NodeHandle& nh = getPrivateNodeHandle();
+  loadStaticParameters();
+
+  robot_program_running_publisher_ = nh.advertise<std_msgs::Bool>("robot_program_running", 1, true);
+  control_mode_publisher_ = nh.advertise<ControlModeState>("control_mode", 1, true);
+  trajectory_result_publisher_ = nh.advertise<TrajectoryExecutionResult>("trajectory_result", 10);
+  sent_frames_publisher_ = nh.advertise<SentFrame>("sent_frames", 1000);
+  std_msgs::Bool not_running;
+  robot_program_running_publisher_.publish(not_running);
+
+  tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+  tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, getNodeHandle(), false);
+
+  diagnostics_ = std::make_unique<diagnostic_updater::Updater>(getNodeHandle(), nh, getName());
+  diagnostics_->setHardwareID("ur_reverse_interface");
+  diagnostics_->add("reverse interface", this, &ReverseInterfaceNodelet::updateDiagnostics);
+
+  reconfigure_server_ = std::make_unique<dynamic_reconfigure::Server<ReverseInterfaceConfig>>(reconfigure_mutex_, nh);
+  reconfigure_server_->setCallback(
+      [this](ReverseInterfaceConfig& config, uint32_t level) { onReconfigure(config, level); });
+  applyPendingConfig();
+
+  // Inputs last: nothing arrives before the servers exist.
+  const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
+  joint_command_subscriber_ = nh.subscribe("joint_command", 1, &ReverseInterfaceNodelet::onJointCommand, this, hints);
+  twist_command_subscriber_ = nh.subscribe("twist_command", 1, &ReverseInterfaceNodelet::onTwistCommand, this, hints);
+  twist_stamped_command_subscriber_ =
+      nh.subscribe("twist_stamped_command", 1, &ReverseInterfaceNodelet::onTwistStampedCommand, this, hints);
+  pose_command_subscriber_ = nh.subscribe("pose_command", 1, &ReverseInterfaceNodelet::onPoseCommand, this, hints);
+  joint_trajectory_subscriber_ =
+      nh.subscribe("joint_trajectory", 10, &ReverseInterfaceNodelet::onJointTrajectory, this);
+  cancel_trajectory_service_ =
+      nh.advertiseService("cancel_trajectory", &ReverseInterfaceNodelet::onCancelTrajectory, this);
+  set_freedrive_service_ = nh.advertiseService("set_freedrive", &ReverseInterfaceNodelet::onSetFreedrive, this);
+  stop_service_ = nh.advertiseService("stop", &ReverseInterfaceNodelet::onStop, this);
+  stop_program_service_ = nh.advertiseService("stop_program", &ReverseInterfaceNodelet::onStopProgram, this);
+
+  status_timer_ = nh.createWallTimer(ros::WallDuration(0.05), &ReverseInterfaceNodelet::onStatusTimer, this);
+}
+
+void ReverseInterfaceNodelet::loadStaticParameters()
+{
+  ros::NodeHandle& nh = getPrivateNodeHandle();
+  const std::string tf_prefix = nh.param<std::string>("tf_prefix", "");
+  joint_names_ = nh.param<std::vector<std::string>>("joint_names", mapping::defaultJointNames(tf_prefix));
+  if (joint_names_.size() != 6)
+  {
+    NODELET_ERROR_STREAM("joint_names has " << joint_names_.size()
+                                            << " entries; a UR arm has 6. Using the default names instead.");
+    joint_names_ = mapping::defaultJointNames(tf_prefix);
+  }
+  base_frame_ = nh.param<std::string>("base_frame", tf_prefix + "base");
+  bind_address_ = nh.param<std::string>("bind_address", "");
+  const int step_time_ms = nh.param<int>("step_time_ms", 2);
+  if (step_time_ms <= 0 || step_time_ms > 200)
+  {
+    NODELET_ERROR_STREAM("step_time_ms " << step_time_ms << " is outside (0, 200]; using 2 ms (e-Series)");
+    step_time_ = core::E_SERIES_STEP_TIME;
+  }
+  else
+  {
+    step_time_ = std::chrono::milliseconds(step_time_ms);
+  }
+  const int max_points = nh.param<int>("max_trajectory_points", 10000);
+  max_trajectory_points_ = max_points > 0 ? static_cast<std::size_t>(max_points) : 1;
+  bind_retry_interval_ = std::max(0.1, nh.param<double>("bind_retry_interval", 1.0));
+
+  script_file_ = nh.param<std::string>("script_file", "");
+  if (script_file_.empty())
+  {
+    script_file_ = ros::package::getPath("ur_reverse_interface") + "/urscript/external_control.urscript";
+  }
+  const core::Status loaded = core::loadRobotProgramTemplate(script_file_, program_template_);
+  if (!loaded.ok())
+  {
+    NODELET_FATAL_STREAM("cannot start: " << loaded.reason() << " (parameter script_file)");
+  }
+}
+
+void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint32_t)
+{
+  std::lock_guard<std::mutex> lock(pending_mutex_);
+  pending_config_ = config;
+  config_pending_ = true;
+}
+
+void ReverseInterfaceNodelet::applyPendingConfig()
+{
+  ReverseInterfaceConfig config;
+  {
+    std::lock_guard<std::mutex> lock(pending_mutex_);
+    const bool retry_due = !start_error_.empty() && ros::WallTime::now() >= next_start_attempt_;
+    if (!config_pending_ && !retry_due)
+    {
+      return;
+    }
+    config = pending_config_;
+    config_pending_ = false;
+  }
+  ServerSettings settings;
+  settings.reverse_port = static_cast<uint16_t>(config.reverse_port);
+  settings.trajectory_port = static_cast<uint16_t>(config.trajectory_port);
+  settings.script_sender_port = static_cast<uint16_t>(config.script_sender_port);
+  settings.robot_ip = config.robot_ip;
+  settings.servoj_gain = config.servoj_gain;
+  settings.servoj_lookahead_time = config.servoj_lookahead_time;
+  core::StreamingConfig streaming;
+  streaming.control_rate = config.control_rate;
+  streaming.robot_receive_timeout = std::chrono::milliseconds(config.robot_receive_timeout_ms);
+  streaming.keepalive_timeout = std::chrono::milliseconds(config.keepalive_timeout_ms);
+  streaming.command_timeout = std::chrono::milliseconds(config.command_timeout_ms);
+
+  std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+  if (servers_ && settings == active_settings_)
+  {
+    const core::Status status = servers_->loop->setConfig(streaming);
+    if (!status.ok())
+    {
+      NODELET_ERROR_STREAM("refused the new streaming settings: " << status.reason());
+    }
+    return;
+  }
+  if (servers_)
+  {
+    NODELET_INFO("restarting the servers for the new settings; the robot program must reconnect");
+    servers_.reset();
+    onRobotProgramState(false, 0);
+  }
+  try
+  {
+    servers_ = makeServers(settings, streaming);
+    active_settings_ = settings;
+    start_error_.clear();
+  }
+  catch (const std::exception& error)
+  {
+    if (start_error_ != error.what())
+    {
+      NODELET_ERROR_STREAM("cannot start the servers: " << error.what() << "; retrying every " << bind_retry_interval_
+                                                        << " s");
+    }
+    start_error_ = error.what();
+    next_start_attempt_ = ros::WallTime::now() + ros::WallDuration(bind_retry_interval_);
+  }
+}
+
+std::unique_ptr<ReverseInterfaceNodelet::Servers> ReverseInterfaceNodelet::makeServers(
+    const ServerSettings& settings, const core::StreamingConfig& streaming)
+{
+  if (program_template_.empty())
+  {
+    throw std::runtime_error("no robot program was loaded from '" + script_file_ + "'");
+  }
+  auto servers = std::make_unique<Servers>();
+  Servers* const raw = servers.get();
+  const core::LogHandler log = logHandler();
+
+  servers->loop = std::make_unique<core::StreamingLoop>(
+      streaming, step_time_,
+      [this, raw](const core::ReverseFrame& frame, uint64_t connection_id) {
+        const bool sent = raw->reverse_interface->writeFrame(frame, connection_id);
+        if (sent && monitor_frames_)
+        {
+          const int64_t now_ns =
+              std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+                  .count();
+          if (!sent_frames_.push(MonitoredFrame{ frame, now_ns }))
+          {
+            ++monitor_overflows_;
+          }
+        }
+        return sent;
+      },
+      log);
+
+  core::ReverseInterfaceConfig reverse_config;
+  reverse_config.port = settings.reverse_port;
+  reverse_config.bind_address = bind_address_;
+  reverse_config.robot_ip = settings.robot_ip;
+  reverse_config.step_time = step_time_;
+  reverse_config.log_handler = log;
+  servers->reverse_interface = std::make_unique<core::ReverseInterface>(
+      reverse_config, [this, raw](bool running, const core::ConnectionInfo& connection) {
+        raw->loop->setRobotConnected(running, connection.id);
+        onRobotProgramState(running, connection.id);
+      });
+
+  core::TrajectoryPointInterfaceConfig trajectory_config;
+  trajectory_config.port = settings.trajectory_port;
+  trajectory_config.bind_address = bind_address_;
+  trajectory_config.robot_ip = settings.robot_ip;
+  trajectory_config.log_handler = log;
+  servers->trajectory_interface =
+      std::make_unique<core::TrajectoryPointInterface>(trajectory_config, [this, raw](core::TrajectoryResult result) {
+        raw->loop->onTrajectoryResult(result);
+        onTrajectoryResult(result);
+      });
+
+  core::ScriptSenderConfig sender_config;
+  sender_config.port = settings.script_sender_port;
+  sender_config.bind_address = bind_address_;
+  sender_config.robot_ip = settings.robot_ip;
+  sender_config.log_handler = log;
+  core::RobotProgramSettings program;
+  program.reverse_port = servers->reverse_interface->port();
+  program.trajectory_port = servers->trajectory_interface->port();
+  program.servoj_gain = settings.servoj_gain;
+  program.servoj_lookahead_time = settings.servoj_lookahead_time;
+  program.step_time = step_time_;
+  servers->script_sender = std::make_unique<core::ScriptSender>(sender_config, program_template_, program);
+
+  servers->loop->start();
+  NODELET_INFO_STREAM("ready: reverse port " << servers->reverse_interface->port() << ", trajectory port "
+                                             << servers->trajectory_interface->port() << ", script sender port "
+                                             << servers->script_sender->port() << ", streaming at "
+                                             << streaming.control_rate << " Hz");
+  ros::NodeHandle& nh = getPrivateNodeHandle();
+  nh.setParam("bound_ports/reverse", static_cast<int>(servers->reverse_interface->port()));
+  nh.setParam("bound_ports/trajectory", static_cast<int>(servers->trajectory_interface->port()));
+  nh.setParam("bound_ports/script_sender", static_cast<int>(servers->script_sender->port()));
+  return servers;
+}
+
+void ReverseInterfaceNodelet::stopServers()
+{
+  std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+  servers_.reset();
+}
+
+void ReverseInterfaceNodelet::reject(Rejection rejection, const std::string& input, const std::string& message)
+{
+  const std::size_t index = static_cast<std::size_t>(rejection);
+  ++rejections_[index];
+  rejection_throttles_[index].log(logHandler(), core::LogLevel::ERROR, [&] {
+    return "refused " + input + ": " + message + " (" + mapping::toString(rejection) + "); nothing was sent";
+  });
+}
+
+void ReverseInterfaceNodelet::sendRealtime(core::ControlMode mode, const core::Vector6d& values,
+                                           core::StreamingLoop::Clock::time_point at)
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
+  {
+    reject(Rejection::NO_ROBOT, core::toString(mode), "the servers are not running: " + start_error_);
+    return;
+  }
+  const core::Status status = servers_->loop->setRealtimeCommand(mode, values, at);
+  if (!status.ok())
+  {
+    reject(servers_->loop->robotConnected() ? Rejection::COMMAND_REFUSED : Rejection::NO_ROBOT, core::toString(mode),
+           status.reason());
+  }
+}
+
+void ReverseInterfaceNodelet::onJointCommand(const sensor_msgs::JointState::ConstPtr& message)
+{
+  const auto received = core::StreamingLoop::Clock::now();
+  core::ControlMode mode = core::ControlMode::IDLE;
+  core::Vector6d values;
+  const MappingResult result = mapping::mapJointState(*message, joint_names_, mode, values);
+  if (!result.ok())
+  {
+    reject(result.rejection, "a joint_command", result.message);
+    return;
+  }
+  sendRealtime(mode, values, received);
+}
+
+void ReverseInterfaceNodelet::onTwistCommand(const geometry_msgs::Twist::ConstPtr& message)
+{
+  const auto received = core::StreamingLoop::Clock::now();
+  core::Vector6d values;
+  const MappingResult result = mapping::mapTwist(*message, Eigen::Matrix3d::Identity(), values);
+  if (!result.ok())
+  {
+    reject(result.rejection, "a twist_command", result.message);
+    return;
+  }
+  sendRealtime(core::ControlMode::SPEEDL, values, received);
+}
+
+bool ReverseInterfaceNodelet::lookupRotation(const std::string& frame, Eigen::Isometry3d& base_from_frame,
+                                             std::string& error)
+{
+  if (frame.empty())
+  {
+    error = "header.frame_id is empty";
+    return false;
+  }
+  if (frame == base_frame_)
+  {
+    base_from_frame = Eigen::Isometry3d::Identity();
+    return true;
+  }
+  try
+  {
+    base_from_frame = tf2::transformToEigen(tf_buffer_->lookupTransform(base_frame_, frame, ros::Time(0)));
+    return true;
+  }
+  catch (const tf2::TransformException& exception)
+  {
+    error = "no transform from '" + frame + "' to '" + base_frame_ + "': " + exception.what();
+    return false;
+  }
+}
+
+void ReverseInterfaceNodelet::onTwistStampedCommand(const geometry_msgs::TwistStamped::ConstPtr& message)
+{
+  const auto received = core::StreamingLoop::Clock::now();
+  Eigen::Isometry3d base_from_frame;
+  std::string error;
+  if (!lookupRotation(message->header.frame_id, base_from_frame, error))
+  {
+    reject(Rejection::TRANSFORM_UNAVAILABLE, "a twist_stamped_command", error);
+    return;
+  }
+  core::Vector6d values;
+  const MappingResult result = mapping::mapTwist(message->twist, base_from_frame.rotation(), values);
+  if (!result.ok())
+  {
+    reject(result.rejection, "a twist_stamped_command", result.message);
+    return;
+  }
+  sendRealtime(core::ControlMode::SPEEDL, values, received);
+}
+
+void ReverseInterfaceNodelet::onPoseCommand(const geometry_msgs::PoseStamped::ConstPtr& message)
+{
+  const auto received = core::StreamingLoop::Clock::now();
+  Eigen::Isometry3d base_from_frame;
+  std::string error;
+  if (!lookupRotation(message->header.frame_id, base_from_frame, error))
+  {
+    reject(Rejection::TRANSFORM_UNAVAILABLE, "a pose_command", error);
+    return;
+  }
+  core::Vector6d values;
+  const MappingResult result = mapping::mapPose(message->pose, base_from_frame, values);
+  if (!result.ok())
+  {
+    reject(result.rejection, "a pose_command", result.message);
+    return;
+  }
+  sendRealtime(core::ControlMode::POSE, values, received);
+}
+
+void ReverseInterfaceNodelet::onJointTrajectory(const trajectory_msgs::JointTrajectory::ConstPtr& message)
+{
+  std::vector<core::TrajectoryPoint> points;
+  const MappingResult result = mapping::mapJointTrajectory(*message, joint_names_, max_trajectory_points_, points);
+  if (!result.ok())
+  {
+    reject(result.rejection, "a joint_trajectory", result.message);
+    return;
+  }
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_ || !servers_->reverse_interface->isRobotConnected() ||
+      !servers_->trajectory_interface->isRobotConnected())
+  {
+    reject(Rejection::NO_ROBOT, "a joint_trajectory", "the robot program is not connected to both sockets");
+    return;
+  }
+  // The points go first: the robot reads them only after the START frame, which announces their number.
+  if (!servers_->trajectory_interface->writeTrajectoryPoints(points))
+  {
+    reject(Rejection::COMMAND_REFUSED, "a joint_trajectory", "the points could not be sent");
+    return;
+  }
+  const core::Status started = servers_->loop->startTrajectory(static_cast<int32_t>(points.size()));
+  if (!started.ok())
+  {
+    reject(Rejection::COMMAND_REFUSED, "a joint_trajectory", started.reason());
+    return;
+  }
+  NODELET_INFO_STREAM("executing a trajectory of " << points.size() << " points");
+}
+
+template <typename Response>
+bool ReverseInterfaceNodelet::answer(const core::Status& status, Response& response, const char* done)
+{
+  response.success = status.ok();
+  response.message = status.ok() ? done : status.reason();
+  return true;
+}
+
+bool ReverseInterfaceNodelet::onCancelTrajectory(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
+  {
+    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
+  }
+  return answer(servers_->loop->cancelTrajectory(), response, "trajectory cancel sent");
+}
+
+bool ReverseInterfaceNodelet::onSetFreedrive(std_srvs::SetBool::Request& request, std_srvs::SetBool::Response& response)
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
+  {
+    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
+  }
+  return answer(servers_->loop->setFreedrive(request.data), response,
+                request.data ? "freedrive started" : "freedrive stopped");
+}
+
+bool ReverseInterfaceNodelet::onStop(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
+  {
+    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
+  }
+  return answer(servers_->loop->stopMotion(), response, "switched to IDLE");
+}
+
+bool ReverseInterfaceNodelet::onStopProgram(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
+  {
+    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
+  }
+  return answer(servers_->loop->stopProgram(), response, "STOPPED sent: the robot program exits");
+}
+
+void ReverseInterfaceNodelet::onRobotProgramState(bool running, uint64_t)
+{
+  robot_program_running_ = running;
+  std_msgs::Bool message;
+  message.data = running;
+  robot_program_running_publisher_.publish(message);
+}
+
+void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result)
+{
+  TrajectoryExecutionResult message;
+  message.header.stamp = ros::Time::now();
+  message.result = static_cast<int32_t>(result);
+  message.name = core::toString(result);
+  trajectory_result_publisher_.publish(message);
+}
+
+void ReverseInterfaceNodelet::onStatusTimer(const ros::WallTimerEvent&)
+{
+  applyPendingConfig();
+
+  monitor_frames_ = sent_frames_publisher_.getNumSubscribers() > 0;
+  MonitoredFrame sent;
+  while (sent_frames_.pop(sent))
+  {
+    if (!monitor_frames_)
+    {
+      continue;  // nobody listens any more; empty the queue
+    }
+    SentFrame message;
+    message.header.stamp.fromNSec(static_cast<uint64_t>(sent.sent_ns));
+    message.mode = sent.frame[core::FRAME_CONTROL_MODE_INDEX];
+    core::ControlMode mode = core::ControlMode::UNINITIALIZED;
+    message.mode_name = core::controlModeFromWire(message.mode, mode) ? core::toString(mode) : "INVALID";
+    message.read_timeout_ms = sent.frame[core::FRAME_READ_TIMEOUT_INDEX];
+    for (std::size_t i = 0; i < 6; ++i)
+    {
+      message.fields[i] = sent.frame[core::FRAME_FIRST_VALUE_INDEX + i];
+      message.values[i] = core::scaleFromWire(message.fields[i]);
+    }
+    sent_frames_publisher_.publish(message);
+  }
+
+  int32_t mode = static_cast<int32_t>(core::ControlMode::UNINITIALIZED);
+  {
+    std::shared_lock<std::shared_mutex> lock(servers_mutex_, std::try_to_lock);
+    if (lock.owns_lock() && servers_)
+    {
+      mode = static_cast<int32_t>(servers_->loop->activeMode());
+    }
+  }
+  if (mode != published_mode_)
+  {
+    published_mode_ = mode;
+    ControlModeState message;
+    message.header.stamp = ros::Time::now();
+    message.mode = mode;
+    message.name = core::toString(static_cast<core::ControlMode>(mode));
+    control_mode_publisher_.publish(message);
+  }
+  diagnostics_->update();
+}
+
+void ReverseInterfaceNodelet::updateDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& status)
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
+  {
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "servers not running: " + start_error_);
+    return;
+  }
+  const core::ReverseInterfaceStatistics reverse = servers_->reverse_interface->statistics();
+  const core::TrajectoryPointInterfaceStatistics trajectory = servers_->trajectory_interface->statistics();
+  const core::ScriptSenderStatistics sender = servers_->script_sender->statistics();
+  const core::StreamingStatistics streaming = servers_->loop->statistics();
+  const bool connected = servers_->reverse_interface->isRobotConnected();
+
+  const ros::WallTime now = ros::WallTime::now();
+  const double elapsed = (now - last_diagnostics_).toSec();
+  const double send_rate = last_diagnostics_.isZero() || elapsed <= 0.0
+                               ? 0.0
+                               : static_cast<double>(reverse.frames_sent - frames_at_last_diagnostics_) / elapsed;
+  last_diagnostics_ = now;
+  frames_at_last_diagnostics_ = reverse.frames_sent;
+
+  if (connected)
+  {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "robot program connected");
+  }
+  else
+  {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "waiting for the robot program");
+  }
+  status.add("robot connected", connected);
+  status.add("robot address", servers_->reverse_interface->robotConnection().address);
+  status.add("reverse port", servers_->reverse_interface->port());
+  status.add("trajectory port", servers_->trajectory_interface->port());
+  status.add("script sender port", servers_->script_sender->port());
+  status.add("control mode", core::toString(servers_->loop->activeMode()));
+  status.add("send rate [Hz]", send_rate);
+  status.add("frames sent", reverse.frames_sent);
+  status.add("late cycles", streaming.late_cycles);
+  status.add("max cycle lateness [us]", streaming.max_lateness_us);
+  status.add("deadman trips", streaming.deadman_trips);
+  status.add("write failures", reverse.failed_writes + streaming.write_failures);
+  status.add("refused commands", streaming.rejected_commands);
+  status.add("refused connections",
+             reverse.server.refused_connections + trajectory.server.refused_connections + sender.refused_connections);
+  status.add("trajectory points sent", trajectory.points_sent);
+  status.add("trajectory results", trajectory.results_received);
+  status.add("malformed trajectory results", trajectory.unknown_results + trajectory.malformed_result_bytes);
+  status.add("ignored bytes on reverse socket", reverse.ignored_bytes_received);
+  status.add("programs sent", sender.programs_sent);
+  status.add("sent_frames overflows", monitor_overflows_.load());
+  for (std::size_t i = 1; i < mapping::REJECTION_COUNT; ++i)
+  {
+    status.add(std::string("rejected input: ") + mapping::toString(static_cast<Rejection>(i)), rejections_[i].load());
+  }
+}
+
+}  // namespace ur_reverse_interface
+
+PLUGINLIB_EXPORT_CLASS(ur_reverse_interface::ReverseInterfaceNodelet, nodelet::Nodelet)
