@@ -111,6 +111,15 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_command_mapping ur_reverse_interface_mapping)
   target_compile_options(test_command_mapping PRIVATE ${PROJECT_WARNINGS})
 
+  find_package(rostest REQUIRED)
+  add_rostest_gtest(test_driver test/rostest/driver_inputs.test test/rostest/test_driver.cpp)
+  target_include_directories(test_driver SYSTEM PRIVATE ${CATKIN_DEVEL_PREFIX}/include)
+  target_link_libraries(test_driver ur_reverse_interface_mapping ur_reverse_interface_robot_socket ${catkin_LIBRARIES})
+  add_dependencies(test_driver ${PROJECT_NAME}_generate_messages_cpp)
+  foreach(suite node_inputs driver_lifecycle two_drivers)
+    add_rostest(test/rostest/${suite}.test DEPENDENCIES test_driver)
+  endforeach()
+
   add_test(NAME core_is_ros_free
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/check_core_is_ros_free.sh
             $<TARGET_FILE:ur_reverse_interface_core>

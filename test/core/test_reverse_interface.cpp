@@ -79,7 +79,8 @@ protected:
     config.log_handler = log_.handler();
     states_ = std::make_unique<EventRecorder<bool>>();
     disconnections_ = std::make_unique<EventRecorder<ConnectionInfo>>();
-    interface_ = std::make_unique<ReverseInterface>(config, [this](bool running, const ConnectionInfo&) { states_->record(running); });
+    interface_ = std::make_unique<ReverseInterface>(
+        config, [this](bool running, const ConnectionInfo&) { states_->record(running); });
     interface_->registerDisconnectionCallback(
         [this](const ConnectionInfo& connection) { disconnections_->record(connection); });
   }

@@ -1,0 +1,608 @@
+// rostest checker for the driver: a loopback robot client connects to the driver's sockets like the robot program,
+// the test publishes ROS inputs and asserts on the frames the robot reads, field by field.
+//
+// Parameters (private): driver (the driver's namespace, default /driver), second_driver (for the two-driver suite),
+// manager (the nodelet manager, for unload/reload).
+
+#include <dynamic_reconfigure/Reconfigure.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <geometry_msgs/Twist.h>
+#include <geometry_msgs/TwistStamped.h>
+#include <gtest/gtest.h>
+#include <nodelet/NodeletLoad.h>
+#include <nodelet/NodeletUnload.h>
+#include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
+#include <std_srvs/SetBool.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <trajectory_msgs/JointTrajectory.h>
+
+#include <atomic>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "ur_reverse_interface/TrajectoryExecutionResult.h"
+#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/robot_server.h"
+#include "ur_reverse_interface/fake_robot/robot_socket.h"
+#include "ur_reverse_interface/ros/command_mapping.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+using namespace std::chrono_literals;
+using core::ControlMode;
+using core::ReverseFrame;
+using fake_robot::ReadResult;
+using fake_robot::RobotSocket;
+
+constexpr std::chrono::milliseconds FRAME_WAIT{ 3000 };
+const ros::WallDuration CONDITION_WAIT(10.0);
+
+bool waitFor(const std::function<bool()>& condition, ros::WallDuration timeout = CONDITION_WAIT)
+{
+  const ros::WallTime deadline = ros::WallTime::now() + timeout;
+  while (!condition())
+  {
+    if (ros::WallTime::now() > deadline || !ros::ok())
+    {
+      return false;
+    }
+    ros::WallDuration(0.005).sleep();
+  }
+  return true;
+}
+
+int32_t wire(double value)
+{
+  return static_cast<int32_t>(std::lround(value * core::MULT_JOINTSTATE));
+}
+
+/// The robot side of one driver: the two sockets the robot program opens, and the driver's topics and services.
+class DriverUnderTest
+{
+public:
+  explicit DriverUnderTest(const std::string& ns) : ns_(ns), nh_(ns)
+  {
+    running_subscriber_ = nh_.subscribe<std_msgs::Bool>(
+        "robot_program_running", 10, [this](const std_msgs::Bool::ConstPtr& message) { running_ = message->data; });
+    result_subscriber_ = nh_.subscribe<TrajectoryExecutionResult>(
+        "trajectory_result", 10, [this](const TrajectoryExecutionResult::ConstPtr& message) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          results_.push_back(message->result);
+        });
+    joint_publisher_ = nh_.advertise<sensor_msgs::JointState>("joint_command", 10);
+    twist_publisher_ = nh_.advertise<geometry_msgs::Twist>("twist_command", 10);
+    twist_stamped_publisher_ = nh_.advertise<geometry_msgs::TwistStamped>("twist_stamped_command", 10);
+    pose_publisher_ = nh_.advertise<geometry_msgs::PoseStamped>("pose_command", 10);
+    trajectory_publisher_ = nh_.advertise<trajectory_msgs::JointTrajectory>("joint_trajectory", 10);
+  }
+
+  int boundPort(const std::string& which)
+  {
+    int port = 0;
+    waitFor([&] { return nh_.getParam("bound_ports/" + which, port) && port > 0; });
+    return port;
+  }
+
+  /// Connects like the robot program (trajectory socket first) and waits until the driver reports it running.
+  void connectRobot()
+  {
+    std::string error;
+    ASSERT_TRUE(trajectory_.connect("127.0.0.1", static_cast<uint16_t>(boundPort("trajectory")), 2s, &error)) << error;
+    ASSERT_TRUE(reverse_.connect("127.0.0.1", static_cast<uint16_t>(boundPort("reverse")), 2s, &error)) << error;
+    ASSERT_TRUE(waitFor([&] { return running_.load(); })) << ns_ << ": robot_program_running never became true";
+    ASSERT_TRUE(waitFor([&] {
+      return joint_publisher_.getNumSubscribers() > 0 && twist_publisher_.getNumSubscribers() > 0 &&
+             twist_stamped_publisher_.getNumSubscribers() > 0 && pose_publisher_.getNumSubscribers() > 0 &&
+             trajectory_publisher_.getNumSubscribers() > 0;
+    }));
+  }
+
+  void disconnectRobot()
+  {
+    reverse_.close();
+    trajectory_.close();
+    waitFor([&] { return !running_.load(); });
+  }
+
+  /// Reads frames until one satisfies @p wanted (keepalives in between are skipped); nullopt on timeout.
+  std::optional<ReverseFrame> readUntil(const std::function<bool(const ReverseFrame&)>& wanted,
+                                        ros::WallDuration timeout = CONDITION_WAIT)
+  {
+    const ros::WallTime deadline = ros::WallTime::now() + timeout;
+    while (ros::WallTime::now() < deadline)
+    {
+      ReverseFrame frame;
+      const ReadResult result = reverse_.readFrame(frame, FRAME_WAIT);
+      if (result != ReadResult::OK)
+      {
+        ADD_FAILURE() << ns_ << ": reading a frame failed: " << fake_robot::toString(result);
+        return std::nullopt;
+      }
+      last_frame_ = frame;
+      if (wanted(frame))
+      {
+        return frame;
+      }
+    }
+    return std::nullopt;
+  }
+
+  std::optional<ReverseFrame> readMode(ControlMode mode)
+  {
+    return readUntil([mode](const ReverseFrame& frame) { return frame[7] == static_cast<int32_t>(mode); });
+  }
+
+  /// Reads frames for @p duration and returns them all.
+  std::vector<ReverseFrame> readFor(ros::WallDuration duration)
+  {
+    std::vector<ReverseFrame> frames;
+    const ros::WallTime deadline = ros::WallTime::now() + duration;
+    while (ros::WallTime::now() < deadline)
+    {
+      ReverseFrame frame;
+      if (reverse_.readFrame(frame, FRAME_WAIT) != ReadResult::OK)
+      {
+        ADD_FAILURE() << ns_ << ": the driver stopped sending";
+        break;
+      }
+      frames.push_back(frame);
+      last_frame_ = frame;
+    }
+    return frames;
+  }
+
+  std::vector<uint8_t> readTrajectoryPoint()
+  {
+    std::vector<uint8_t> bytes(core::TRAJECTORY_POINT_BYTES);
+    EXPECT_EQ(trajectory_.readExact(bytes.data(), bytes.size(), FRAME_WAIT), ReadResult::OK);
+    return bytes;
+  }
+
+  void sendTrajectoryResult(core::TrajectoryResult result)
+  {
+    uint8_t bytes[4];
+    const int32_t value = static_cast<int32_t>(result);
+    core::encodeFields(&value, 1, bytes);
+    ASSERT_TRUE(trajectory_.writeAll(bytes, sizeof(bytes)));
+  }
+
+  std::vector<int32_t> results()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return results_;
+  }
+
+  template <typename Service>
+  typename Service::Response call(const std::string& name, typename Service::Request request = {})
+  {
+    Service service;
+    service.request = request;
+    EXPECT_TRUE(ros::service::waitForService(ns_ + "/" + name, ros::Duration(10.0)));
+    EXPECT_TRUE(ros::service::call(ns_ + "/" + name, service)) << name;
+    return service.response;
+  }
+
+  bool reconfigure(const std::string& parameter, int value)
+  {
+    dynamic_reconfigure::Reconfigure service;
+    dynamic_reconfigure::IntParameter entry;
+    entry.name = parameter;
+    entry.value = value;
+    service.request.config.ints.push_back(entry);
+    return ros::service::waitForService(ns_ + "/set_parameters", ros::Duration(10.0)) &&
+           ros::service::call(ns_ + "/set_parameters", service);
+  }
+
+  const std::string ns_;
+  ros::NodeHandle nh_;
+  ros::Subscriber running_subscriber_;
+  ros::Subscriber result_subscriber_;
+  ros::Publisher joint_publisher_;
+  ros::Publisher twist_publisher_;
+  ros::Publisher twist_stamped_publisher_;
+  ros::Publisher pose_publisher_;
+  ros::Publisher trajectory_publisher_;
+  std::atomic<bool> running_{ false };
+  std::mutex mutex_;
+  std::vector<int32_t> results_;
+  RobotSocket reverse_;
+  RobotSocket trajectory_;
+  ReverseFrame last_frame_{};
+};
+
+std::string privateParam(const std::string& name, const std::string& fallback)
+{
+  return ros::NodeHandle("~").param<std::string>(name, fallback);
+}
+
+sensor_msgs::JointState jointState(const std::vector<double>& positions, const std::vector<double>& velocities = {})
+{
+  sensor_msgs::JointState message;
+  // Deliberately not in the driver's order.
+  const std::vector<std::string> names = mapping::defaultJointNames();
+  message.name = { names[2], names[0], names[1], names[5], names[4], names[3] };
+  message.position = positions;
+  message.velocity = velocities;
+  return message;
+}
+
+class DriverInputs : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    driver_ = std::make_unique<DriverUnderTest>(privateParam("driver", "/driver"));
+    driver_->connectRobot();
+  }
+  void TearDown() override
+  {
+    driver_->disconnectRobot();
+  }
+  std::unique_ptr<DriverUnderTest> driver_;
+};
+
+TEST_F(DriverInputs, AFreshConnectionOnlyGetsIdleKeepalives)
+{
+  const std::vector<ReverseFrame> frames = driver_->readFor(ros::WallDuration(0.3));
+  ASSERT_GE(frames.size(), 3u) << "keepalives every 50 ms";
+  for (const ReverseFrame& frame : frames)
+  {
+    EXPECT_EQ(frame, (ReverseFrame{ 200, 0, 0, 0, 0, 0, 0, 0 }));
+  }
+}
+
+TEST_F(DriverInputs, JointPositionsGiveServojAtTheControlRate)
+{
+  // Message order: elbow, pan, lift, wrist 3, wrist 2, wrist 1.
+  driver_->joint_publisher_.publish(jointState({ 0.3, 0.1, -0.2, 0.6, -0.5, 0.4 }));
+  const auto frame = driver_->readMode(ControlMode::SERVOJ);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(*frame, (ReverseFrame{ 20, wire(0.1), wire(-0.2), wire(0.3), wire(0.4), wire(-0.5), wire(0.6), 1 }));
+
+  // Streamed every cycle (500 Hz) until the deadman, about 100 ms after the message: some 50 frames.
+  int servoj_frames = 1;
+  for (const ReverseFrame& next : driver_->readFor(ros::WallDuration(0.5)))
+  {
+    servoj_frames += next[7] == 1 ? 1 : 0;
+  }
+  EXPECT_GE(servoj_frames, 10) << "SERVOJ must be streamed every cycle, not once";
+  EXPECT_LE(servoj_frames, 80) << "the deadman must end the stream after about 100 ms";
+  EXPECT_EQ(driver_->last_frame_[7], 0) << "IDLE after the deadman";
+}
+
+TEST_F(DriverInputs, JointVelocitiesGiveSpeedjAndTheDeadmanStopsThem)
+{
+  driver_->joint_publisher_.publish(jointState({}, { 0.03, 0.01, 0.02, 0.06, 0.05, 0.04 }));
+  const auto frame = driver_->readMode(ControlMode::SPEEDJ);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(*frame, (ReverseFrame{ 20, 10000, 20000, 30000, 40000, 50000, 60000, 2 }));
+  const auto stopped = driver_->readUntil([](const ReverseFrame& f) { return f[7] == 2 && f[1] == 0; });
+  ASSERT_TRUE(stopped) << "the deadman must send zero velocity";
+  EXPECT_EQ(*stopped, (ReverseFrame{ 20, 0, 0, 0, 0, 0, 0, 2 }));
+  ReverseFrame next;
+  ASSERT_EQ(driver_->reverse_.readFrame(next, FRAME_WAIT), ReadResult::OK);
+  EXPECT_EQ(next, (ReverseFrame{ 200, 0, 0, 0, 0, 0, 0, 0 })) << "then IDLE";
+}
+
+TEST_F(DriverInputs, TwistGivesSpeedl)
+{
+  geometry_msgs::Twist twist;
+  twist.linear.x = 0.05;
+  twist.linear.z = -0.02;
+  twist.angular.z = 0.1;
+  driver_->twist_publisher_.publish(twist);
+  const auto frame = driver_->readMode(ControlMode::SPEEDL);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(*frame, (ReverseFrame{ 20, 50000, 0, -20000, 0, 0, 100000, 4 }));
+}
+
+TEST_F(DriverInputs, TwistStampedInARotatedFrameIsRotatedIntoTheBase)
+{
+  tf2_ros::StaticTransformBroadcaster broadcaster;
+  geometry_msgs::TransformStamped transform;
+  transform.header.stamp = ros::Time::now();
+  transform.header.frame_id = "base";
+  transform.child_frame_id = "rotated_tool";
+  transform.transform.rotation.z = std::sqrt(0.5);  // +90 degrees about z
+  transform.transform.rotation.w = std::sqrt(0.5);
+  broadcaster.sendTransform(transform);
+
+  geometry_msgs::TwistStamped twist;
+  twist.header.frame_id = "rotated_tool";
+  twist.twist.linear.x = 0.1;
+  twist.twist.angular.x = 0.2;
+  const auto rotated = [](const ReverseFrame& f) { return f[7] == 4 && std::abs(f[2] - 100000) <= 1; };
+  std::optional<ReverseFrame> frame;
+  // The transform reaches the driver asynchronously; until then the twist is refused and nothing is sent.
+  ASSERT_TRUE(waitFor([&] {
+    twist.header.stamp = ros::Time::now();
+    driver_->twist_stamped_publisher_.publish(twist);
+    frame = driver_->readUntil(rotated, ros::WallDuration(0.2));
+    return frame.has_value();
+  }));
+  EXPECT_LE(std::abs((*frame)[1]), 1);
+  EXPECT_EQ((*frame)[3], 0);
+  EXPECT_LE(std::abs((*frame)[4]), 1);
+  EXPECT_LE(std::abs((*frame)[5] - 200000), 1);
+  EXPECT_EQ((*frame)[6], 0);
+}
+
+TEST_F(DriverInputs, TwistStampedInAnUnknownFrameIsRefused)
+{
+  geometry_msgs::TwistStamped twist;
+  twist.header.frame_id = "no_such_frame";
+  twist.twist.linear.x = 0.1;
+  driver_->twist_stamped_publisher_.publish(twist);
+  for (const ReverseFrame& frame : driver_->readFor(ros::WallDuration(0.3)))
+  {
+    EXPECT_EQ(frame[7], 0) << "an untransformable twist must not move the arm";
+  }
+}
+
+TEST_F(DriverInputs, PoseGivesPoseWithARotationVector)
+{
+  geometry_msgs::PoseStamped pose;
+  pose.header.frame_id = "base";
+  pose.pose.position.x = 0.4;
+  pose.pose.position.y = -0.1;
+  pose.pose.position.z = 0.3;
+  pose.pose.orientation.x = 1.0;  // 180 degrees about x
+  driver_->pose_publisher_.publish(pose);
+  const auto frame = driver_->readMode(ControlMode::POSE);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(*frame, (ReverseFrame{ 20, 400000, -100000, 300000, wire(M_PI), 0, 0, 5 }));
+}
+
+TEST_F(DriverInputs, BadInputsProduceNoFrame)
+{
+  driver_->joint_publisher_.publish(jointState({ 0, 0, std::nan(""), 0, 0, 0 }));
+  sensor_msgs::JointState unknown = jointState({ 0, 0, 0, 0, 0, 0 });
+  unknown.name[0] = "gripper";
+  driver_->joint_publisher_.publish(unknown);
+  geometry_msgs::PoseStamped bad_pose;
+  bad_pose.header.frame_id = "base";  // all-zero quaternion
+  driver_->pose_publisher_.publish(bad_pose);
+  trajectory_msgs::JointTrajectory empty;
+  empty.joint_names = mapping::defaultJointNames();
+  driver_->trajectory_publisher_.publish(empty);
+  for (const ReverseFrame& frame : driver_->readFor(ros::WallDuration(0.5)))
+  {
+    EXPECT_EQ(frame, (ReverseFrame{ 200, 0, 0, 0, 0, 0, 0, 0 })) << "only keepalives may follow bad inputs";
+  }
+}
+
+trajectory_msgs::JointTrajectory twoPointTrajectory(bool with_velocities)
+{
+  trajectory_msgs::JointTrajectory trajectory;
+  trajectory.joint_names = mapping::defaultJointNames();
+  for (int k = 1; k <= 2; ++k)
+  {
+    trajectory_msgs::JointTrajectoryPoint point;
+    point.positions = { 0.1 * k, 0.2 * k, 0.3 * k, 0.4 * k, 0.5 * k, 0.6 * k };
+    if (with_velocities)
+    {
+      point.velocities = { 0.0, 0.0, 0.0, 0.0, 0.0, k == 2 ? 0.0 : 0.1 };
+    }
+    point.time_from_start = ros::Duration(0.5 * k);
+    trajectory.points.push_back(point);
+  }
+  return trajectory;
+}
+
+TEST_F(DriverInputs, JointTrajectoryIsAnnouncedSentAndReported)
+{
+  driver_->trajectory_publisher_.publish(twoPointTrajectory(true));
+  const auto start = driver_->readMode(ControlMode::FORWARD);
+  ASSERT_TRUE(start);
+  EXPECT_EQ(*start, (ReverseFrame{ 200, 1, 2, 0, 0, 0, 0, 3 }));
+  for (int k = 1; k <= 2; ++k)
+  {
+    std::vector<int32_t> fields(core::TRAJECTORY_POINT_FIELDS);
+    const std::vector<uint8_t> bytes = driver_->readTrajectoryPoint();
+    core::decodeFields(bytes.data(), fields.size(), fields.data());
+    EXPECT_EQ(fields[0], wire(0.1 * k));
+    EXPECT_EQ(fields[5], wire(0.6 * k));
+    EXPECT_EQ(fields[11], k == 1 ? 100000 : 0);
+    EXPECT_EQ(fields[18], 500000) << "each segment lasts 0.5 s";
+    EXPECT_EQ(fields[19], 1) << "cubic spline";
+    EXPECT_EQ(fields[20], 51);
+  }
+  const auto noop = driver_->readMode(ControlMode::FORWARD);
+  ASSERT_TRUE(noop);
+  EXPECT_EQ(*noop, (ReverseFrame{ 200, 0, 0, 0, 0, 0, 0, 3 })) << "NOOP keepalive while it runs";
+
+  driver_->sendTrajectoryResult(core::TrajectoryResult::SUCCESS);
+  ASSERT_TRUE(waitFor([&] { return !driver_->results().empty(); }));
+  EXPECT_EQ(driver_->results(), std::vector<int32_t>{ 0 });
+  const auto idle = driver_->readMode(ControlMode::IDLE);
+  ASSERT_TRUE(idle);
+}
+
+TEST_F(DriverInputs, APositionsOnlyTrajectoryIsSentAsJointPoints)
+{
+  driver_->trajectory_publisher_.publish(twoPointTrajectory(false));
+  ASSERT_TRUE(driver_->readMode(ControlMode::FORWARD));
+  for (int k = 1; k <= 2; ++k)
+  {
+    std::vector<int32_t> fields(core::TRAJECTORY_POINT_FIELDS);
+    const std::vector<uint8_t> bytes = driver_->readTrajectoryPoint();
+    core::decodeFields(bytes.data(), fields.size(), fields.data());
+    EXPECT_EQ(fields[20], 0) << "joint point";
+    EXPECT_EQ(fields[2], wire(0.3 * k));
+  }
+  const auto cancel = driver_->call<std_srvs::Trigger>("cancel_trajectory");
+  EXPECT_TRUE(cancel.success) << cancel.message;
+  const auto frame = driver_->readUntil([](const ReverseFrame& f) { return f[7] == 3 && f[1] == -1; });
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(*frame, (ReverseFrame{ 200, -1, 0, 0, 0, 0, 0, 3 }));
+  driver_->sendTrajectoryResult(core::TrajectoryResult::CANCELED);
+  ASSERT_TRUE(waitFor([&] { return !driver_->results().empty(); }));
+  EXPECT_EQ(driver_->results(), std::vector<int32_t>{ 1 });
+}
+
+TEST_F(DriverInputs, CancelWithoutATrajectoryFails)
+{
+  const auto response = driver_->call<std_srvs::Trigger>("cancel_trajectory");
+  EXPECT_FALSE(response.success);
+  EXPECT_EQ(response.message, "no trajectory is running");
+}
+
+TEST_F(DriverInputs, FreedriveStartKeepaliveStop)
+{
+  std_srvs::SetBool::Request start;
+  start.data = true;
+  EXPECT_TRUE(driver_->call<std_srvs::SetBool>("set_freedrive", start).success);
+  const auto started = driver_->readMode(ControlMode::FREEDRIVE);
+  ASSERT_TRUE(started);
+  EXPECT_EQ(*started, (ReverseFrame{ 200, 1, 0, 0, 0, 0, 0, 6 }));
+  const auto noop = driver_->readMode(ControlMode::FREEDRIVE);
+  ASSERT_TRUE(noop);
+  EXPECT_EQ(*noop, (ReverseFrame{ 200, 0, 0, 0, 0, 0, 0, 6 }));
+  std_srvs::SetBool::Request stop;
+  stop.data = false;
+  EXPECT_TRUE(driver_->call<std_srvs::SetBool>("set_freedrive", stop).success);
+  const auto stopped = driver_->readUntil([](const ReverseFrame& f) { return f[7] == 6 && f[1] == -1; });
+  ASSERT_TRUE(stopped);
+  const auto idle = driver_->readMode(ControlMode::IDLE);
+  ASSERT_TRUE(idle);
+}
+
+TEST_F(DriverInputs, StopAndStopProgram)
+{
+  driver_->joint_publisher_.publish(jointState({}, { 0, 0, 0, 0, 0, 0.1 }));
+  ASSERT_TRUE(driver_->readMode(ControlMode::SPEEDJ));
+  EXPECT_TRUE(driver_->call<std_srvs::Trigger>("stop").success);
+  const auto idle = driver_->readMode(ControlMode::IDLE);
+  ASSERT_TRUE(idle);
+  EXPECT_TRUE(driver_->call<std_srvs::Trigger>("stop_program").success);
+  const auto stopped = driver_->readMode(ControlMode::STOPPED);
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(*stopped, (ReverseFrame{ 100, 0, 0, 0, 0, 0, 0, -2 }));
+}
+
+TEST(DriverLifecycle, APortChangedAtRuntimeRebindsAndTheRobotReconnects)
+{
+  DriverUnderTest driver(privateParam("driver", "/driver"));
+  driver.connectRobot();
+  const int old_port = driver.boundPort("reverse");
+  int new_port = 0;
+  {
+    // A free port: bind port 0 and let it go again.
+    core::RobotServerConfig config;
+    config.bind_address = "127.0.0.1";
+    config.log_handler = [](core::LogLevel, const std::string&) {};
+    new_port = core::RobotServer(config, {}).port();
+  }
+  ASSERT_NE(new_port, old_port);
+  ASSERT_TRUE(driver.reconfigure("reverse_port", new_port));
+  ASSERT_TRUE(waitFor([&] { return driver.boundPort("reverse") == new_port; }));
+  uint8_t byte = 0;
+  ReadResult result = ReadResult::OK;
+  while (result == ReadResult::OK)
+  {
+    result = driver.reverse_.readExact(&byte, 1, FRAME_WAIT);
+  }
+  EXPECT_EQ(result, ReadResult::CLOSED) << "the old connection ends";
+  driver.trajectory_.close();
+  ASSERT_TRUE(waitFor([&] { return !driver.running_.load(); }));
+  driver.connectRobot();
+  // Message order: elbow, pan, lift, wrist 3, wrist 2, wrist 1; the last value is wrist 1, field 4.
+  driver.joint_publisher_.publish(jointState({}, { 0, 0, 0, 0, 0, 0.2 }));
+  const auto frame = driver.readMode(ControlMode::SPEEDJ);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(*frame, (ReverseFrame{ 20, 0, 0, 0, 200000, 0, 0, 2 }));
+  driver.disconnectRobot();
+}
+
+TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
+{
+  const std::string manager = privateParam("manager", "/manager");
+  const std::string name = privateParam("driver", "/driver");
+  DriverUnderTest driver(name);
+  driver.connectRobot();
+  const int reverse_port = driver.boundPort("reverse");
+  const int trajectory_port = driver.boundPort("trajectory");
+  const int sender_port = driver.boundPort("script_sender");
+
+  nodelet::NodeletUnload unload;
+  unload.request.name = name;
+  ASSERT_TRUE(ros::service::call(manager + "/unload_nodelet", unload));
+  ASSERT_TRUE(unload.response.success);
+  const ros::WallTime unloaded = ros::WallTime::now();
+  uint8_t byte = 0;
+  ReadResult result = ReadResult::OK;
+  while (result == ReadResult::OK)
+  {
+    result = driver.reverse_.readExact(&byte, 1, FRAME_WAIT);
+  }
+  EXPECT_EQ(result, ReadResult::CLOSED);
+  EXPECT_LT((ros::WallTime::now() - unloaded).toSec(), 1.0) << "the connection must close within 1 s of unloading";
+
+  // Load it again on the same ports; nothing may still hold them.
+  ros::NodeHandle nh(name);
+  nh.setParam("reverse_port", reverse_port);
+  nh.setParam("trajectory_port", trajectory_port);
+  nh.setParam("script_sender_port", sender_port);
+  nh.deleteParam("bound_ports");
+  nodelet::NodeletLoad load;
+  load.request.name = name;
+  load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
+  ASSERT_TRUE(ros::service::call(manager + "/load_nodelet", load));
+  ASSERT_TRUE(load.response.success);
+  DriverUnderTest reloaded(name);
+  ASSERT_EQ(reloaded.boundPort("reverse"), reverse_port);
+  reloaded.connectRobot();
+  reloaded.joint_publisher_.publish(jointState({ 1, 2, 3, 4, 5, 6 }));
+  const auto frame = reloaded.readMode(ControlMode::SERVOJ);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ((*frame)[1], wire(2));
+  reloaded.disconnectRobot();
+}
+
+TEST(TwoDrivers, RunSideBySideInOneManager)
+{
+  DriverUnderTest first(privateParam("driver", "/robot_a/driver"));
+  DriverUnderTest second(privateParam("second_driver", "/robot_b/driver"));
+  first.connectRobot();
+  second.connectRobot();
+  EXPECT_NE(first.boundPort("reverse"), second.boundPort("reverse"));
+  first.joint_publisher_.publish(jointState({ 0.1, 0.1, 0.1, 0.1, 0.1, 0.1 }));
+  second.joint_publisher_.publish(jointState({}, { 0.2, 0.2, 0.2, 0.2, 0.2, 0.2 }));
+  const auto first_frame = first.readMode(ControlMode::SERVOJ);
+  const auto second_frame = second.readMode(ControlMode::SPEEDJ);
+  ASSERT_TRUE(first_frame);
+  ASSERT_TRUE(second_frame);
+  EXPECT_EQ((*first_frame)[1], 100000);
+  EXPECT_EQ((*second_frame)[1], 200000);
+  for (const ReverseFrame& frame : first.readFor(ros::WallDuration(0.05)))
+  {
+    EXPECT_NE(frame[7], 2) << "the second driver's command must not reach the first robot";
+  }
+  first.disconnectRobot();
+  second.disconnectRobot();
+}
+
+}  // namespace
+}  // namespace ur_reverse_interface
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_driver");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const int result = RUN_ALL_TESTS();
+  spinner.stop();
+  ros::shutdown();
+  return result;
+}
