@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake git
-  ros-core-dev libnodeletlib-dev libnodeletlib-tools librostest-dev python3-rostest rosbash
+  ros-core-dev libroslib-dev libnodeletlib-dev libnodeletlib-tools librostest-dev python3-rostest rosbash
   python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev
   libtf2-ros-dev libtf2-eigen-dev libtf2-geometry-msgs-dev
   libsensor-msgs-dev libgeometry-msgs-dev libtrajectory-msgs-dev libstd-msgs-dev libstd-srvs-dev
