@@ -4,6 +4,7 @@
 // Parameters (private): driver (the driver's namespace, default /driver), second_driver (for the two-driver suite),
 // manager (the nodelet manager, for unload/reload).
 
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>
@@ -28,6 +29,8 @@
 #include <optional>
 #include <thread>
 
+#include "ur_reverse_interface/ControlModeState.h"
+#include "ur_reverse_interface/SentFrame.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/robot_server.h"
@@ -488,6 +491,85 @@ TEST_F(DriverInputs, StopAndStopProgram)
   const auto stopped = driver_->readMode(ControlMode::STOPPED);
   ASSERT_TRUE(stopped);
   EXPECT_EQ(*stopped, (ReverseFrame{ 100, 0, 0, 0, 0, 0, 0, -2 }));
+}
+
+TEST_F(DriverInputs, StatusTopicsShowWhatIsSent)
+{
+  std::mutex mutex;
+  std::vector<SentFrame> sent;
+  std::vector<int32_t> modes;
+  ros::NodeHandle nh(driver_->ns_);
+  ros::Subscriber sent_subscriber = nh.subscribe<SentFrame>("sent_frames", 1000, [&](const SentFrame::ConstPtr& m) {
+    std::lock_guard<std::mutex> lock(mutex);
+    sent.push_back(*m);
+  });
+  ros::Subscriber mode_subscriber =
+      nh.subscribe<ControlModeState>("control_mode", 10, [&](const ControlModeState::ConstPtr& m) {
+        std::lock_guard<std::mutex> lock(mutex);
+        modes.push_back(m->mode);
+      });
+  ASSERT_TRUE(waitFor([&] { return sent_subscriber.getNumPublishers() > 0 && mode_subscriber.getNumPublishers() > 0; }));
+  // The driver notices the subscriber at its next status tick; keep commanding until frames show up.
+  ASSERT_TRUE(waitFor([&] {
+    driver_->joint_publisher_.publish(jointState({ 0.3, 0.1, -0.2, 0.6, -0.5, 0.4 }));
+    driver_->readFor(ros::WallDuration(0.02));
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const SentFrame& frame : sent)
+    {
+      if (frame.mode == 1)
+      {
+        return true;
+      }
+    }
+    return false;
+  }));
+  std::lock_guard<std::mutex> lock(mutex);
+  for (const SentFrame& frame : sent)
+  {
+    if (frame.mode != 1)
+    {
+      continue;
+    }
+    EXPECT_EQ(frame.mode_name, "SERVOJ");
+    EXPECT_EQ(frame.read_timeout_ms, 20);
+    EXPECT_EQ(frame.fields[0], wire(0.1));
+    EXPECT_DOUBLE_EQ(frame.values[2], 0.3);
+    break;
+  }
+  ASSERT_FALSE(modes.empty()) << "control_mode is latched";
+}
+
+TEST_F(DriverInputs, RejectionsAreCountedInDiagnosticsByReason)
+{
+  std::mutex mutex;
+  std::string non_finite_count;
+  ros::NodeHandle nh;
+  ros::Subscriber subscriber = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 10, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& message) {
+        for (const auto& status : message->status)
+        {
+          if (status.name.find(driver_->ns_.substr(1)) == std::string::npos)
+          {
+            continue;
+          }
+          for (const auto& entry : status.values)
+          {
+            if (entry.key == "rejected input: non_finite")
+            {
+              std::lock_guard<std::mutex> lock(mutex);
+              non_finite_count = entry.value;
+            }
+          }
+        }
+      });
+  const auto count = [&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return non_finite_count.empty() ? -1 : std::stoi(non_finite_count);
+  };
+  ASSERT_TRUE(waitFor([&] { return count() >= 0; })) << "no diagnostics from the driver";
+  const int before = count();
+  driver_->joint_publisher_.publish(jointState({ 0, 0, 0, std::nan(""), 0, 0 }));
+  EXPECT_TRUE(waitFor([&] { return count() == before + 1; })) << "the NaN command must be counted";
 }
 
 TEST(DriverLifecycle, APortChangedAtRuntimeRebindsAndTheRobotReconnects)
