@@ -17,7 +17,7 @@ find_package(Boost 1.66 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Eigen3 REQUIRED)
 
-add_message_files(FILES ControlModeState.msg SentFrame.msg TrajectoryExecutionResult.msg)
+add_message_files(FILES ControlModeState.msg ReverseFrameStamped.msg TrajectoryExecutionResult.msg)
 generate_messages(DEPENDENCIES std_msgs)
 generate_dynamic_reconfigure_options(config/ReverseInterface.cfg)
 
@@ -54,7 +54,7 @@ target_link_libraries(ur_reverse_interface_core PUBLIC Boost::headers Threads::T
 target_compile_options(ur_reverse_interface_core PRIVATE ${PROJECT_WARNINGS})
 
 # The robot's end of a connection (fake robot, demo, tests); ROS-free as well.
-add_library(ur_reverse_interface_robot_socket src/fake_robot/robot_socket.cpp)
+add_library(ur_reverse_interface_robot_socket src/fake_robot/robot_socket.cpp src/fake_robot/fake_robot.cpp)
 target_link_libraries(ur_reverse_interface_robot_socket PUBLIC ur_reverse_interface_core)
 target_compile_options(ur_reverse_interface_robot_socket PRIVATE ${PROJECT_WARNINGS})
 
@@ -73,6 +73,19 @@ target_link_libraries(ur_reverse_interface_nodelet PUBLIC ur_reverse_interface_m
 target_compile_options(ur_reverse_interface_nodelet PRIVATE ${PROJECT_WARNINGS})
 add_dependencies(ur_reverse_interface_nodelet ${PROJECT_NAME}_gencfg ${PROJECT_NAME}_generate_messages_cpp
                  ${catkin_EXPORTED_TARGETS})
+
+add_library(ur_reverse_interface_fake_robot_nodelet src/nodelet/fake_robot_nodelet.cpp)
+target_include_directories(ur_reverse_interface_fake_robot_nodelet SYSTEM PUBLIC ${CATKIN_DEVEL_PREFIX}/include)
+target_link_libraries(ur_reverse_interface_fake_robot_nodelet PUBLIC ur_reverse_interface_robot_socket
+                      ur_reverse_interface_mapping ${catkin_LIBRARIES})
+target_compile_options(ur_reverse_interface_fake_robot_nodelet PRIVATE ${PROJECT_WARNINGS})
+add_dependencies(ur_reverse_interface_fake_robot_nodelet ${PROJECT_NAME}_generate_messages_cpp)
+
+add_executable(demo_client src/demo/demo_client.cpp)
+target_include_directories(demo_client SYSTEM PRIVATE ${CATKIN_DEVEL_PREFIX}/include)
+target_link_libraries(demo_client ur_reverse_interface_mapping ${catkin_LIBRARIES})
+target_compile_options(demo_client PRIVATE ${PROJECT_WARNINGS})
+add_dependencies(demo_client ${PROJECT_NAME}_generate_messages_cpp)
 
 add_executable(reverse_interface_node src/nodelet/reverse_interface_node.cpp)
 target_include_directories(reverse_interface_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
@@ -132,12 +145,12 @@ endif()
 ## Install
 ###########
 install(TARGETS ur_reverse_interface_core ur_reverse_interface_robot_socket ur_reverse_interface_mapping
-                ur_reverse_interface_nodelet
+                ur_reverse_interface_nodelet ur_reverse_interface_fake_robot_nodelet
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS core_demo reverse_interface_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS core_demo demo_client reverse_interface_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

@@ -1,3 +1,4 @@
+<class_libraries>
 <library path="lib/libur_reverse_interface_nodelet">
   <class name="ur_reverse_interface/ReverseInterfaceNodelet" type="ur_reverse_interface::ReverseInterfaceNodelet"
          base_class_type="nodelet::Nodelet">
@@ -6,3 +7,12 @@
     </description>
   </class>
 </library>
+<library path="lib/libur_reverse_interface_fake_robot_nodelet">
+  <class name="ur_reverse_interface/FakeRobotNodelet" type="ur_reverse_interface::FakeRobotNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      A fake robot that connects to the driver like the robot program does; publishes what it receives.
+    </description>
+  </class>
+</library>
+</class_libraries>

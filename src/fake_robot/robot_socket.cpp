@@ -195,6 +195,60 @@ ReadResult RobotSocket::readExact(uint8_t* data, std::size_t size, std::chrono::
   return ReadResult::OK;
 }
 
+ReadResult RobotSocket::readSome(uint8_t* data, std::size_t capacity, std::size_t& received,
+                                 std::chrono::milliseconds timeout)
+{
+  received = 0;
+  if (fd_ < 0)
+  {
+    return ReadResult::ERROR;
+  }
+  if (!waitReadable(timeout))
+  {
+    return fd_ < 0 ? ReadResult::ERROR : ReadResult::TIMED_OUT;
+  }
+  ssize_t result = -1;
+  do
+  {
+    result = ::recv(fd_, data, capacity, MSG_DONTWAIT);
+  } while (result < 0 && errno == EINTR);
+  if (result > 0)
+  {
+    received = static_cast<std::size_t>(result);
+    return ReadResult::OK;
+  }
+  if (result < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
+  {
+    return ReadResult::TIMED_OUT;
+  }
+  close();
+  return result == 0 || errno == ECONNRESET ? ReadResult::CLOSED : ReadResult::ERROR;
+}
+
+bool RobotSocket::waitReadable(std::chrono::milliseconds timeout)
+{
+  if (fd_ < 0)
+  {
+    return false;
+  }
+  pollfd readable{ fd_, POLLIN, 0 };
+  int ready = 0;
+  do
+  {
+    ready = ::poll(&readable, 1, timeout.count() <= 0 ? -1 : static_cast<int>(timeout.count()));
+  } while (ready < 0 && errno == EINTR);
+  return ready > 0;
+}
+
+void RobotSocket::interrupt()
+{
+  const int fd = fd_;
+  if (fd >= 0)
+  {
+    ::shutdown(fd, SHUT_RDWR);
+  }
+}
+
 ReadResult RobotSocket::readFrame(ReverseFrame& frame, std::chrono::milliseconds timeout, ReverseFrameBytes* raw)
 {
   ReverseFrameBytes bytes;
@@ -238,10 +292,10 @@ bool RobotSocket::writeAll(const uint8_t* data, std::size_t size)
 
 void RobotSocket::close()
 {
-  if (fd_ >= 0)
+  const int fd = fd_.exchange(-1);
+  if (fd >= 0)
   {
-    ::close(fd_);
-    fd_ = -1;
+    ::close(fd);
   }
 }
 

@@ -7,7 +7,7 @@
 #include <pluginlib/class_list_macros.hpp>
 
 #include "ur_reverse_interface/ControlModeState.h"
-#include "ur_reverse_interface/SentFrame.h"
+#include "ur_reverse_interface/ReverseFrameStamped.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
 #include "ur_reverse_interface/core/reverse_interface.h"
 #include "ur_reverse_interface/core/robot_program.h"
@@ -84,7 +84,7 @@ void ReverseInterfaceNodelet::onInit()
   robot_program_running_publisher_ = nh.advertise<std_msgs::Bool>("robot_program_running", 1, true);
   control_mode_publisher_ = nh.advertise<ControlModeState>("control_mode", 1, true);
   trajectory_result_publisher_ = nh.advertise<TrajectoryExecutionResult>("trajectory_result", 10);
-  sent_frames_publisher_ = nh.advertise<SentFrame>("sent_frames", 1000);
+  sent_frames_publisher_ = nh.advertise<ReverseFrameStamped>("sent_frames", 1000);
   std_msgs::Bool not_running;
   robot_program_running_publisher_.publish(not_running);
 
@@ -534,7 +534,7 @@ void ReverseInterfaceNodelet::onStatusTimer(const ros::WallTimerEvent&)
     {
       continue;  // nobody listens any more; empty the queue
     }
-    SentFrame message;
+    ReverseFrameStamped message;
     message.header.stamp.fromNSec(static_cast<uint64_t>(sent.sent_ns));
     message.mode = sent.frame[core::FRAME_CONTROL_MODE_INDEX];
     core::ControlMode mode = core::ControlMode::UNINITIALIZED;

@@ -23,7 +23,7 @@ using testing_helpers::waitUntil;
 
 constexpr uint64_t CONNECTION = 7;
 
-struct SentFrame
+struct ReverseFrameStamped
 {
   ReverseFrame frame;
   uint64_t connection_id;
@@ -54,7 +54,7 @@ protected:
     loop_.cycle(t0_ + at);
     std::lock_guard<std::mutex> lock(mutex_);
     std::vector<ReverseFrame> frames;
-    for (const SentFrame& sent : sent_)
+    for (const ReverseFrameStamped& sent : sent_)
     {
       EXPECT_EQ(sent.connection_id, expected_connection_);
       frames.push_back(sent.frame);
@@ -74,7 +74,7 @@ protected:
   }
 
   std::mutex mutex_;
-  std::vector<SentFrame> sent_;
+  std::vector<ReverseFrameStamped> sent_;
   bool writer_succeeds_ = true;
   uint64_t expected_connection_ = CONNECTION;
   LogCapture log_;

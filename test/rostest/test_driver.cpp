@@ -30,7 +30,7 @@
 #include <thread>
 
 #include "ur_reverse_interface/ControlModeState.h"
-#include "ur_reverse_interface/SentFrame.h"
+#include "ur_reverse_interface/ReverseFrameStamped.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/robot_server.h"
@@ -496,25 +496,27 @@ TEST_F(DriverInputs, StopAndStopProgram)
 TEST_F(DriverInputs, StatusTopicsShowWhatIsSent)
 {
   std::mutex mutex;
-  std::vector<SentFrame> sent;
+  std::vector<ReverseFrameStamped> sent;
   std::vector<int32_t> modes;
   ros::NodeHandle nh(driver_->ns_);
-  ros::Subscriber sent_subscriber = nh.subscribe<SentFrame>("sent_frames", 1000, [&](const SentFrame::ConstPtr& m) {
-    std::lock_guard<std::mutex> lock(mutex);
-    sent.push_back(*m);
-  });
+  ros::Subscriber sent_subscriber =
+      nh.subscribe<ReverseFrameStamped>("sent_frames", 1000, [&](const ReverseFrameStamped::ConstPtr& m) {
+        std::lock_guard<std::mutex> lock(mutex);
+        sent.push_back(*m);
+      });
   ros::Subscriber mode_subscriber =
       nh.subscribe<ControlModeState>("control_mode", 10, [&](const ControlModeState::ConstPtr& m) {
         std::lock_guard<std::mutex> lock(mutex);
         modes.push_back(m->mode);
       });
-  ASSERT_TRUE(waitFor([&] { return sent_subscriber.getNumPublishers() > 0 && mode_subscriber.getNumPublishers() > 0; }));
+  ASSERT_TRUE(
+      waitFor([&] { return sent_subscriber.getNumPublishers() > 0 && mode_subscriber.getNumPublishers() > 0; }));
   // The driver notices the subscriber at its next status tick; keep commanding until frames show up.
   ASSERT_TRUE(waitFor([&] {
     driver_->joint_publisher_.publish(jointState({ 0.3, 0.1, -0.2, 0.6, -0.5, 0.4 }));
     driver_->readFor(ros::WallDuration(0.02));
     std::lock_guard<std::mutex> lock(mutex);
-    for (const SentFrame& frame : sent)
+    for (const ReverseFrameStamped& frame : sent)
     {
       if (frame.mode == 1)
       {
@@ -524,7 +526,7 @@ TEST_F(DriverInputs, StatusTopicsShowWhatIsSent)
     return false;
   }));
   std::lock_guard<std::mutex> lock(mutex);
-  for (const SentFrame& frame : sent)
+  for (const ReverseFrameStamped& frame : sent)
   {
     if (frame.mode != 1)
     {

@@ -6,6 +6,7 @@
  */
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -33,7 +34,7 @@ enum class ReadResult
 const char* toString(ReadResult result);
 
 /**
- * @brief A TCP client socket. Not thread-safe: use one instance from one thread.
+ * @brief A TCP client socket. Not thread-safe: use one instance from one thread (interrupt() excepted).
  */
 class RobotSocket
 {
@@ -63,6 +64,18 @@ public:
    */
   ReadResult readExact(uint8_t* data, std::size_t size, std::chrono::milliseconds timeout);
 
+  /**
+   * @brief Reads whatever arrives, up to @p capacity bytes, waiting at most @p timeout for the first byte.
+   * @return OK with @p received > 0, TIMED_OUT with @p received = 0, or CLOSED / ERROR.
+   */
+  ReadResult readSome(uint8_t* data, std::size_t capacity, std::size_t& received, std::chrono::milliseconds timeout);
+
+  /// Waits until data (or the end of the stream) can be read; false on timeout or when not connected.
+  bool waitReadable(std::chrono::milliseconds timeout);
+
+  /// Shuts the connection down so that a read blocked in another thread returns CLOSED. Safe from any thread.
+  void interrupt();
+
   /// Reads one reverse frame (32 bytes) and decodes it.
   ReadResult readFrame(ReverseFrame& frame, std::chrono::milliseconds timeout, ReverseFrameBytes* raw = nullptr);
 
@@ -76,7 +89,7 @@ public:
   uint16_t localPort() const;
 
 private:
-  int fd_ = -1;
+  std::atomic<int> fd_{ -1 };
 };
 
 }  // namespace fake_robot

@@ -1,4 +1,5 @@
-# One frame as the driver sent it on the reverse socket (published only while someone subscribes).
+# One reverse-socket frame with its time: as the driver sent it (sent_frames) or the fake robot read it
+# (received_frames).
 Header header
 # Field 7: the control mode (see ControlModeState for the values).
 int32 mode

@@ -1,0 +1,31 @@
+<!-- The driver, the fake robot and a motion source in one nodelet manager: no arm needed.
+     roslaunch ur_reverse_interface demo.launch             keeps the fake arm moving (rostopic echo /fake_robot/joint_states)
+     roslaunch ur_reverse_interface demo.launch rounds:=1   one sine and one trajectory, a summary, then exit -->
+<launch>
+  <arg name="rounds" default="0" doc="0: run until stopped; N: N rounds, print a summary and exit"/>
+  <arg name="robot_generation" default="e_series"/>
+  <arg name="reverse_port" default="0" doc="0: any free port (the fake robot learns the ports from the program)"/>
+  <arg name="script_sender_port" default="0"/>
+  <arg name="trajectory_port" default="0"/>
+
+  <node pkg="nodelet" type="nodelet" name="demo_manager" args="manager" output="log"/>
+  <include file="$(find ur_reverse_interface)/launch/reverse_interface_nodelet.launch">
+    <arg name="manager" value="demo_manager"/>
+    <arg name="name" value="ur_reverse_interface"/>
+    <arg name="robot_generation" value="$(arg robot_generation)"/>
+    <arg name="reverse_port" value="$(arg reverse_port)"/>
+    <arg name="script_sender_port" value="$(arg script_sender_port)"/>
+    <arg name="trajectory_port" value="$(arg trajectory_port)"/>
+    <arg name="bind_address" value="127.0.0.1"/>
+  </include>
+  <node pkg="nodelet" type="nodelet" name="fake_robot" args="load ur_reverse_interface/FakeRobotNodelet demo_manager"
+        output="log">
+    <param name="driver" value="/ur_reverse_interface"/>
+    <param name="step_time_ms" value="2"/>
+  </node>
+  <node pkg="ur_reverse_interface" type="demo_client" name="demo_client" output="screen" required="true">
+    <param name="rounds" value="$(arg rounds)"/>
+    <param name="driver" value="/ur_reverse_interface"/>
+    <param name="robot" value="/fake_robot"/>
+  </node>
+</launch>

@@ -1,0 +1,307 @@
+// The demo's motion source and reporter: streams a slow sine on every joint as SERVOJ, then runs a short trajectory,
+// and counts what the driver sent and the fake robot received. With `rounds` > 0 it prints a summary after that many
+// rounds and exits (0 when everything arrived, 1 otherwise); with 0 it keeps the arm moving until shut down.
+
+#include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
+#include <std_srvs/Trigger.h>
+#include <trajectory_msgs/JointTrajectory.h>
+
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include "ur_reverse_interface/ReverseFrameStamped.h"
+#include "ur_reverse_interface/TrajectoryExecutionResult.h"
+#include "ur_reverse_interface/ros/command_mapping.h"
+
+namespace
+{
+using ur_reverse_interface::ReverseFrameStamped;
+using ur_reverse_interface::TrajectoryExecutionResult;
+
+/// Frames counted on one topic, by mode.
+struct FrameTally
+{
+  std::map<std::string, uint64_t> by_mode;
+  std::map<std::string, ReverseFrameStamped> first_by_mode;
+  uint64_t total = 0;
+  ros::Time first_servoj;
+  ros::Time last_servoj;
+  uint64_t servoj = 0;
+
+  void add(const ReverseFrameStamped& frame)
+  {
+    ++total;
+    if (by_mode[frame.mode_name]++ == 0)
+    {
+      first_by_mode[frame.mode_name] = frame;
+    }
+    if (frame.mode == 1)
+    {
+      if (servoj == 0)
+      {
+        first_servoj = frame.header.stamp;
+      }
+      last_servoj = frame.header.stamp;
+      ++servoj;
+    }
+  }
+
+  double servojRate() const
+  {
+    const double span = (last_servoj - first_servoj).toSec();
+    return servoj > 1 && span > 0 ? static_cast<double>(servoj - 1) / span : 0.0;
+  }
+
+  std::string modes() const
+  {
+    std::ostringstream text;
+    for (const auto& entry : by_mode)
+    {
+      text << entry.first << " " << entry.second << "  ";
+    }
+    return text.str();
+  }
+};
+
+class DemoClient
+{
+public:
+  DemoClient() : private_nh_("~")
+  {
+    driver_ = private_nh_.param<std::string>("driver", "/ur_reverse_interface");
+    robot_ = private_nh_.param<std::string>("robot", "/fake_robot");
+    rounds_ = private_nh_.param<int>("rounds", 0);
+    sine_duration_ = private_nh_.param<double>("sine_duration", 4.0);
+    amplitude_ = private_nh_.param<double>("amplitude", 0.2);
+    joint_names_ = ur_reverse_interface::mapping::defaultJointNames(private_nh_.param<std::string>("tf_prefix", ""));
+
+    command_publisher_ = nh_.advertise<sensor_msgs::JointState>(driver_ + "/joint_command", 1);
+    trajectory_publisher_ = nh_.advertise<trajectory_msgs::JointTrajectory>(driver_ + "/joint_trajectory", 1);
+    running_subscriber_ = nh_.subscribe<std_msgs::Bool>(
+        driver_ + "/robot_program_running", 1, [this](const std_msgs::Bool::ConstPtr& m) { running_ = m->data; });
+    sent_subscriber_ = nh_.subscribe<ReverseFrameStamped>(driver_ + "/sent_frames", 5000,
+                                                          [this](const ReverseFrameStamped::ConstPtr& m) {
+                                                            std::lock_guard<std::mutex> lock(mutex_);
+                                                            if (counting_)
+                                                              sent_.add(*m);
+                                                          });
+    received_subscriber_ = nh_.subscribe<ReverseFrameStamped>(robot_ + "/received_frames", 5000,
+                                                              [this](const ReverseFrameStamped::ConstPtr& m) {
+                                                                std::lock_guard<std::mutex> lock(mutex_);
+                                                                if (counting_)
+                                                                  received_.add(*m);
+                                                              });
+    result_subscriber_ = nh_.subscribe<TrajectoryExecutionResult>(driver_ + "/trajectory_result", 10,
+                                                                  [this](const TrajectoryExecutionResult::ConstPtr& m) {
+                                                                    std::lock_guard<std::mutex> lock(mutex_);
+                                                                    results_.push_back(m->name);
+                                                                  });
+    joints_subscriber_ = nh_.subscribe<sensor_msgs::JointState>(
+        robot_ + "/joint_states", 10, [this](const sensor_msgs::JointState::ConstPtr& m) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          if (m->position.size() == 6)
+          {
+            for (std::size_t j = 0; j < 6; ++j)
+            {
+              if (!have_joints_)
+              {
+                lowest_[j] = highest_[j] = m->position[j];
+              }
+              lowest_[j] = std::min(lowest_[j], m->position[j]);
+              highest_[j] = std::max(highest_[j], m->position[j]);
+              joints_[j] = m->position[j];
+            }
+            have_joints_ = true;
+          }
+        });
+  }
+
+  int run()
+  {
+    ROS_INFO("demo: waiting for the fake robot to connect to the driver");
+    if (!waitFor([this] { return running_.load() && command_publisher_.getNumSubscribers() > 0 && haveJoints(); },
+                 30.0))
+    {
+      ROS_ERROR("demo: the robot program never connected");
+      return 1;
+    }
+    ros::WallDuration(0.3).sleep();  // lets the driver see the sent_frames subscriber
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      counting_ = true;
+    }
+    for (int round = 0; ros::ok() && (rounds_ == 0 || round < rounds_); ++round)
+    {
+      streamSine();
+      runTrajectory();
+    }
+    ros::WallDuration(0.5).sleep();  // the last frames reach both counters
+    std::lock_guard<std::mutex> lock(mutex_);
+    counting_ = false;
+    return report();
+  }
+
+private:
+  bool haveJoints()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return have_joints_;
+  }
+
+  bool waitFor(const std::function<bool()>& condition, double seconds)
+  {
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
+    while (ros::ok() && !condition())
+    {
+      if (ros::WallTime::now() > deadline)
+      {
+        return false;
+      }
+      ros::WallDuration(0.01).sleep();
+    }
+    return ros::ok();
+  }
+
+  void streamSine()
+  {
+    std::array<double, 6> start;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      start = joints_;
+    }
+    ROS_INFO("demo: streaming a %.1f s sine of %.2f rad on every joint as SERVOJ", sine_duration_, amplitude_);
+    ros::WallRate rate(125.0);
+    const ros::WallTime begin = ros::WallTime::now();
+    while (ros::ok())
+    {
+      const double t = (ros::WallTime::now() - begin).toSec();
+      if (t > sine_duration_)
+      {
+        break;
+      }
+      sensor_msgs::JointState command;
+      command.header.stamp = ros::Time::now();
+      command.name = joint_names_;
+      for (std::size_t j = 0; j < 6; ++j)
+      {
+        command.position.push_back(start[j] + amplitude_ * std::sin(2.0 * M_PI * 0.25 * t + 0.5 * j));
+      }
+      command_publisher_.publish(command);
+      rate.sleep();
+    }
+  }
+
+  void runTrajectory()
+  {
+    std::size_t results_before = 0;
+    std::array<double, 6> start;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      results_before = results_.size();
+      start = joints_;
+    }
+    trajectory_msgs::JointTrajectory trajectory;
+    trajectory.joint_names = joint_names_;
+    for (int k = 1; k <= 3; ++k)
+    {
+      trajectory_msgs::JointTrajectoryPoint point;
+      for (std::size_t j = 0; j < 6; ++j)
+      {
+        point.positions.push_back(start[j] + (k == 2 ? 0.15 : (k == 3 ? 0.0 : -0.1)));
+      }
+      point.time_from_start = ros::Duration(0.5 * k);
+      trajectory.points.push_back(point);
+    }
+    ROS_INFO("demo: sending a 3-point joint trajectory (1.5 s)");
+    trajectory_publisher_.publish(trajectory);
+    if (!waitFor(
+            [&] {
+              std::lock_guard<std::mutex> lock(mutex_);
+              return results_.size() > results_before;
+            },
+            10.0))
+    {
+      ROS_ERROR("demo: no trajectory result within 10 s");
+    }
+  }
+
+  int report()
+  {
+    const std::string result = results_.empty() ? "none" : results_.back();
+    double largest_swing = 0.0;
+    for (std::size_t j = 0; j < 6; ++j)
+    {
+      largest_swing = std::max(largest_swing, highest_[j] - lowest_[j]);
+    }
+    const uint64_t difference =
+        sent_.total > received_.total ? sent_.total - received_.total : received_.total - sent_.total;
+    std::printf("\n===== first frame of each mode, as the robot read it =====\n");
+    for (const auto& entry : received_.first_by_mode)
+    {
+      const ReverseFrameStamped& frame = entry.second;
+      std::printf("%-9s timeout %3d ms  fields 1-6:", entry.first.c_str(), frame.read_timeout_ms);
+      for (const int32_t field : frame.fields)
+      {
+        std::printf(" %9d", field);
+      }
+      std::printf("\n");
+    }
+    std::printf("\n===== demo summary =====\n");
+    std::printf("frames sent by the driver      : %lu  (%s)\n", static_cast<unsigned long>(sent_.total),
+                sent_.modes().c_str());
+    std::printf("frames received by the robot   : %lu  (%s)\n", static_cast<unsigned long>(received_.total),
+                received_.modes().c_str());
+    std::printf("SERVOJ rate sent / received    : %.1f Hz / %.1f Hz\n", sent_.servojRate(), received_.servojRate());
+    std::printf("trajectory results             : %zu, last %s\n", results_.size(), result.c_str());
+    std::printf("largest joint swing on the arm : %.3f rad\n", largest_swing);
+    const bool ok = sent_.servoj > 0 && received_.servoj > 0 && result == "SUCCESS" && largest_swing > 0.1 &&
+                    difference <= 10 + received_.total / 50 && received_.servojRate() > 300.0;
+    std::printf("demo: %s\n", ok ? "OK" : "FAILED");
+    std::fflush(stdout);
+    return ok ? 0 : 1;
+  }
+
+  ros::NodeHandle nh_;
+  ros::NodeHandle private_nh_;
+  std::string driver_;
+  std::string robot_;
+  int rounds_ = 0;
+  double sine_duration_ = 4.0;
+  double amplitude_ = 0.2;
+  std::vector<std::string> joint_names_;
+  ros::Publisher command_publisher_;
+  ros::Publisher trajectory_publisher_;
+  ros::Subscriber running_subscriber_;
+  ros::Subscriber sent_subscriber_;
+  ros::Subscriber received_subscriber_;
+  ros::Subscriber result_subscriber_;
+  ros::Subscriber joints_subscriber_;
+  std::atomic<bool> running_{ false };
+  std::mutex mutex_;
+  bool counting_ = false;
+  FrameTally sent_;
+  FrameTally received_;
+  std::vector<std::string> results_;
+  bool have_joints_ = false;
+  std::array<double, 6> joints_{};
+  std::array<double, 6> lowest_{};
+  std::array<double, 6> highest_{};
+};
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  ros::init(argc, argv, "demo_client");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  DemoClient client;
+  const int result = client.run();
+  ros::shutdown();
+  return result;
+}
