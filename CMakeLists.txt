@@ -81,6 +81,11 @@ target_link_libraries(ur_reverse_interface_fake_robot_nodelet PUBLIC ur_reverse_
 target_compile_options(ur_reverse_interface_fake_robot_nodelet PRIVATE ${PROJECT_WARNINGS})
 add_dependencies(ur_reverse_interface_fake_robot_nodelet ${PROJECT_NAME}_generate_messages_cpp)
 
+add_executable(fake_robot_node src/nodelet/fake_robot_node.cpp)
+target_include_directories(fake_robot_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(fake_robot_node ${catkin_LIBRARIES})
+target_compile_options(fake_robot_node PRIVATE ${PROJECT_WARNINGS})
+
 add_executable(demo_client src/demo/demo_client.cpp)
 target_include_directories(demo_client SYSTEM PRIVATE ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(demo_client ur_reverse_interface_mapping ${catkin_LIBRARIES})
@@ -132,6 +137,13 @@ if(CATKIN_ENABLE_TESTING)
   foreach(suite node_inputs driver_lifecycle two_drivers)
     add_rostest(test/rostest/${suite}.test DEPENDENCIES test_driver)
   endforeach()
+  add_rostest_gtest(test_fake_robot_frames test/rostest/fake_robot_frames.test
+                    test/rostest/test_fake_robot_frames.cpp)
+  target_include_directories(test_fake_robot_frames SYSTEM PRIVATE ${CATKIN_DEVEL_PREFIX}/include)
+  target_link_libraries(test_fake_robot_frames ur_reverse_interface_mapping ur_reverse_interface_robot_socket
+                        ${catkin_LIBRARIES})
+  add_dependencies(test_fake_robot_frames ${PROJECT_NAME}_generate_messages_cpp fake_robot_node
+                   ur_reverse_interface_fake_robot_nodelet)
 
   add_test(NAME core_is_ros_free
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/check_core_is_ros_free.sh
@@ -150,7 +162,7 @@ install(TARGETS ur_reverse_interface_core ur_reverse_interface_robot_socket ur_r
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS core_demo demo_client reverse_interface_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS core_demo demo_client fake_robot_node reverse_interface_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

@@ -1,0 +1,426 @@
+// rostest checker with the fake robot: the driver and the fake robot run as in a cell (the robot requests its program,
+// connects with the ports from it, executes trajectories); the test publishes inputs and asserts, field by field, on
+// the frames the fake robot reports on received_frames, including the timeout field and the frame rate.
+//
+// Parameters (private): driver (default /driver), robot (default /fake_robot), driver_process (the name of the
+// process that runs the driver, for pausing it; default driver_manager).
+
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <geometry_msgs/TwistStamped.h>
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
+#include <signal.h>
+#include <std_msgs/Bool.h>
+#include <std_srvs/SetBool.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <trajectory_msgs/JointTrajectory.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <mutex>
+
+#include "ur_reverse_interface/ReverseFrameStamped.h"
+#include "ur_reverse_interface/TrajectoryExecutionResult.h"
+#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/fake_robot/robot_socket.h"
+#include "ur_reverse_interface/ros/command_mapping.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+using Frame = ReverseFrameStamped;
+
+bool waitFor(const std::function<bool()>& condition, double seconds = 10.0)
+{
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
+  while (!condition())
+  {
+    if (ros::WallTime::now() > deadline || !ros::ok())
+    {
+      return false;
+    }
+    ros::WallDuration(0.005).sleep();
+  }
+  return true;
+}
+
+int32_t wire(double value)
+{
+  return static_cast<int32_t>(std::lround(value * core::MULT_JOINTSTATE));
+}
+
+std::vector<int32_t> fieldsOf(const Frame& frame)
+{
+  return { frame.read_timeout_ms, frame.fields[0], frame.fields[1], frame.fields[2],
+           frame.fields[3],       frame.fields[4], frame.fields[5], frame.mode };
+}
+
+class FakeRobotFrames : public ::testing::Test
+{
+protected:
+  static void SetUpTestSuite()
+  {
+    ros::NodeHandle private_nh("~");
+    driver_ = private_nh.param<std::string>("driver", "/driver");
+    robot_ = private_nh.param<std::string>("robot", "/fake_robot");
+  }
+
+  void SetUp() override
+  {
+    frames_subscriber_ = nh_.subscribe<Frame>(robot_ + "/received_frames", 10000, [this](const Frame::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      frames_.push_back(*m);
+    });
+    connected_subscriber_ = nh_.subscribe<std_msgs::Bool>(
+        robot_ + "/connected", 10, [this](const std_msgs::Bool::ConstPtr& m) { robot_connected_ = m->data; });
+    running_subscriber_ =
+        nh_.subscribe<std_msgs::Bool>(driver_ + "/robot_program_running", 10,
+                                      [this](const std_msgs::Bool::ConstPtr& m) { program_running_ = m->data; });
+    result_subscriber_ = nh_.subscribe<TrajectoryExecutionResult>(driver_ + "/trajectory_result", 10,
+                                                                  [this](const TrajectoryExecutionResult::ConstPtr& m) {
+                                                                    std::lock_guard<std::mutex> lock(mutex_);
+                                                                    results_.push_back(m->name);
+                                                                  });
+    joints_ = nh_.advertise<sensor_msgs::JointState>(driver_ + "/joint_command", 10);
+    twists_ = nh_.advertise<geometry_msgs::TwistStamped>(driver_ + "/twist_stamped_command", 10);
+    poses_ = nh_.advertise<geometry_msgs::PoseStamped>(driver_ + "/pose_command", 10);
+    trajectories_ = nh_.advertise<trajectory_msgs::JointTrajectory>(driver_ + "/joint_trajectory", 10);
+    ASSERT_TRUE(waitFor([&] { return robot_connected_.load() && program_running_.load(); }, 30.0))
+        << "the fake robot did not connect to the driver";
+    ASSERT_TRUE(waitFor([&] {
+      return frames_subscriber_.getNumPublishers() > 0 && joints_.getNumSubscribers() > 0 &&
+             twists_.getNumSubscribers() > 0 && poses_.getNumSubscribers() > 0 && trajectories_.getNumSubscribers() > 0;
+    }));
+    // Start from IDLE with the deadman long expired, and a record that has begun.
+    ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 0; }));
+    clear();
+  }
+
+  void clear()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    frames_.clear();
+    results_.clear();
+  }
+
+  std::vector<Frame> frames()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return frames_;
+  }
+
+  bool waitForFrame(const std::function<bool(const Frame&)>& wanted, double seconds = 10.0)
+  {
+    return waitFor(
+        [&] {
+          for (const Frame& frame : frames())
+          {
+            if (wanted(frame))
+            {
+              return true;
+            }
+          }
+          return false;
+        },
+        seconds);
+  }
+
+  std::vector<Frame> framesOfMode(int32_t mode)
+  {
+    std::vector<Frame> selected;
+    for (const Frame& frame : frames())
+    {
+      if (frame.mode == mode)
+      {
+        selected.push_back(frame);
+      }
+    }
+    return selected;
+  }
+
+  bool waitForResult(const std::string& name, double seconds = 10.0)
+  {
+    return waitFor(
+        [&] {
+          std::lock_guard<std::mutex> lock(mutex_);
+          return !results_.empty() && results_.back() == name;
+        },
+        seconds);
+  }
+
+  static sensor_msgs::JointState jointCommand(const std::vector<double>& positions,
+                                              const std::vector<double>& velocities = {})
+  {
+    sensor_msgs::JointState message;
+    message.name = mapping::defaultJointNames();
+    message.position = positions;
+    message.velocity = velocities;
+    return message;
+  }
+
+  template <typename Service>
+  typename Service::Response call(const std::string& name, typename Service::Request request = {})
+  {
+    Service service;
+    service.request = request;
+    EXPECT_TRUE(ros::service::waitForService(driver_ + "/" + name, ros::Duration(10.0)));
+    EXPECT_TRUE(ros::service::call(driver_ + "/" + name, service)) << name;
+    return service.response;
+  }
+
+  static std::string driver_;
+  static std::string robot_;
+  ros::NodeHandle nh_;
+  ros::Subscriber frames_subscriber_;
+  ros::Subscriber connected_subscriber_;
+  ros::Subscriber running_subscriber_;
+  ros::Subscriber result_subscriber_;
+  ros::Publisher joints_;
+  ros::Publisher twists_;
+  ros::Publisher poses_;
+  ros::Publisher trajectories_;
+  std::atomic<bool> robot_connected_{ false };
+  std::atomic<bool> program_running_{ false };
+  std::mutex mutex_;
+  std::vector<Frame> frames_;
+  std::vector<std::string> results_;
+};
+
+std::string FakeRobotFrames::driver_;
+std::string FakeRobotFrames::robot_;
+
+TEST_F(FakeRobotFrames, IdleKeepalivesKeepTheRobotAlive)
+{
+  ros::WallDuration(0.5).sleep();
+  const std::vector<Frame> received = frames();
+  ASSERT_GE(received.size(), 5u) << "a keepalive every 50 ms";
+  for (const Frame& frame : received)
+  {
+    EXPECT_EQ(fieldsOf(frame), (std::vector<int32_t>{ 200, 0, 0, 0, 0, 0, 0, 0 }));
+  }
+}
+
+TEST_F(FakeRobotFrames, JointPositionsAreStreamedAsServojAtTheControlRate)
+{
+  const std::vector<double> target{ 0.1, -1.4, 1.5, -1.6, -1.5, 0.2 };
+  ros::WallRate rate(100.0);
+  for (int i = 0; i < 100; ++i)  // one second of commands, faster than the deadman
+  {
+    joints_.publish(jointCommand(target));
+    rate.sleep();
+  }
+  ros::WallDuration(0.3).sleep();
+  const std::vector<Frame> servoj = framesOfMode(1);
+  ASSERT_GE(servoj.size(), 100u);
+  for (const Frame& frame : servoj)
+  {
+    ASSERT_EQ(fieldsOf(frame),
+              (std::vector<int32_t>{ 20, wire(0.1), wire(-1.4), wire(1.5), wire(-1.6), wire(-1.5), wire(0.2), 1 }));
+  }
+  const double span = (servoj.back().header.stamp - servoj.front().header.stamp).toSec();
+  const double frame_rate = static_cast<double>(servoj.size() - 1) / span;
+  EXPECT_GT(frame_rate, 350.0) << "SERVOJ must arrive at the 500 Hz control rate";
+  EXPECT_LT(frame_rate, 650.0) << "SERVOJ must arrive at the 500 Hz control rate";
+  EXPECT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 0; })) << "IDLE after the deadman";
+}
+
+TEST_F(FakeRobotFrames, TheDeadmanStopsSpeedjWithinItsTimeout)
+{
+  joints_.publish(jointCommand({}, { 0.05, 0, 0, 0, 0, -0.05 }));
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 2 && f.fields[0] == 0; }));
+  ASSERT_TRUE(waitFor([&] {
+    const auto received = frames();
+    return !received.empty() && received.back().mode == 0;
+  }));
+  const std::vector<Frame> received = frames();
+  std::size_t first_speedj = received.size();
+  std::size_t zero_speedj = received.size();
+  for (std::size_t i = 0; i < received.size(); ++i)
+  {
+    if (received[i].mode == 2 && first_speedj == received.size())
+    {
+      first_speedj = i;
+      EXPECT_EQ(fieldsOf(received[i]), (std::vector<int32_t>{ 20, 50000, 0, 0, 0, 0, -50000, 2 }));
+    }
+    if (received[i].mode == 2 && received[i].fields[0] == 0)
+    {
+      zero_speedj = i;
+      EXPECT_EQ(fieldsOf(received[i]), (std::vector<int32_t>{ 20, 0, 0, 0, 0, 0, 0, 2 }));
+      break;
+    }
+  }
+  ASSERT_LT(first_speedj, zero_speedj);
+  ASSERT_LT(zero_speedj + 1, received.size());
+  EXPECT_EQ(received[zero_speedj + 1].mode, 0) << "IDLE right after the zero velocity";
+  const double stopped_after = (received[zero_speedj].header.stamp - received[first_speedj].header.stamp).toSec();
+  EXPECT_GT(stopped_after, 0.08) << "command_timeout is 100 ms";
+  EXPECT_LT(stopped_after, 0.4) << "command_timeout is 100 ms";
+}
+
+TEST_F(FakeRobotFrames, ARotatedTwistIsRotatedIntoTheBase)
+{
+  tf2_ros::StaticTransformBroadcaster broadcaster;
+  geometry_msgs::TransformStamped transform;
+  transform.header.stamp = ros::Time::now();
+  transform.header.frame_id = "base";
+  transform.child_frame_id = "camera";
+  transform.transform.rotation.x = 1.0;  // 180 degrees about x: y and z flip
+  broadcaster.sendTransform(transform);
+  geometry_msgs::TwistStamped twist;
+  twist.header.frame_id = "camera";
+  twist.twist.linear.y = 0.02;
+  twist.twist.angular.z = 0.1;
+  ASSERT_TRUE(waitFor([&] {
+    twists_.publish(twist);
+    ros::WallDuration(0.05).sleep();
+    return !framesOfMode(4).empty();
+  }));
+  EXPECT_EQ(fieldsOf(framesOfMode(4).front()), (std::vector<int32_t>{ 20, 0, -20000, 0, 0, 0, -100000, 4 }));
+}
+
+TEST_F(FakeRobotFrames, APoseBecomesPoseWithARotationVector)
+{
+  geometry_msgs::PoseStamped pose;
+  pose.header.frame_id = "base";
+  pose.pose.position.x = 0.3;
+  pose.pose.position.z = 0.5;
+  pose.pose.orientation.z = std::sin(0.25);  // 0.5 rad about z
+  pose.pose.orientation.w = std::cos(0.25);
+  poses_.publish(pose);
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 5; }));
+  EXPECT_EQ(fieldsOf(framesOfMode(5).front()), (std::vector<int32_t>{ 20, 300000, 0, 500000, 0, 0, 500000, 5 }));
+}
+
+trajectory_msgs::JointTrajectory trajectory(int points, double seconds_per_point)
+{
+  trajectory_msgs::JointTrajectory message;
+  message.joint_names = mapping::defaultJointNames();
+  for (int k = 1; k <= points; ++k)
+  {
+    trajectory_msgs::JointTrajectoryPoint point;
+    point.positions = { 0.05 * k, -1.5, 1.5, -1.5, -1.5, 0.0 };
+    point.time_from_start = ros::Duration(seconds_per_point * k);
+    message.points.push_back(point);
+  }
+  return message;
+}
+
+TEST_F(FakeRobotFrames, ATrajectoryIsAnnouncedExecutedAndReported)
+{
+  trajectories_.publish(trajectory(3, 0.2));
+  ASSERT_TRUE(waitForResult("SUCCESS"));
+  const std::vector<Frame> forward = framesOfMode(3);
+  ASSERT_GE(forward.size(), 2u);
+  EXPECT_EQ(fieldsOf(forward.front()), (std::vector<int32_t>{ 200, 1, 3, 0, 0, 0, 0, 3 }));
+  EXPECT_EQ(fieldsOf(forward[1]), (std::vector<int32_t>{ 200, 0, 0, 0, 0, 0, 0, 3 })) << "NOOP while it runs";
+  EXPECT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 0; })) << "IDLE after the result";
+}
+
+TEST_F(FakeRobotFrames, CancelStopsATrajectory)
+{
+  trajectories_.publish(trajectory(3, 2.0));
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 3; }));
+  const auto response = call<std_srvs::Trigger>("cancel_trajectory");
+  EXPECT_TRUE(response.success) << response.message;
+  ASSERT_TRUE(waitForResult("CANCELED", 3.0));
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 3 && f.fields[0] == -1; }));
+}
+
+TEST_F(FakeRobotFrames, FreedriveStartNoopStop)
+{
+  std_srvs::SetBool::Request request;
+  request.data = true;
+  EXPECT_TRUE(call<std_srvs::SetBool>("set_freedrive", request).success);
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 6 && f.fields[0] == 0; }));
+  request.data = false;
+  EXPECT_TRUE(call<std_srvs::SetBool>("set_freedrive", request).success);
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 6 && f.fields[0] == -1; }));
+  const std::vector<Frame> freedrive = framesOfMode(6);
+  EXPECT_EQ(fieldsOf(freedrive.front()), (std::vector<int32_t>{ 200, 1, 0, 0, 0, 0, 0, 6 }));
+  EXPECT_EQ(fieldsOf(freedrive[1]), (std::vector<int32_t>{ 200, 0, 0, 0, 0, 0, 0, 6 }));
+  EXPECT_EQ(fieldsOf(freedrive.back()), (std::vector<int32_t>{ 200, -1, 0, 0, 0, 0, 0, 6 }));
+}
+
+TEST_F(FakeRobotFrames, BadInputsProduceNoFrame)
+{
+  joints_.publish(jointCommand({ 0, 0, std::nan(""), 0, 0, 0 }));
+  sensor_msgs::JointState misnamed = jointCommand({ 0, 0, 0, 0, 0, 0 });
+  misnamed.name[5] = "tool_joint";
+  joints_.publish(misnamed);
+  geometry_msgs::TwistStamped unknown_frame;
+  unknown_frame.header.frame_id = "nowhere";
+  unknown_frame.twist.linear.x = 0.1;
+  twists_.publish(unknown_frame);
+  ros::WallDuration(0.5).sleep();
+  for (const Frame& frame : frames())
+  {
+    EXPECT_EQ(frame.mode, 0) << "only IDLE keepalives may follow bad inputs";
+  }
+}
+
+TEST_F(FakeRobotFrames, ASecondRobotFromAnotherAddressIsRejected)
+{
+  int reverse_port = 0;
+  ASSERT_TRUE(ros::param::get(driver_ + "/bound_ports/reverse", reverse_port));
+  fake_robot::RobotSocket intruder;
+  std::string error;
+  if (intruder.connect("127.0.0.1", static_cast<uint16_t>(reverse_port), std::chrono::milliseconds(2000), &error,
+                       "127.0.0.2"))
+  {
+    uint8_t byte = 0;
+    EXPECT_EQ(intruder.readExact(&byte, 1, std::chrono::milliseconds(3000)), fake_robot::ReadResult::CLOSED);
+  }
+  const std::size_t before = frames().size();
+  EXPECT_TRUE(waitFor([&] { return frames().size() > before + 3; })) << "the first robot keeps receiving";
+  EXPECT_TRUE(robot_connected_.load());
+}
+
+/// Sends a signal to the process whose command line holds __name:=<name> (the driver's manager or node).
+bool signalProcess(const std::string& name, int signal_number)
+{
+  FILE* pipe = popen(("pgrep -f '__name:=" + name + "( |$)'").c_str(), "r");
+  if (pipe == nullptr)
+  {
+    return false;
+  }
+  int pid = 0;
+  const bool found = fscanf(pipe, "%d", &pid) == 1;
+  pclose(pipe);
+  return found && pid > 0 && kill(pid, signal_number) == 0;
+}
+
+TEST_F(FakeRobotFrames, TheRobotHaltsWhenTheDriverStallsAndTheDriverRecovers)
+{
+  const std::string process = ros::NodeHandle("~").param<std::string>("driver_process", "driver_manager");
+  ASSERT_TRUE(signalProcess(process, SIGSTOP)) << "cannot pause " << process;
+  // Longer than the 200 ms IDLE read timeout: the robot program would stop the arm and halt.
+  ros::WallDuration(0.6).sleep();
+  ASSERT_TRUE(signalProcess(process, SIGCONT));
+  EXPECT_TRUE(waitFor([&] { return !robot_connected_.load(); }, 5.0)) << "the fake robot did not halt";
+  ASSERT_TRUE(waitFor([&] { return robot_connected_.load() && program_running_.load(); }, 15.0))
+      << "the robot did not come back";
+  clear();
+  joints_.publish(jointCommand({}, { 0.01, 0, 0, 0, 0, 0 }));
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 2; })) << "the driver serves the restarted program";
+  EXPECT_EQ(fieldsOf(framesOfMode(2).front()), (std::vector<int32_t>{ 20, 10000, 0, 0, 0, 0, 0, 2 }));
+}
+
+}  // namespace
+}  // namespace ur_reverse_interface
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_fake_robot_frames");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const int result = RUN_ALL_TESTS();
+  spinner.stop();
+  ros::shutdown();
+  return result;
+}
