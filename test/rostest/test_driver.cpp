@@ -22,6 +22,7 @@
 #include <trajectory_msgs/JointTrajectory.h>
 
 #include <atomic>
+#include <boost/make_shared.hpp>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -75,13 +76,18 @@ class DriverUnderTest
 public:
   explicit DriverUnderTest(const std::string& ns) : ns_(ns), nh_(ns)
   {
+    // The callbacks only touch shared_, which ROS keeps alive while one runs (a tracked object).
+    Shared* const shared = shared_.get();
     running_subscriber_ = nh_.subscribe<std_msgs::Bool>(
-        "robot_program_running", 10, [this](const std_msgs::Bool::ConstPtr& message) { running_ = message->data; });
+        "robot_program_running", 10,
+        [shared](const std_msgs::Bool::ConstPtr& message) { shared->running = message->data; }, shared_);
     result_subscriber_ = nh_.subscribe<TrajectoryExecutionResult>(
-        "trajectory_result", 10, [this](const TrajectoryExecutionResult::ConstPtr& message) {
-          std::lock_guard<std::mutex> lock(mutex_);
-          results_.push_back(message->result);
-        });
+        "trajectory_result", 10,
+        [shared](const TrajectoryExecutionResult::ConstPtr& message) {
+          std::lock_guard<std::mutex> lock(shared->mutex);
+          shared->results.push_back(message->result);
+        },
+        shared_);
     joint_publisher_ = nh_.advertise<sensor_msgs::JointState>("joint_command", 10);
     twist_publisher_ = nh_.advertise<geometry_msgs::Twist>("twist_command", 10);
     twist_stamped_publisher_ = nh_.advertise<geometry_msgs::TwistStamped>("twist_stamped_command", 10);
@@ -215,9 +221,16 @@ public:
   ros::Publisher twist_stamped_publisher_;
   ros::Publisher pose_publisher_;
   ros::Publisher trajectory_publisher_;
-  std::atomic<bool> running_{ false };
-  std::mutex mutex_;
-  std::vector<int32_t> results_;
+  struct Shared
+  {
+    std::atomic<bool> running{ false };
+    std::mutex mutex;
+    std::vector<int32_t> results;
+  };
+  boost::shared_ptr<Shared> shared_ = boost::make_shared<Shared>();
+  std::atomic<bool>& running_ = shared_->running;
+  std::mutex& mutex_ = shared_->mutex;
+  std::vector<int32_t>& results_ = shared_->results;
   RobotSocket reverse_;
   RobotSocket trajectory_;
   ReverseFrame last_frame_{};
@@ -495,20 +508,33 @@ TEST_F(DriverInputs, StopAndStopProgram)
 
 TEST_F(DriverInputs, StatusTopicsShowWhatIsSent)
 {
-  std::mutex mutex;
-  std::vector<ReverseFrameStamped> sent;
-  std::vector<int32_t> modes;
+  struct Seen
+  {
+    std::mutex mutex;
+    std::vector<ReverseFrameStamped> sent;
+    std::vector<int32_t> modes;
+  };
+  // ROS keeps `seen` alive while a callback runs and skips the callbacks once it is gone (a tracked object).
+  const auto seen = boost::make_shared<Seen>();
+  std::mutex& mutex = seen->mutex;
+  std::vector<ReverseFrameStamped>& sent = seen->sent;
+  std::vector<int32_t>& modes = seen->modes;
   ros::NodeHandle nh(driver_->ns_);
-  ros::Subscriber sent_subscriber =
-      nh.subscribe<ReverseFrameStamped>("sent_frames", 1000, [&](const ReverseFrameStamped::ConstPtr& m) {
-        std::lock_guard<std::mutex> lock(mutex);
-        sent.push_back(*m);
-      });
-  ros::Subscriber mode_subscriber =
-      nh.subscribe<ControlModeState>("control_mode", 10, [&](const ControlModeState::ConstPtr& m) {
-        std::lock_guard<std::mutex> lock(mutex);
-        modes.push_back(m->mode);
-      });
+  Seen* const raw = seen.get();
+  ros::Subscriber sent_subscriber = nh.subscribe<ReverseFrameStamped>(
+      "sent_frames", 1000,
+      [raw](const ReverseFrameStamped::ConstPtr& m) {
+        std::lock_guard<std::mutex> lock(raw->mutex);
+        raw->sent.push_back(*m);
+      },
+      seen);
+  ros::Subscriber mode_subscriber = nh.subscribe<ControlModeState>(
+      "control_mode", 10,
+      [raw](const ControlModeState::ConstPtr& m) {
+        std::lock_guard<std::mutex> lock(raw->mutex);
+        raw->modes.push_back(m->mode);
+      },
+      seen);
   ASSERT_TRUE(
       waitFor([&] { return sent_subscriber.getNumPublishers() > 0 && mode_subscriber.getNumPublishers() > 0; }));
   // The driver notices the subscriber at its next status tick; keep commanding until frames show up.
@@ -543,14 +569,23 @@ TEST_F(DriverInputs, StatusTopicsShowWhatIsSent)
 
 TEST_F(DriverInputs, RejectionsAreCountedInDiagnosticsByReason)
 {
-  std::mutex mutex;
-  std::string non_finite_count;
+  struct Seen
+  {
+    std::mutex mutex;
+    std::string non_finite_count;
+  };
+  const auto seen = boost::make_shared<Seen>();
+  std::mutex& mutex = seen->mutex;
+  std::string& non_finite_count = seen->non_finite_count;
+  Seen* const raw = seen.get();
+  const std::string driver_name = driver_->ns_.substr(1);
   ros::NodeHandle nh;
   ros::Subscriber subscriber = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
-      "/diagnostics", 10, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& message) {
+      "/diagnostics", 10,
+      [raw, driver_name](const diagnostic_msgs::DiagnosticArray::ConstPtr& message) {
         for (const auto& status : message->status)
         {
-          if (status.name.find(driver_->ns_.substr(1)) == std::string::npos)
+          if (status.name.find(driver_name) == std::string::npos)
           {
             continue;
           }
@@ -558,12 +593,13 @@ TEST_F(DriverInputs, RejectionsAreCountedInDiagnosticsByReason)
           {
             if (entry.key == "rejected input: non_finite")
             {
-              std::lock_guard<std::mutex> lock(mutex);
-              non_finite_count = entry.value;
+              std::lock_guard<std::mutex> lock(raw->mutex);
+              raw->non_finite_count = entry.value;
             }
           }
         }
-      });
+      },
+      seen);
   const auto count = [&] {
     std::lock_guard<std::mutex> lock(mutex);
     return non_finite_count.empty() ? -1 : std::stoi(non_finite_count);

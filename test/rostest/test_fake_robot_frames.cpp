@@ -18,6 +18,7 @@
 #include <tf2_ros/static_transform_broadcaster.h>
 #include <trajectory_msgs/JointTrajectory.h>
 
+#include <boost/make_shared.hpp>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -72,20 +73,29 @@ protected:
 
   void SetUp() override
   {
-    frames_subscriber_ = nh_.subscribe<Frame>(robot_ + "/received_frames", 10000, [this](const Frame::ConstPtr& m) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      frames_.push_back(*m);
-    });
+    // The callbacks only touch record_, which ROS keeps alive while one runs (a tracked object), so none can reach
+    // a finished test's state.
+    Record* const record = record_.get();
+    frames_subscriber_ = nh_.subscribe<Frame>(
+        robot_ + "/received_frames", 10000,
+        [record](const Frame::ConstPtr& m) {
+          std::lock_guard<std::mutex> lock(record->mutex);
+          record->frames.push_back(*m);
+        },
+        record_);
     connected_subscriber_ = nh_.subscribe<std_msgs::Bool>(
-        robot_ + "/connected", 10, [this](const std_msgs::Bool::ConstPtr& m) { robot_connected_ = m->data; });
-    running_subscriber_ =
-        nh_.subscribe<std_msgs::Bool>(driver_ + "/robot_program_running", 10,
-                                      [this](const std_msgs::Bool::ConstPtr& m) { program_running_ = m->data; });
-    result_subscriber_ = nh_.subscribe<TrajectoryExecutionResult>(driver_ + "/trajectory_result", 10,
-                                                                  [this](const TrajectoryExecutionResult::ConstPtr& m) {
-                                                                    std::lock_guard<std::mutex> lock(mutex_);
-                                                                    results_.push_back(m->name);
-                                                                  });
+        robot_ + "/connected", 10, [record](const std_msgs::Bool::ConstPtr& m) { record->robot_connected = m->data; },
+        record_);
+    running_subscriber_ = nh_.subscribe<std_msgs::Bool>(
+        driver_ + "/robot_program_running", 10,
+        [record](const std_msgs::Bool::ConstPtr& m) { record->program_running = m->data; }, record_);
+    result_subscriber_ = nh_.subscribe<TrajectoryExecutionResult>(
+        driver_ + "/trajectory_result", 10,
+        [record](const TrajectoryExecutionResult::ConstPtr& m) {
+          std::lock_guard<std::mutex> lock(record->mutex);
+          record->results.push_back(m->name);
+        },
+        record_);
     joints_ = nh_.advertise<sensor_msgs::JointState>(driver_ + "/joint_command", 10);
     twists_ = nh_.advertise<geometry_msgs::TwistStamped>(driver_ + "/twist_stamped_command", 10);
     poses_ = nh_.advertise<geometry_msgs::PoseStamped>(driver_ + "/pose_command", 10);
@@ -184,11 +194,20 @@ protected:
   ros::Publisher twists_;
   ros::Publisher poses_;
   ros::Publisher trajectories_;
-  std::atomic<bool> robot_connected_{ false };
-  std::atomic<bool> program_running_{ false };
-  std::mutex mutex_;
-  std::vector<Frame> frames_;
-  std::vector<std::string> results_;
+  struct Record
+  {
+    std::atomic<bool> robot_connected{ false };
+    std::atomic<bool> program_running{ false };
+    std::mutex mutex;
+    std::vector<Frame> frames;
+    std::vector<std::string> results;
+  };
+  boost::shared_ptr<Record> record_ = boost::make_shared<Record>();
+  std::atomic<bool>& robot_connected_ = record_->robot_connected;
+  std::atomic<bool>& program_running_ = record_->program_running;
+  std::mutex& mutex_ = record_->mutex;
+  std::vector<Frame>& frames_ = record_->frames;
+  std::vector<std::string>& results_ = record_->results;
 };
 
 std::string FakeRobotFrames::driver_;
