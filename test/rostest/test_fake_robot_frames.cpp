@@ -7,6 +7,7 @@
 
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>
+#include <geometry_msgs/Twist.h>
 #include <geometry_msgs/TwistStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -98,13 +99,15 @@ protected:
         record_);
     joints_ = nh_.advertise<sensor_msgs::JointState>(driver_ + "/joint_command", 10);
     twists_ = nh_.advertise<geometry_msgs::TwistStamped>(driver_ + "/twist_stamped_command", 10);
+    plain_twists_ = nh_.advertise<geometry_msgs::Twist>(driver_ + "/twist_command", 10);
     poses_ = nh_.advertise<geometry_msgs::PoseStamped>(driver_ + "/pose_command", 10);
     trajectories_ = nh_.advertise<trajectory_msgs::JointTrajectory>(driver_ + "/joint_trajectory", 10);
     ASSERT_TRUE(waitFor([&] { return robot_connected_.load() && program_running_.load(); }, 30.0))
         << "the fake robot did not connect to the driver";
     ASSERT_TRUE(waitFor([&] {
       return frames_subscriber_.getNumPublishers() > 0 && joints_.getNumSubscribers() > 0 &&
-             twists_.getNumSubscribers() > 0 && poses_.getNumSubscribers() > 0 && trajectories_.getNumSubscribers() > 0;
+             twists_.getNumSubscribers() > 0 && plain_twists_.getNumSubscribers() > 0 &&
+             poses_.getNumSubscribers() > 0 && trajectories_.getNumSubscribers() > 0;
     }));
     // Start from IDLE with the deadman long expired, and a record that has begun.
     ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 0; }));
@@ -192,6 +195,7 @@ protected:
   ros::Subscriber result_subscriber_;
   ros::Publisher joints_;
   ros::Publisher twists_;
+  ros::Publisher plain_twists_;
   ros::Publisher poses_;
   ros::Publisher trajectories_;
   struct Record
@@ -279,6 +283,16 @@ TEST_F(FakeRobotFrames, TheDeadmanStopsSpeedjWithinItsTimeout)
   const double stopped_after = (received[zero_speedj].header.stamp - received[first_speedj].header.stamp).toSec();
   EXPECT_GT(stopped_after, 0.08) << "command_timeout is 100 ms";
   EXPECT_LT(stopped_after, 0.4) << "command_timeout is 100 ms";
+}
+
+TEST_F(FakeRobotFrames, ATwistBecomesSpeedl)
+{
+  geometry_msgs::Twist twist;
+  twist.linear.x = -0.03;
+  twist.angular.y = 0.2;
+  plain_twists_.publish(twist);
+  ASSERT_TRUE(waitForFrame([](const Frame& f) { return f.mode == 4; }));
+  EXPECT_EQ(fieldsOf(framesOfMode(4).front()), (std::vector<int32_t>{ 20, -30000, 0, 0, 0, 200000, 0, 4 }));
 }
 
 TEST_F(FakeRobotFrames, ARotatedTwistIsRotatedIntoTheBase)
