@@ -12,6 +12,21 @@ set(ROS_COMPONENTS
   roscpp roslib nodelet pluginlib dynamic_reconfigure diagnostic_updater
   std_msgs std_srvs sensor_msgs geometry_msgs trajectory_msgs tf2 tf2_ros tf2_eigen
 )
+# UR_SANITIZER=address builds everything with AddressSanitizer + UndefinedBehaviorSanitizer, =thread with
+# ThreadSanitizer (scripts/run_sanitized_tests.sh runs the unit tests that way).
+set(UR_SANITIZER "" CACHE STRING "Sanitizer build: empty, address or thread")
+if(UR_SANITIZER STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(UR_SANITIZER STREQUAL "thread")
+  # -Wno-tsan: GCC notes that Boost.Asio's atomic_thread_fence is not instrumented; the fences are redundant
+  # with the mutexes and atomics ThreadSanitizer does see.
+  add_compile_options(-fsanitize=thread -Wno-tsan)
+  add_link_options(-fsanitize=thread)
+elseif(NOT UR_SANITIZER STREQUAL "")
+  message(FATAL_ERROR "UR_SANITIZER must be empty, address or thread, not '${UR_SANITIZER}'")
+endif()
+
 find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Boost 1.66 REQUIRED)
 find_package(Threads REQUIRED)

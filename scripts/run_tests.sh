@@ -9,3 +9,6 @@ source "$repo_root/scripts/build.sh" --tests
 
 cd "$repo_root/build"
 ctest --output-on-failure --timeout 300
+
+# The unit tests once more under AddressSanitizer + UndefinedBehaviorSanitizer and under ThreadSanitizer.
+bash "$repo_root/scripts/run_sanitized_tests.sh"

@@ -51,6 +51,18 @@ ReverseInterfaceNodelet::ReverseInterfaceNodelet() = default;
 
 ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
 {
+  // No new input may arrive while the servers go; in-flight callbacks finish before stopServers() gets its lock.
+  for (ros::Subscriber* subscriber :
+       { &joint_command_subscriber_, &twist_command_subscriber_, &twist_stamped_command_subscriber_,
+         &pose_command_subscriber_, &joint_trajectory_subscriber_ })
+  {
+    subscriber->shutdown();
+  }
+  for (ros::ServiceServer* service :
+       { &cancel_trajectory_service_, &set_freedrive_service_, &stop_service_, &stop_program_service_ })
+  {
+    service->shutdown();
+  }
   status_timer_.stop();
   stopServers();
 }
