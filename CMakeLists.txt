@@ -54,12 +54,14 @@ add_library(ur_reverse_interface_core
   src/core/logging.cpp
   src/core/protocol.cpp
   src/core/read_timeout.cpp
+  src/core/request_line_reader.cpp
   src/core/reverse_interface.cpp
   src/core/robot_program.cpp
   src/core/robot_server.cpp
   src/core/script_sender.cpp
   src/core/streaming_loop.cpp
   src/core/trajectory_point_interface.cpp
+  src/core/trajectory_result_reader.cpp
 )
 target_include_directories(ur_reverse_interface_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -129,6 +131,7 @@ if(CATKIN_ENABLE_TESTING)
     test_reverse_interface
     test_robot_program
     test_script_sender
+    test_stream_readers
     test_streaming_loop
     test_trajectory_point_interface
   )

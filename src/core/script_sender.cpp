@@ -1,5 +1,6 @@
 #include "ur_reverse_interface/core/script_sender.h"
 
+#include <array>
 #include <atomic>
 #include <boost/asio.hpp>
 #include <mutex>
@@ -8,6 +9,7 @@
 #include <thread>
 
 #include "asio_helpers.h"
+#include "ur_reverse_interface/core/request_line_reader.h"
 
 namespace ur_reverse_interface
 {
@@ -92,7 +94,11 @@ private:
   {
   public:
     Session(Impl& owner, tcp::socket socket, std::string peer)
-      : owner_(owner), socket_(std::move(socket)), idle_timer_(socket_.get_executor()), peer_(std::move(peer))
+      : owner_(owner),
+        socket_(std::move(socket)),
+        idle_timer_(socket_.get_executor()),
+        peer_(std::move(peer)),
+        line_reader_(owner.config_.max_request_bytes)
     {
     }
 
@@ -114,9 +120,15 @@ private:
     {
       armIdleTimer();
       auto self = shared_from_this();
-      asio::async_read_until(
-          socket_, asio::dynamic_buffer(buffer_, owner_.config_.max_request_bytes), '\n',
-          [this, self](const error_code& ec, std::size_t line_length) { onRequest(ec, line_length); });
+      socket_.async_read_some(asio::buffer(read_buffer_), [this, self](const error_code& ec, std::size_t size) {
+        if (ec)
+        {
+          owner_.finished(*this);
+          return;
+        }
+        unprocessed_.append(reinterpret_cast<const char*>(read_buffer_.data()), size);
+        processRequests();
+      });
     }
 
     void armIdleTimer()
@@ -132,33 +144,39 @@ private:
       });
     }
 
-    void onRequest(const error_code& ec, std::size_t line_length)
+    /// Handles the complete lines received so far, one at a time: an answer is sent before the next line is read.
+    void processRequests()
     {
-      if (ec)
+      while (!unprocessed_.empty())
       {
-        if (ec == asio::error::not_found)
+        std::size_t consumed = 0;
+        std::string line;
+        const RequestLineReader::Result result = line_reader_.feed(
+            reinterpret_cast<const uint8_t*>(unprocessed_.data()), unprocessed_.size(), consumed, line);
+        unprocessed_.erase(0, consumed);
+        if (result == RequestLineReader::Result::TOO_LONG)
         {
           owner_.drop(
               *this, "sent more than " + std::to_string(owner_.config_.max_request_bytes) + " bytes without a newline");
+          return;
         }
-        else
+        if (result == RequestLineReader::Result::NEED_MORE)
         {
-          owner_.finished(*this);
+          break;
         }
+        if (line != PROGRAM_REQUEST)
+        {
+          owner_.ignoreRequest(peer_, line);
+          continue;
+        }
+        sendProgram();
         return;
       }
-      std::string line = buffer_.substr(0, line_length - 1);
-      buffer_.erase(0, line_length);
-      if (!line.empty() && line.back() == '\r')
-      {
-        line.pop_back();
-      }
-      if (line != PROGRAM_REQUEST)
-      {
-        owner_.ignoreRequest(peer_, line);
-        readRequest();
-        return;
-      }
+      readRequest();
+    }
+
+    void sendProgram()
+    {
       idle_timer_.cancel();
       const Status status = owner_.programFor(socket_, response_);
       if (!status.ok())
@@ -175,7 +193,7 @@ private:
           return;
         }
         owner_.programSent(peer_);
-        readRequest();
+        processRequests();
       });
     }
 
@@ -183,7 +201,9 @@ private:
     tcp::socket socket_;
     asio::steady_timer idle_timer_;
     std::string peer_;
-    std::string buffer_;
+    std::array<uint8_t, 1024> read_buffer_{};
+    std::string unprocessed_;
+    RequestLineReader line_reader_;
     std::string response_;
 
     friend class Impl;

@@ -1,8 +1,9 @@
 #include "ur_reverse_interface/core/trajectory_point_interface.h"
 
-#include <array>
 #include <atomic>
 #include <stdexcept>
+
+#include "ur_reverse_interface/core/trajectory_result_reader.h"
 
 namespace ur_reverse_interface
 {
@@ -14,8 +15,10 @@ public:
   Impl(TrajectoryPointInterfaceConfig config, ResultCallback result_callback, ConnectionCallback connection_callback)
     : config_(std::move(config)),
       result_callback_(std::move(result_callback)),
-      connection_callback_(std::move(connection_callback))
+      connection_callback_(std::move(connection_callback)),
+      result_reader_(config_.result_reassembly_window)
   {
+    result_events_ = makeResultEvents();
     RobotServerConfig server_config;
     server_config.name = "trajectory point interface";
     server_config.port = config_.port;
@@ -108,74 +111,61 @@ public:
   std::unique_ptr<RobotServer> server_;
 
 private:
-  /// Internal thread only, like every member it touches.
+  /// Internal thread only, like the reader.
   void onData(const uint8_t* data, std::size_t size)
   {
-    const auto now = std::chrono::steady_clock::now();
-    if (pending_size_ > 0 && now - pending_since_ > config_.result_reassembly_window)
-    {
-      discardPartialResult("the rest did not arrive within " +
-                           std::to_string(config_.result_reassembly_window.count()) + " ms");
-    }
-    for (std::size_t i = 0; i < size; ++i)
-    {
-      if (pending_size_ == 0)
-      {
-        pending_since_ = now;
-      }
-      pending_[pending_size_++] = data[i];
-      if (pending_size_ == pending_.size())
-      {
-        pending_size_ = 0;
-        int32_t value = 0;
-        decodeFields(pending_.data(), 1, &value);
-        handleResult(value);
-      }
-    }
-  }
-
-  void handleResult(int32_t value)
-  {
-    TrajectoryResult result = TrajectoryResult::FAILURE;
-    if (!trajectoryResultFromWire(value, result))
-    {
-      ++unknown_results_;
-      unknown_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
-        return "trajectory point interface: ignoring unknown trajectory result " + std::to_string(value);
-      });
-      return;
-    }
-    ++results_received_;
-    logTo(config_.log_handler, LogLevel::INFO,
-          std::string("trajectory point interface: the robot reports trajectory result ") + toString(result));
-    if (result_callback_)
-    {
-      result_callback_(result);
-    }
+    result_reader_.feed(data, size, std::chrono::steady_clock::now(), result_events_);
   }
 
   void discardPartialResult(const std::string& why)
   {
-    if (pending_size_ == 0)
+    if (result_reader_.pendingBytes() > 0)
     {
-      return;
+      discard_reason_ = why;
+      result_reader_.reset(result_events_);
     }
-    malformed_result_bytes_ += pending_size_;
-    const std::size_t discarded = pending_size_;
-    pending_size_ = 0;
-    partial_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
-      return "trajectory point interface: ignoring " + std::to_string(discarded) +
-             " bytes of an incomplete trajectory result: " + why;
-    });
+  }
+
+  TrajectoryResultReader::Events makeResultEvents()
+  {
+    TrajectoryResultReader::Events events;
+    events.on_result = [this](TrajectoryResult result) {
+      ++results_received_;
+      logTo(config_.log_handler, LogLevel::INFO,
+            std::string("trajectory point interface: the robot reports trajectory result ") + toString(result));
+      if (result_callback_)
+      {
+        result_callback_(result);
+      }
+    };
+    events.on_unknown = [this](int32_t value) {
+      ++unknown_results_;
+      unknown_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+        return "trajectory point interface: ignoring unknown trajectory result " + std::to_string(value);
+      });
+    };
+    events.on_discarded = [this](std::size_t bytes) {
+      malformed_result_bytes_ += bytes;
+      const std::string why =
+          discard_reason_.empty()
+              ? "the rest did not arrive within " + std::to_string(config_.result_reassembly_window.count()) + " ms"
+              : discard_reason_;
+      discard_reason_.clear();
+      partial_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+        return "trajectory point interface: ignoring " + std::to_string(bytes) +
+               " bytes of an incomplete trajectory result: " + why;
+      });
+    };
+    return events;
   }
 
   const TrajectoryPointInterfaceConfig config_;
   const ResultCallback result_callback_;
   const ConnectionCallback connection_callback_;
 
-  std::array<uint8_t, TRAJECTORY_RESULT_BYTES> pending_{};
-  std::size_t pending_size_ = 0;
-  std::chrono::steady_clock::time_point pending_since_;
+  TrajectoryResultReader result_reader_;  // internal thread only
+  TrajectoryResultReader::Events result_events_;
+  std::string discard_reason_;
 
   LogThrottle rejection_throttle_;
   LogThrottle not_connected_throttle_;
