@@ -11,6 +11,7 @@ packages=(
   libsensor-msgs-dev libgeometry-msgs-dev libtrajectory-msgs-dev libstd-msgs-dev libstd-srvs-dev
   libdiagnostic-updater-dev ros-message-generation python3-genmsg python3-gencpp
   libeigen3-dev libboost-dev libboost-system-dev libboost-thread-dev libgtest-dev
+  clang-14 libclang-rt-14-dev
 )
 
 missing=()

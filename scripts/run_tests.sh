@@ -12,3 +12,6 @@ ctest --output-on-failure --timeout 300
 
 # The unit tests once more under AddressSanitizer + UndefinedBehaviorSanitizer and under ThreadSanitizer.
 bash "$repo_root/scripts/run_sanitized_tests.sh"
+
+# The frame decoders, the trajectory result reader and the script-sender request reader under libFuzzer.
+bash "$repo_root/scripts/run_fuzzers.sh"

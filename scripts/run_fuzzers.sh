@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets in test/fuzz/ with clang (ASan + UBSan) into build-fuzz/ and runs each for
+# FUZZ_SECONDS (default 15, at most 60) on a copy of its seed corpus in test/fuzz/corpus/. Any crash fails the run.
+set -euo pipefail
+repo_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
+seconds=${FUZZ_SECONDS:-15}
+if [ "$seconds" -gt 60 ]; then
+  seconds=60
+fi
+compiler=$(command -v clang++-14 || command -v clang++)
+out="$repo_root/build-fuzz"
+mkdir -p "$out"
+
+declare -A sources=(
+  [frame_codec]="src/core/frame_codec.cpp src/core/read_timeout.cpp src/core/protocol.cpp"
+  [trajectory_result_reader]="src/core/trajectory_result_reader.cpp src/core/frame_codec.cpp src/core/read_timeout.cpp src/core/protocol.cpp"
+  [request_line_reader]="src/core/request_line_reader.cpp"
+)
+for target in frame_codec trajectory_result_reader request_line_reader; do
+  echo "== fuzzing $target for $seconds s =="
+  # shellcheck disable=SC2086
+  (cd "$repo_root" && "$compiler" -std=c++17 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+    -Iinclude ${sources[$target]} "test/fuzz/fuzz_$target.cpp" -o "$out/fuzz_$target")
+  rm -rf "$out/corpus_$target" "$out"/crash_"$target"-*
+  cp -r "$repo_root/test/fuzz/corpus/$target" "$out/corpus_$target"
+  "$out/fuzz_$target" -max_total_time="$seconds" -print_final_stats=1 -artifact_prefix="$out/crash_$target-" \
+    "$out/corpus_$target" 2>&1 | grep -E "^(stat::number_of_executed_units|#[0-9]+ +DONE|==[0-9]+==ERROR|SUMMARY)" || true
+  # A crash makes the fuzzer exit non-zero and leave an artifact.
+  if ls "$out"/crash_"$target"-* >/dev/null 2>&1; then
+    echo "fuzz_$target found a crash: $(ls "$out"/crash_"$target"-*)" >&2
+    exit 1
+  fi
+done
+echo "fuzzing: no crash"
