@@ -529,6 +529,34 @@ TEST_F(ReverseInterfaceTest, ConstructDestroyAndRecreateOnTheSamePortLeaksNothin
   EXPECT_EQ(countProcEntries("task"), threads_before);
 }
 
+TEST_F(ReverseInterfaceTest, ARobotProgramThatHaltsAndRestarts100TimesLeaksNothing)
+{
+  // Warm up once so that lazily created resources exist before counting.
+  {
+    RobotSocket robot;
+    connectRobot(robot, 1);
+    robot.close();
+    ASSERT_TRUE(states_->waitForCount(2));
+  }
+  const std::size_t descriptors_before = countProcEntries("fd");
+  const std::size_t threads_before = countProcEntries("task");
+  for (int restart = 0; restart < 100; ++restart)
+  {
+    SCOPED_TRACE(restart);
+    RobotSocket robot;
+    connectRobot(robot, 3 + 2 * static_cast<std::size_t>(restart));
+    const Vector6d values{ 0.0, 0.0, 0.0, 0.0, 0.0, static_cast<double>(restart) / 1000.0 };
+    ASSERT_TRUE(interface_->write(&values, ControlMode::SERVOJ));
+    ASSERT_EQ(readRaw(robot), bigEndian({ 20, 0, 0, 0, 0, 0, restart * 1000, 1 }));
+    robot.close();
+    ASSERT_TRUE(states_->waitForCount(4 + 2 * static_cast<std::size_t>(restart)));
+  }
+  ASSERT_TRUE(waitUntil([&] { return !interface_->isRobotConnected(); }));
+  EXPECT_EQ(countProcEntries("fd"), descriptors_before);
+  EXPECT_EQ(countProcEntries("task"), threads_before);
+  EXPECT_EQ(interface_->statistics().server.disconnections, 101u);
+}
+
 TEST(ReverseInterfaceConstruction, APortInUseIsAClearError)
 {
   ReverseInterfaceConfig config;

@@ -231,6 +231,26 @@ TEST_F(TrajectoryPointInterfaceTest, MalformedResultsNeverReachTheCallback)
   EXPECT_EQ(statistics.results_received, 1u);
 }
 
+TEST_F(TrajectoryPointInterfaceTest, WithRobotIpSetNoOtherAddressMayConnect)
+{
+  TrajectoryPointInterfaceConfig config;
+  config.robot_ip = "127.0.0.2";
+  start(config);
+  RobotSocket other;
+  std::string error;
+  if (other.connect("127.0.0.1", interface_->port(), 2s, &error, "127.0.0.1"))
+  {
+    uint8_t byte = 0;
+    EXPECT_EQ(other.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
+  }
+  EXPECT_TRUE(log_.waitFor("only robot_ip 127.0.0.2 may connect")) << log_.all();
+  RobotSocket robot;
+  ASSERT_TRUE(robot.connect("127.0.0.1", interface_->port(), 2s, &error, "127.0.0.2")) << error;
+  ASSERT_TRUE(connections_->waitForCount(1));
+  ASSERT_TRUE(interface_->writeTrajectoryPoint(TrajectoryPoint::joint({}, 1.0)));
+  readPoint(robot);
+}
+
 TEST_F(TrajectoryPointInterfaceTest, ReportsConnectionsAndRefusesASecondRobot)
 {
   RobotSocket robot;

@@ -32,8 +32,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size)
       {
         return 0;  // the session closes the connection here
       }
-      if (result == RequestLineReader::Result::LINE &&
-          (line.size() > LIMIT || line.find('\n') != std::string::npos))
+      if (result == RequestLineReader::Result::LINE && (line.size() > LIMIT || line.find('\n') != std::string::npos))
       {
         std::abort();
       }

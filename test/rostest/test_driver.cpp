@@ -689,6 +689,75 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   reloaded.disconnectRobot();
 }
 
+TEST(DriverLifecycle, APortInUseIsReportedByNumberAndRetried)
+{
+  struct Seen
+  {
+    std::mutex mutex;
+    std::vector<std::string> messages;
+  };
+  // ROS keeps `seen` alive while a callback runs and skips the callbacks once it is gone (a tracked object).
+  const auto seen = boost::make_shared<Seen>();
+  Seen* const raw = seen.get();
+  ros::NodeHandle nh;
+  ros::Subscriber diagnostics = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 100,
+      [raw](const diagnostic_msgs::DiagnosticArray::ConstPtr& message) {
+        std::lock_guard<std::mutex> lock(raw->mutex);
+        for (const auto& status : message->status)
+        {
+          if (status.name.find("blocked_driver") != std::string::npos)
+          {
+            raw->messages.push_back(std::to_string(status.level) + " " + status.message);
+          }
+        }
+      },
+      seen);
+  auto reported = [&](const std::string& text) {
+    std::lock_guard<std::mutex> lock(seen->mutex);
+    for (const std::string& message : seen->messages)
+    {
+      if (message.find(text) != std::string::npos)
+      {
+        return true;
+      }
+    }
+    return false;
+  };
+
+  // Hold a port, then start a driver on it.
+  core::RobotServerConfig config;
+  config.bind_address = "127.0.0.1";
+  config.log_handler = [](core::LogLevel, const std::string&) {};
+  auto blocker = std::make_unique<core::RobotServer>(config, core::RobotServer::Callbacks{});
+  const int port = blocker->port();
+  const std::string name = "/blocked_driver";
+  ros::NodeHandle driver_nh(name);
+  driver_nh.setParam("reverse_port", port);
+  driver_nh.setParam("trajectory_port", 0);
+  driver_nh.setParam("script_sender_port", 0);
+  driver_nh.setParam("bind_address", "127.0.0.1");
+  driver_nh.setParam("bind_retry_interval", 0.2);
+  nodelet::NodeletLoad load;
+  load.request.name = name;
+  load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
+  ASSERT_TRUE(ros::service::call(privateParam("manager", "/manager") + "/load_nodelet", load));
+  ASSERT_TRUE(load.response.success);
+  EXPECT_TRUE(waitFor([&] {
+    return reported("2 servers not running: reverse interface: cannot listen on 127.0.0.1:" + std::to_string(port));
+  })) << "diagnostics must report the error (level ERROR) naming the port";
+  int bound = 0;
+  EXPECT_FALSE(driver_nh.getParam("bound_ports/reverse", bound));
+
+  blocker.reset();  // the port is free again: the next retry binds it
+  DriverUnderTest driver(name);
+  EXPECT_EQ(driver.boundPort("reverse"), port);
+  driver.connectRobot();
+  driver.joint_publisher_.publish(jointState({ 0, 0, 0, 0, 0, 0 }));
+  EXPECT_TRUE(driver.readMode(ControlMode::SERVOJ));
+  driver.disconnectRobot();
+}
+
 TEST(TwoDrivers, RunSideBySideInOneManager)
 {
   DriverUnderTest first(privateParam("driver", "/robot_a/driver"));
