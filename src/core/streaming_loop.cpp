@@ -1,8 +1,14 @@
 #include "ur_reverse_interface/core/streaming_loop.h"
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
 #include <time.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -410,8 +416,61 @@ void StreamingLoop::cycle(Clock::time_point now)
   }
 }
 
+void StreamingLoop::setCycleObserver(CycleObserver observer)
+{
+  if (!running_)
+  {
+    cycle_observer_ = std::move(observer);
+  }
+}
+
+RealtimeStatus StreamingLoop::realtimeStatus() const
+{
+  std::lock_guard<std::mutex> lock(realtime_mutex_);
+  return realtime_status_;
+}
+
+void StreamingLoop::applyRealtimeSettings()
+{
+  RealtimeStatus status;
+  std::string summary;
+  if (loop_config_.realtime_priority > 0)
+  {
+    sched_param parameters{};
+    parameters.sched_priority = loop_config_.realtime_priority;
+    const int result = pthread_setschedparam(pthread_self(), SCHED_FIFO, &parameters);
+    status.fifo_scheduling = result == 0;
+    status.priority = status.fifo_scheduling ? loop_config_.realtime_priority : 0;
+    summary = status.fifo_scheduling
+                  ? "SCHED_FIFO " + std::to_string(status.priority)
+                  : std::string("normal scheduling (SCHED_FIFO refused: ") + std::strerror(result) + ")";
+  }
+  else
+  {
+    summary = "normal scheduling (not asked for SCHED_FIFO)";
+  }
+  status.minimal_timer_slack = prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0;
+  summary += status.minimal_timer_slack ? ", timer slack 1 ns" : ", default timer slack";
+  if (loop_config_.lock_memory)
+  {
+    status.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+    summary +=
+        status.memory_locked ? ", memory locked" : std::string(", memory not locked (") + std::strerror(errno) + ")";
+  }
+  status.summary = summary;
+  logTo(log_handler_, status.fifo_scheduling ? LogLevel::INFO : LogLevel::WARN,
+        "streaming loop: running with " + summary);
+  std::lock_guard<std::mutex> lock(realtime_mutex_);
+  realtime_status_ = status;
+}
+
 void StreamingLoop::run()
 {
+  {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    loop_config_ = config_;
+  }
+  applyRealtimeSettings();
   Clock::time_point deadline = Clock::now();
   while (running_)
   {
@@ -424,6 +483,10 @@ void StreamingLoop::run()
     if (lateness_us > max_lateness_us_)
     {
       max_lateness_us_ = lateness_us;
+    }
+    if (cycle_observer_)
+    {
+      cycle_observer_(deadline, now);
     }
     if (lateness > period)
     {

@@ -618,6 +618,7 @@ void ReverseInterfaceNodelet::updateDiagnostics(diagnostic_updater::DiagnosticSt
   status.add("control mode", core::toString(servers_->loop->activeMode()));
   status.add("send rate [Hz]", send_rate);
   status.add("frames sent", reverse.frames_sent);
+  status.add("streaming thread", servers_->loop->realtimeStatus().summary);
   status.add("late cycles", streaming.late_cycles);
   status.add("max cycle lateness [us]", streaming.max_lateness_us);
   status.add("deadman trips", streaming.deadman_trips);

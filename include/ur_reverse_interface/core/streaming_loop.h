@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <functional>
 #include <mutex>
+#include <string>
 #include <thread>
 
 #include "ur_reverse_interface/core/frame_codec.h"
@@ -35,6 +36,22 @@ struct StreamingConfig
   /// Deadman: a realtime command older than this is replaced by zero velocity (SPEEDJ, SPEEDL) or the last position
   /// (SERVOJ, POSE), and the loop falls back to IDLE.
   std::chrono::milliseconds command_timeout{ 100 };
+  /// SCHED_FIFO priority asked for the loop thread when it starts; 0 keeps the normal scheduler. Without the
+  /// privilege the loop runs on, normally scheduled, and says so (realtimeStatus()).
+  int realtime_priority = 80;
+  /// Whether the loop thread locks the process's memory (mlockall) when it starts, so no page fault stalls a cycle.
+  bool lock_memory = true;
+};
+
+/// What the loop thread got of the realtime settings it asked for.
+struct RealtimeStatus
+{
+  bool fifo_scheduling = false;
+  int priority = 0;
+  bool minimal_timer_slack = false;
+  bool memory_locked = false;
+  /// Human-readable summary, e.g. "SCHED_FIFO 80, timer slack 1 ns, memory locked".
+  std::string summary = "not started";
 };
 
 /// Checks rate (1..1000 Hz) and timeouts (non-negative; command_timeout positive).
@@ -88,8 +105,15 @@ public:
   StreamingLoop(const StreamingLoop&) = delete;
   StreamingLoop& operator=(const StreamingLoop&) = delete;
 
+  /// Called on the loop thread after each wake-up with the cycle's deadline and the actual wake-up time.
+  using CycleObserver = std::function<void(Clock::time_point deadline, Clock::time_point woke)>;
+
   /// Starts the loop thread (no-op when running). Any thread but the loop's.
   void start();
+  /// Sets an observer of every cycle's timing (for benchmarks); only while the loop is stopped.
+  void setCycleObserver(CycleObserver observer);
+  /// What the loop thread got of SCHED_FIFO, timer slack and locked memory (set when the thread starts).
+  RealtimeStatus realtimeStatus() const;
   /// Stops and joins the loop thread within about one period (no-op when stopped). Any thread but the loop's.
   void stop();
 
@@ -201,6 +225,12 @@ private:
   std::atomic<int64_t> max_lateness_us_{ 0 };
   std::atomic<uint64_t> deadman_trips_{ 0 };
   std::atomic<uint64_t> rejected_commands_{ 0 };
+
+  void applyRealtimeSettings();
+
+  CycleObserver cycle_observer_;
+  mutable std::mutex realtime_mutex_;
+  RealtimeStatus realtime_status_;
 
   std::atomic<bool> running_{ false };
   std::thread thread_;
