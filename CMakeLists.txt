@@ -122,6 +122,13 @@ target_link_libraries(core_demo ur_reverse_interface_core ur_reverse_interface_r
 target_compile_options(core_demo PRIVATE ${PROJECT_WARNINGS})
 
 ###########
+## Benchmarks (bench/run_benchmarks.sh; not part of the tests)
+###########
+add_executable(streaming_bench bench/streaming_bench.cpp)
+target_link_libraries(streaming_bench ur_reverse_interface_core ur_reverse_interface_robot_socket)
+target_compile_options(streaming_bench PRIVATE ${PROJECT_WARNINGS})
+
+###########
 ## Tests (built by `make tests`, run by ctest)
 ###########
 if(CATKIN_ENABLE_TESTING)
