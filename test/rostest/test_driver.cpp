@@ -30,6 +30,7 @@
 #include <optional>
 #include <thread>
 
+#include "rostest_helpers.h"
 #include "ur_reverse_interface/ControlModeState.h"
 #include "ur_reverse_interface/ReverseFrameStamped.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
@@ -51,24 +52,8 @@ using fake_robot::RobotSocket;
 constexpr std::chrono::milliseconds FRAME_WAIT{ 3000 };
 const ros::WallDuration CONDITION_WAIT(10.0);
 
-bool waitFor(const std::function<bool()>& condition, ros::WallDuration timeout = CONDITION_WAIT)
-{
-  const ros::WallTime deadline = ros::WallTime::now() + timeout;
-  while (!condition())
-  {
-    if (ros::WallTime::now() > deadline || !ros::ok())
-    {
-      return false;
-    }
-    ros::WallDuration(0.005).sleep();
-  }
-  return true;
-}
-
-int32_t wire(double value)
-{
-  return static_cast<int32_t>(std::lround(value * core::MULT_JOINTSTATE));
-}
+using rostest_helpers::waitFor;
+using rostest_helpers::wire;
 
 /// The robot side of one driver: the two sockets the robot program opens, and the driver's topics and services.
 class DriverUnderTest

@@ -25,6 +25,7 @@
 #include <functional>
 #include <mutex>
 
+#include "rostest_helpers.h"
 #include "ur_reverse_interface/ReverseFrameStamped.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
 #include "ur_reverse_interface/core/protocol.h"
@@ -37,23 +38,12 @@ namespace
 {
 using Frame = ReverseFrameStamped;
 
+using rostest_helpers::wire;
+
+/// waitFor() with the timeout in seconds.
 bool waitFor(const std::function<bool()>& condition, double seconds = 10.0)
 {
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (!condition())
-  {
-    if (ros::WallTime::now() > deadline || !ros::ok())
-    {
-      return false;
-    }
-    ros::WallDuration(0.005).sleep();
-  }
-  return true;
-}
-
-int32_t wire(double value)
-{
-  return static_cast<int32_t>(std::lround(value * core::MULT_JOINTSTATE));
+  return rostest_helpers::waitFor(condition, ros::WallDuration(seconds));
 }
 
 std::vector<int32_t> fieldsOf(const Frame& frame)
