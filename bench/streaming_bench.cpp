@@ -1,7 +1,8 @@
 // Benchmark of the ROS-free core on loopback, each figure beside its floor measured in the same run:
 //   latency    core write -> robot read, against a bare blocking socket writing 32 bytes;
 //   streaming  lateness of each send against its deadline at 125/500/1000 Hz, idle and with the other core busy,
-//              against a bare absolute-deadline sleep loop with the same scheduling; longest gap between frames;
+//              against a bare absolute-deadline sleep loop with the same scheduling, the two alternating in
+//              one-second slices; longest gap between frames;
 //   throughput frames per second the core sustains to a reading robot;
 //   cpu        driver CPU time per second of streaming at 500 Hz.
 // Prints a table and PASS/FAIL per target, writes JSON and gnuplot data next to --output.
@@ -20,6 +21,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -67,13 +69,6 @@ Percentiles percentiles(std::vector<int64_t> nanoseconds)
 int64_t nanosecondsBetween(Clock::time_point from, Clock::time_point to)
 {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(to - from).count();
-}
-
-double threadCpuSeconds()
-{
-  timespec now{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
-  return static_cast<double>(now.tv_sec) + static_cast<double>(now.tv_nsec) * 1e-9;
 }
 
 double processCpuSeconds()
@@ -314,7 +309,6 @@ StreamingRun streaming(double rate, double seconds, bool loaded, bool fifo)
   run.loaded = loaded;
   run.fifo_requested = fifo;
   std::unique_ptr<Load> load = loaded ? std::make_unique<Load>(2 * seconds + 2) : nullptr;
-  run.floor_lateness = percentiles(sleepLoopLateness(rate, seconds, fifo));
 
   Loopback loopback;
   core::StreamingConfig config;
@@ -334,54 +328,77 @@ StreamingRun streaming(double rate, double seconds, bool loaded, bool fifo)
   });
   loop.setRobotConnected(true, loopback.connection_id);
   std::atomic<bool> done{ false };
-  double reader_cpu = 0;
+  std::atomic<uint64_t> slice_number{ 0 };
   int64_t longest_gap = 0;
   std::thread reader([&] {
-    const double cpu_start = threadCpuSeconds();
     Clock::time_point previous{};
+    uint64_t previous_slice = 0;
     while (!done)
     {
       core::ReverseFrame frame;
-      if (loopback.robot.readFrame(frame, 500ms) != ReadResult::OK)
+      const ReadResult result = loopback.robot.readFrame(frame, 200ms);
+      if (result == ReadResult::TIMED_OUT)
+      {
+        continue;  // a floor slice: the loop is paused
+      }
+      if (result != ReadResult::OK)
       {
         break;
       }
       const auto now = Clock::now();
-      if (previous != Clock::time_point{} && frame[7] == 1)
+      const uint64_t slice = slice_number;
+      if (previous != Clock::time_point{} && frame[7] == 1 && slice == previous_slice)
       {
         longest_gap = std::max(longest_gap, nanosecondsBetween(previous, now));
       }
       previous = now;
+      previous_slice = slice;
     }
-    reader_cpu = threadCpuSeconds() - cpu_start;
   });
-  double feeder_cpu = 0;
   std::thread feeder([&] {
-    const double cpu_start = threadCpuSeconds();
     const core::Vector6d values{ 0.1, 0.2, 0.3, 0.4, 0.5, 0.6 };
     while (!done)
     {
       (void)loop.setRealtimeCommand(core::ControlMode::SERVOJ, values);
       std::this_thread::sleep_for(10ms);
     }
-    feeder_cpu = threadCpuSeconds() - cpu_start;
   });
+  auto threadCpu = [](std::thread& thread) {
+    clockid_t clock = 0;
+    timespec now{};
+    pthread_getcpuclockid(thread.native_handle(), &clock);
+    clock_gettime(clock, &now);
+    return static_cast<double>(now.tv_sec) + static_cast<double>(now.tv_nsec) * 1e-9;
+  };
   std::this_thread::sleep_for(50ms);  // the first setpoint is in
-  const double process_cpu_start = processCpuSeconds();
-  loop.start();
-  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-  loop.stop();
-  const double process_cpu = processCpuSeconds() - process_cpu_start;
+  // The floor and the loop alternate in one-second slices, so that both see the same neighbours.
+  const int slices = std::max(1, static_cast<int>(std::lround(seconds)));
+  const auto slice_length = std::chrono::duration<double>(seconds / slices);
+  std::vector<int64_t> floor_samples;
+  double driver_cpu = 0;
+  for (int k = 0; k < slices; ++k)
+  {
+    const std::vector<int64_t> floor_slice = sleepLoopLateness(rate, slice_length.count(), fifo);
+    floor_samples.insert(floor_samples.end(), floor_slice.begin(), floor_slice.end());
+    ++slice_number;
+    const double others_before = threadCpu(reader) + threadCpu(feeder);
+    const double process_before = processCpuSeconds();
+    loop.start();
+    std::this_thread::sleep_for(slice_length);
+    loop.stop();
+    // Driver CPU: everything but the robot's reader and the command feeder, which stand for the other side.
+    driver_cpu += (processCpuSeconds() - process_before) - (threadCpu(reader) + threadCpu(feeder) - others_before);
+  }
   done = true;
   feeder.join();
   reader.join();
+  run.floor_lateness = percentiles(floor_samples);
   run.realtime = loop.realtimeStatus().summary;
   run.lateness = percentiles(lateness);
   run.late_cycles = loop.statistics().late_cycles;
   run.cycles = loop.statistics().cycles;
   run.longest_gap_ms = static_cast<double>(longest_gap) / 1e6;
-  // Driver CPU: everything but the robot's reader and the command feeder, which stand for the other side.
-  run.cpu_percent = 100.0 * std::max(0.0, process_cpu - reader_cpu - feeder_cpu) / seconds;
+  run.cpu_percent = 100.0 * std::max(0.0, driver_cpu) / seconds;
   return run;
 }
 
