@@ -1,6 +1,7 @@
 // Helpers shared by the rostest checkers.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <ros/ros.h>
 
 #include <cmath>
@@ -32,6 +33,19 @@ inline bool waitFor(const std::function<bool()>& condition, ros::WallDuration ti
 inline int32_t wire(double value)
 {
   return static_cast<int32_t>(std::lround(value * core::MULT_JOINTSTATE));
+}
+
+/// The main() of a rostest checker: gtest and ROS set up, callbacks on two background threads, every test run.
+inline int runChecker(int argc, char** argv, const char* node_name)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, node_name);
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const int result = RUN_ALL_TESTS();
+  spinner.stop();
+  ros::shutdown();
+  return result;
 }
 
 }  // namespace rostest_helpers

@@ -771,12 +771,5 @@ TEST(TwoDrivers, RunSideBySideInOneManager)
 
 int main(int argc, char** argv)
 {
-  testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "test_driver");
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
-  const int result = RUN_ALL_TESTS();
-  spinner.stop();
-  ros::shutdown();
-  return result;
+  return ur_reverse_interface::rostest_helpers::runChecker(argc, argv, "test_driver");
 }

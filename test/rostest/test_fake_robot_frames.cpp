@@ -438,12 +438,5 @@ TEST_F(FakeRobotFrames, TheRobotHaltsWhenTheDriverStallsAndTheDriverRecovers)
 
 int main(int argc, char** argv)
 {
-  testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "test_fake_robot_frames");
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
-  const int result = RUN_ALL_TESTS();
-  spinner.stop();
-  ros::shutdown();
-  return result;
+  return ur_reverse_interface::rostest_helpers::runChecker(argc, argv, "test_fake_robot_frames");
 }
