@@ -468,9 +468,12 @@ void ReverseInterfaceNodelet::onJointTrajectory(const trajectory_msgs::JointTraj
   NODELET_INFO_STREAM("executing a trajectory of " << points.size() << " points");
 }
 
-template <typename Response>
-bool ReverseInterfaceNodelet::answer(const core::Status& status, Response& response, const char* done)
+template <typename Response, typename Action>
+bool ReverseInterfaceNodelet::answerWithLoop(Response& response, const char* done, Action&& action)
 {
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  const core::Status status =
+      servers_ ? action(*servers_->loop) : core::Status::failure("the servers are not running: " + start_error_);
   response.success = status.ok();
   response.message = status.ok() ? done : status.reason();
   return true;
@@ -478,43 +481,25 @@ bool ReverseInterfaceNodelet::answer(const core::Status& status, Response& respo
 
 bool ReverseInterfaceNodelet::onCancelTrajectory(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (!servers_)
-  {
-    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
-  }
-  return answer(servers_->loop->cancelTrajectory(), response, "trajectory cancel sent");
+  return answerWithLoop(response, "trajectory cancel sent",
+                        [](core::StreamingLoop& loop) { return loop.cancelTrajectory(); });
 }
 
 bool ReverseInterfaceNodelet::onSetFreedrive(std_srvs::SetBool::Request& request, std_srvs::SetBool::Response& response)
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (!servers_)
-  {
-    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
-  }
-  return answer(servers_->loop->setFreedrive(request.data), response,
-                request.data ? "freedrive started" : "freedrive stopped");
+  return answerWithLoop(response, request.data ? "freedrive started" : "freedrive stopped",
+                        [&](core::StreamingLoop& loop) { return loop.setFreedrive(request.data); });
 }
 
 bool ReverseInterfaceNodelet::onStop(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (!servers_)
-  {
-    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
-  }
-  return answer(servers_->loop->stopMotion(), response, "switched to IDLE");
+  return answerWithLoop(response, "switched to IDLE", [](core::StreamingLoop& loop) { return loop.stopMotion(); });
 }
 
 bool ReverseInterfaceNodelet::onStopProgram(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (!servers_)
-  {
-    return answer(core::Status::failure("the servers are not running: " + start_error_), response, "");
-  }
-  return answer(servers_->loop->stopProgram(), response, "STOPPED sent: the robot program exits");
+  return answerWithLoop(response, "STOPPED sent: the robot program exits",
+                        [](core::StreamingLoop& loop) { return loop.stopProgram(); });
 }
 
 void ReverseInterfaceNodelet::onRobotProgramState(bool running, uint64_t)

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/robot_program.h"
 
 namespace ur_reverse_interface
 {
@@ -151,6 +152,17 @@ inline std::size_t countProcEntries(const std::string& name)
   closedir(directory);
   return count;
 }
+
+#ifdef ROBOT_PROGRAM_PATH
+/// The robot program shipped in urscript/, as a template.
+inline std::string shippedProgramTemplate()
+{
+  std::string text;
+  const Status status = loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, text);
+  EXPECT_TRUE(status.ok()) << status.reason();
+  return text;
+}
+#endif
 
 /// Big-endian bytes of the given int32 values, written out independently of the codec under test.
 inline std::vector<uint8_t> bigEndian(std::initializer_list<int64_t> values)

@@ -12,6 +12,7 @@
 #include <regex>
 #include <sstream>
 
+#include "test_helpers.h"
 #include "ur_reverse_interface/core/robot_program.h"
 
 namespace ur_reverse_interface
@@ -20,14 +21,6 @@ namespace core
 {
 namespace
 {
-std::string loadTemplate()
-{
-  std::string text;
-  const Status status = loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, text);
-  EXPECT_TRUE(status.ok()) << status.reason();
-  return text;
-}
-
 RobotProgramSettings exampleSettings()
 {
   RobotProgramSettings settings;
@@ -62,7 +55,7 @@ std::map<std::string, std::string> assignments(const std::string& program)
 TEST(RobotProgram, TheShippedProgramFillsCompletely)
 {
   std::string program;
-  const Status status = fillRobotProgram(loadTemplate(), exampleSettings(), program);
+  const Status status = fillRobotProgram(testing_helpers::shippedProgramTemplate(), exampleSettings(), program);
   ASSERT_TRUE(status.ok()) << status.reason();
   EXPECT_EQ(program.find("{{"), std::string::npos);
   EXPECT_EQ(program.find("}}"), std::string::npos);
@@ -70,7 +63,7 @@ TEST(RobotProgram, TheShippedProgramFillsCompletely)
 
 TEST(RobotProgram, EveryPlaceholderIsUsedByTheShippedProgram)
 {
-  const std::string text = loadTemplate();
+  const std::string text = testing_helpers::shippedProgramTemplate();
   for (const auto& placeholder : robotProgramPlaceholders(exampleSettings()))
   {
     EXPECT_NE(text.find("{{" + placeholder.first + "}}"), std::string::npos) << placeholder.first;
@@ -80,7 +73,7 @@ TEST(RobotProgram, EveryPlaceholderIsUsedByTheShippedProgram)
 TEST(RobotProgram, EveryProtocolConstantEqualsTheCppDefinition)
 {
   std::string program;
-  ASSERT_TRUE(fillRobotProgram(loadTemplate(), exampleSettings(), program).ok());
+  ASSERT_TRUE(fillRobotProgram(testing_helpers::shippedProgramTemplate(), exampleSettings(), program).ok());
   const auto values = assignments(program);
   auto expectConstant = [&](const std::string& name, int64_t expected) {
     ASSERT_EQ(values.count(name), 1u) << "the robot program does not define " << name;
@@ -123,7 +116,7 @@ TEST(RobotProgram, EveryProtocolConstantEqualsTheCppDefinition)
 TEST(RobotProgram, TheSettingsAreFilledIn)
 {
   std::string program;
-  ASSERT_TRUE(fillRobotProgram(loadTemplate(), exampleSettings(), program).ok());
+  ASSERT_TRUE(fillRobotProgram(testing_helpers::shippedProgramTemplate(), exampleSettings(), program).ok());
   const auto values = assignments(program);
   EXPECT_EQ(values.at("PC_ADDRESS"), "\"10.0.0.5\"");
   EXPECT_EQ(values.at("REVERSE_PORT"), "50011");
@@ -158,7 +151,7 @@ TEST(RobotProgram, UnknownAndUnterminatedPlaceholdersAreRefusedWithTheirLine)
 
 TEST(RobotProgram, InvalidSettingsAreRefused)
 {
-  const std::string text = loadTemplate();
+  const std::string text = testing_helpers::shippedProgramTemplate();
   std::string program;
   auto refused = [&](RobotProgramSettings settings, const char* reason_part) {
     const Status status = fillRobotProgram(text, settings, program);

@@ -26,14 +26,6 @@ using testing_helpers::EventRecorder;
 using testing_helpers::LogCapture;
 using testing_helpers::waitUntil;
 
-std::string programTemplate()
-{
-  std::string text;
-  const Status status = loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, text);
-  EXPECT_TRUE(status.ok()) << status.reason();
-  return text;
-}
-
 RobotProgramSettings settings()
 {
   RobotProgramSettings settings;
@@ -47,7 +39,7 @@ std::string expectedProgram(const std::string& pc_address)
   RobotProgramSettings filled = settings();
   filled.pc_address = pc_address;
   std::string program;
-  EXPECT_TRUE(fillRobotProgram(programTemplate(), filled, program).ok());
+  EXPECT_TRUE(fillRobotProgram(testing_helpers::shippedProgramTemplate(), filled, program).ok());
   return program + "\n";
 }
 
@@ -81,7 +73,7 @@ protected:
       config.bind_address = "127.0.0.1";
     }
     config.log_handler = log_.handler();
-    sender_ = std::make_unique<ScriptSender>(config, programTemplate(), settings());
+    sender_ = std::make_unique<ScriptSender>(config, testing_helpers::shippedProgramTemplate(), settings());
   }
 
   void connect(RobotSocket& socket, const std::string& host = "127.0.0.1", const std::string& local = "")
@@ -257,7 +249,7 @@ TEST(ScriptSenderStartup, ABrokenProgramIsAStartupError)
   }
   RobotProgramSettings bad = settings();
   bad.servoj_gain = 5000.0;
-  EXPECT_THROW(ScriptSender(config, programTemplate(), bad), std::runtime_error);
+  EXPECT_THROW(ScriptSender(config, testing_helpers::shippedProgramTemplate(), bad), std::runtime_error);
 }
 
 TEST(SecondaryInterface, SendsTheFilledProgramWrappedAsAProgram)
@@ -278,8 +270,8 @@ TEST(SecondaryInterface, SendsTheFilledProgramWrappedAsAProgram)
   callbacks.on_disconnect = [&](const ConnectionInfo&, const std::string&) { closed.record(true); };
   RobotServer secondary_interface(config, callbacks);
 
-  const Status status =
-      sendProgramToSecondaryInterface("127.0.0.1", programTemplate(), settings(), secondary_interface.port());
+  const Status status = sendProgramToSecondaryInterface("127.0.0.1", testing_helpers::shippedProgramTemplate(),
+                                                        settings(), secondary_interface.port());
   ASSERT_TRUE(status.ok()) << status.reason();
   ASSERT_TRUE(closed.waitForCount(1));
   std::lock_guard<std::mutex> lock(mutex);
@@ -300,10 +292,11 @@ TEST(SecondaryInterface, ReportsAnUnreachableRobot)
     RobotServer placeholder(config, {});
     unused_port = placeholder.port();
   }
-  Status status = sendProgramToSecondaryInterface("127.0.0.1", programTemplate(), settings(), unused_port);
+  Status status =
+      sendProgramToSecondaryInterface("127.0.0.1", testing_helpers::shippedProgramTemplate(), settings(), unused_port);
   EXPECT_FALSE(status.ok());
   EXPECT_NE(status.reason().find("cannot connect"), std::string::npos) << status.reason();
-  status = sendProgramToSecondaryInterface("not-an-ip", programTemplate(), settings());
+  status = sendProgramToSecondaryInterface("not-an-ip", testing_helpers::shippedProgramTemplate(), settings());
   EXPECT_FALSE(status.ok());
   EXPECT_NE(status.reason().find("not an IP address"), std::string::npos) << status.reason();
 }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <string>
 
 #include "ur_reverse_interface/core/protocol.h"
 
@@ -33,6 +34,18 @@ inline bool waitFor(const std::function<bool()>& condition, ros::WallDuration ti
 inline int32_t wire(double value)
 {
   return static_cast<int32_t>(std::lround(value * core::MULT_JOINTSTATE));
+}
+
+/// Waits for the service @p ns/@p name, calls it with @p request and returns the response; a failure is a test failure.
+template <typename Service>
+typename Service::Response callService(const std::string& ns, const std::string& name,
+                                       const typename Service::Request& request = {})
+{
+  Service service;
+  service.request = request;
+  EXPECT_TRUE(ros::service::waitForService(ns + "/" + name, ros::Duration(10.0))) << name;
+  EXPECT_TRUE(ros::service::call(ns + "/" + name, service)) << name;
+  return service.response;
 }
 
 /// The main() of a rostest checker: gtest and ROS set up, callbacks on two background threads, every test run.

@@ -177,13 +177,9 @@ public:
   }
 
   template <typename Service>
-  typename Service::Response call(const std::string& name, typename Service::Request request = {})
+  typename Service::Response call(const std::string& name, const typename Service::Request& request = {})
   {
-    Service service;
-    service.request = request;
-    EXPECT_TRUE(ros::service::waitForService(ns_ + "/" + name, ros::Duration(10.0)));
-    EXPECT_TRUE(ros::service::call(ns_ + "/" + name, service)) << name;
-    return service.response;
+    return rostest_helpers::callService<Service>(ns_, name, request);
   }
 
   bool reconfigure(const std::string& parameter, int value)

@@ -167,13 +167,9 @@ protected:
   }
 
   template <typename Service>
-  typename Service::Response call(const std::string& name, typename Service::Request request = {})
+  typename Service::Response call(const std::string& name, const typename Service::Request& request = {})
   {
-    Service service;
-    service.request = request;
-    EXPECT_TRUE(ros::service::waitForService(driver_ + "/" + name, ros::Duration(10.0)));
-    EXPECT_TRUE(ros::service::call(driver_ + "/" + name, service)) << name;
-    return service.response;
+    return rostest_helpers::callService<Service>(driver_, name, request);
   }
 
   static std::string driver_;

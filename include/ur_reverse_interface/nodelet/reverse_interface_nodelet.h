@@ -107,8 +107,9 @@ private:
   void sendRealtime(core::ControlMode mode, const core::Vector6d& values, core::StreamingLoop::Clock::time_point at);
   bool lookupRotation(const std::string& frame, Eigen::Isometry3d& base_from_frame, std::string& error);
   void reject(mapping::Rejection rejection, const std::string& input, const std::string& message);
-  template <typename Response>
-  bool answer(const core::Status& status, Response& response, const char* done);
+  /// Runs @p action on the streaming loop under the shared lock and fills a Trigger/SetBool response from its Status.
+  template <typename Response, typename Action>
+  bool answerWithLoop(Response& response, const char* done, Action&& action);
 
   void onRobotProgramState(bool running, uint64_t connection_id);
   void onTrajectoryResult(core::TrajectoryResult result);
