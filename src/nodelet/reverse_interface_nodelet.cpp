@@ -216,6 +216,7 @@ void ReverseInterfaceNodelet::applyPendingConfig()
   {
     NODELET_INFO("restarting the servers for the new settings; the robot program must reconnect");
     servers_.reset();
+    getPrivateNodeHandle().deleteParam("bound_ports");
     onRobotProgramState(false, 0);
   }
   try
@@ -306,17 +307,23 @@ std::unique_ptr<ReverseInterfaceNodelet::Servers> ReverseInterfaceNodelet::makeS
                                              << servers->trajectory_interface->port() << ", script sender port "
                                              << servers->script_sender->port() << ", streaming at "
                                              << streaming.control_rate << " Hz");
-  ros::NodeHandle& nh = getPrivateNodeHandle();
-  nh.setParam("bound_ports/reverse", static_cast<int>(servers->reverse_interface->port()));
-  nh.setParam("bound_ports/trajectory", static_cast<int>(servers->trajectory_interface->port()));
-  nh.setParam("bound_ports/script_sender", static_cast<int>(servers->script_sender->port()));
+  // One struct in one call: a reader never sees the new reverse port next to the old trajectory port.
+  XmlRpc::XmlRpcValue bound_ports;
+  bound_ports["reverse"] = static_cast<int>(servers->reverse_interface->port());
+  bound_ports["trajectory"] = static_cast<int>(servers->trajectory_interface->port());
+  bound_ports["script_sender"] = static_cast<int>(servers->script_sender->port());
+  getPrivateNodeHandle().setParam("bound_ports", bound_ports);
   return servers;
 }
 
 void ReverseInterfaceNodelet::stopServers()
 {
   std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-  servers_.reset();
+  if (servers_)
+  {
+    servers_.reset();
+    getPrivateNodeHandle().deleteParam("bound_ports");
+  }
 }
 
 void ReverseInterfaceNodelet::reject(Rejection rejection, const std::string& input, const std::string& message)

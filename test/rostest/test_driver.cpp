@@ -594,7 +594,7 @@ TEST_F(DriverInputs, RejectionsAreCountedInDiagnosticsByReason)
 TEST(DriverLifecycle, APortChangedAtRuntimeRebindsAndTheRobotReconnects)
 {
   DriverUnderTest driver(privateParam("driver", "/driver"));
-  driver.connectRobot();
+  ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
   const int old_port = driver.boundPort("reverse");
   int new_port = 0;
   {
@@ -616,7 +616,7 @@ TEST(DriverLifecycle, APortChangedAtRuntimeRebindsAndTheRobotReconnects)
   EXPECT_EQ(result, ReadResult::CLOSED) << "the old connection ends";
   driver.trajectory_.close();
   ASSERT_TRUE(waitFor([&] { return !driver.running_.load(); }));
-  driver.connectRobot();
+  ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
   // Message order: elbow, pan, lift, wrist 3, wrist 2, wrist 1; the last value is wrist 1, field 4.
   driver.joint_publisher_.publish(jointState({}, { 0, 0, 0, 0, 0, 0.2 }));
   const auto frame = driver.readMode(ControlMode::SPEEDJ);
@@ -630,7 +630,7 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   const std::string manager = privateParam("manager", "/manager");
   const std::string name = privateParam("driver", "/driver");
   DriverUnderTest driver(name);
-  driver.connectRobot();
+  ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
   const int reverse_port = driver.boundPort("reverse");
   const int trajectory_port = driver.boundPort("trajectory");
   const int sender_port = driver.boundPort("script_sender");
@@ -654,7 +654,7 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   nh.setParam("reverse_port", reverse_port);
   nh.setParam("trajectory_port", trajectory_port);
   nh.setParam("script_sender_port", sender_port);
-  nh.deleteParam("bound_ports");
+  EXPECT_FALSE(nh.hasParam("bound_ports")) << "an unloaded driver must not advertise ports it no longer holds";
   nodelet::NodeletLoad load;
   load.request.name = name;
   load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
@@ -662,7 +662,7 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   ASSERT_TRUE(load.response.success);
   DriverUnderTest reloaded(name);
   ASSERT_EQ(reloaded.boundPort("reverse"), reverse_port);
-  reloaded.connectRobot();
+  ASSERT_NO_FATAL_FAILURE(reloaded.connectRobot());
   reloaded.joint_publisher_.publish(jointState({ 1, 2, 3, 4, 5, 6 }));
   const auto frame = reloaded.readMode(ControlMode::SERVOJ);
   ASSERT_TRUE(frame);
@@ -733,7 +733,7 @@ TEST(DriverLifecycle, APortInUseIsReportedByNumberAndRetried)
   blocker.reset();  // the port is free again: the next retry binds it
   DriverUnderTest driver(name);
   EXPECT_EQ(driver.boundPort("reverse"), port);
-  driver.connectRobot();
+  ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
   driver.joint_publisher_.publish(jointState({ 0, 0, 0, 0, 0, 0 }));
   EXPECT_TRUE(driver.readMode(ControlMode::SERVOJ));
   driver.disconnectRobot();
@@ -743,8 +743,8 @@ TEST(TwoDrivers, RunSideBySideInOneManager)
 {
   DriverUnderTest first(privateParam("driver", "/robot_a/driver"));
   DriverUnderTest second(privateParam("second_driver", "/robot_b/driver"));
-  first.connectRobot();
-  second.connectRobot();
+  ASSERT_NO_FATAL_FAILURE(first.connectRobot());
+  ASSERT_NO_FATAL_FAILURE(second.connectRobot());
   EXPECT_NE(first.boundPort("reverse"), second.boundPort("reverse"));
   first.joint_publisher_.publish(jointState({ 0.1, 0.1, 0.1, 0.1, 0.1, 0.1 }));
   second.joint_publisher_.publish(jointState({}, { 0.2, 0.2, 0.2, 0.2, 0.2, 0.2 }));
