@@ -159,7 +159,7 @@ if(CATKIN_ENABLE_TESTING)
   target_include_directories(test_driver SYSTEM PRIVATE ${CATKIN_DEVEL_PREFIX}/include)
   target_link_libraries(test_driver ur_reverse_interface_mapping ur_reverse_interface_robot_socket ${catkin_LIBRARIES})
   add_dependencies(test_driver ${PROJECT_NAME}_generate_messages_cpp)
-  foreach(suite node_inputs driver_lifecycle two_drivers)
+  foreach(suite node_inputs driver_lifecycle driver_faults two_drivers)
     add_rostest(test/rostest/${suite}.test DEPENDENCIES test_driver)
   endforeach()
   add_rostest_gtest(test_fake_robot_frames test/rostest/fake_robot_frames.test

@@ -31,6 +31,7 @@
   <depend>tf2_eigen</depend>
 
   <test_depend>gtest</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
 

@@ -2,7 +2,7 @@
 // the test publishes ROS inputs and asserts on the frames the robot reads, field by field.
 //
 // Parameters (private): driver (the driver's namespace, default /driver), second_driver (for the two-driver suite),
-// manager (the nodelet manager, for unload/reload).
+// manager (the nodelet manager, for unload/reload). The SIGINT test starts a manager of its own with rosrun.
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <dynamic_reconfigure/Reconfigure.h>
@@ -14,13 +14,18 @@
 #include <nodelet/NodeletLoad.h>
 #include <nodelet/NodeletUnload.h>
 #include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/JointState.h>
+#include <spawn.h>
 #include <std_msgs/Bool.h>
 #include <std_srvs/SetBool.h>
 #include <std_srvs/Trigger.h>
+#include <sys/wait.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 #include <trajectory_msgs/JointTrajectory.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <boost/make_shared.hpp>
 #include <cmath>
@@ -88,11 +93,14 @@ public:
   }
 
   /// Connects like the robot program (trajectory socket first) and waits until the driver reports it running.
-  void connectRobot()
+  /// @param reverse_receive_buffer when positive, SO_RCVBUF of the reverse socket (a small one fills fast).
+  void connectRobot(int reverse_receive_buffer = 0)
   {
     std::string error;
     ASSERT_TRUE(trajectory_.connect("127.0.0.1", static_cast<uint16_t>(boundPort("trajectory")), 2s, &error)) << error;
-    ASSERT_TRUE(reverse_.connect("127.0.0.1", static_cast<uint16_t>(boundPort("reverse")), 2s, &error)) << error;
+    ASSERT_TRUE(reverse_.connect("127.0.0.1", static_cast<uint16_t>(boundPort("reverse")), 2s, &error, "",
+                                 reverse_receive_buffer))
+        << error;
     ASSERT_TRUE(waitFor([&] { return running_.load(); })) << ns_ << ": robot_program_running never became true";
     ASSERT_TRUE(waitFor([&] {
       return joint_publisher_.getNumSubscribers() > 0 && twist_publisher_.getNumSubscribers() > 0 &&
@@ -232,6 +240,39 @@ sensor_msgs::JointState jointState(const std::vector<double>& positions, const s
   message.velocity = velocities;
   return message;
 }
+
+/// Publishes a joint position command every 5 ms from its own thread, as a motion source does, until destroyed.
+class StreamingPublisher
+{
+public:
+  explicit StreamingPublisher(ros::Publisher publisher) : publisher_(std::move(publisher))
+  {
+    thread_ = std::thread([this] {
+      const sensor_msgs::JointState command = jointState({ 1, 2, 3, 4, 5, 6 });
+      while (!stop_)
+      {
+        publisher_.publish(command);
+        ++published_;
+        std::this_thread::sleep_for(5ms);
+      }
+    });
+  }
+  ~StreamingPublisher()
+  {
+    stop_ = true;
+    thread_.join();
+  }
+  uint64_t published() const
+  {
+    return published_;
+  }
+
+private:
+  ros::Publisher publisher_;
+  std::atomic<bool> stop_{ false };
+  std::atomic<uint64_t> published_{ 0 };
+  std::thread thread_;
+};
 
 class DriverInputs : public ::testing::Test
 {
@@ -635,6 +676,10 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   const int trajectory_port = driver.boundPort("trajectory");
   const int sender_port = driver.boundPort("script_sender");
 
+  // Unload while the driver streams to the robot and a motion source keeps publishing.
+  auto streaming = std::make_unique<StreamingPublisher>(driver.joint_publisher_);
+  ASSERT_TRUE(driver.readMode(ControlMode::SERVOJ)) << "the driver must be streaming before the unload";
+  ASSERT_GT(driver.readFor(ros::WallDuration(0.3)).size(), 100u) << "expected about 150 frames in 0.3 s at 500 Hz";
   nodelet::NodeletUnload unload;
   unload.request.name = name;
   ASSERT_TRUE(ros::service::call(manager + "/unload_nodelet", unload));
@@ -648,6 +693,9 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   }
   EXPECT_EQ(result, ReadResult::CLOSED);
   EXPECT_LT((ros::WallTime::now() - unloaded).toSec(), 1.0) << "the connection must close within 1 s of unloading";
+  const uint64_t published = streaming->published();
+  ASSERT_TRUE(waitFor([&] { return streaming->published() > published + 20; })) << "the publisher must not block";
+  streaming.reset();
 
   // Load it again on the same ports; nothing may still hold them.
   ros::NodeHandle nh(name);
@@ -737,6 +785,162 @@ TEST(DriverLifecycle, APortInUseIsReportedByNumberAndRetried)
   driver.joint_publisher_.publish(jointState({ 0, 0, 0, 0, 0, 0 }));
   EXPECT_TRUE(driver.readMode(ControlMode::SERVOJ));
   driver.disconnectRobot();
+}
+
+/// Lines logged by any node to /rosout, kept while the test runs (a tracked object, see DriverUnderTest).
+class RosoutRecorder
+{
+public:
+  RosoutRecorder()
+  {
+    Lines* const lines = lines_.get();
+    subscriber_ = ros::NodeHandle().subscribe<rosgraph_msgs::Log>(
+        "/rosout", 1000,
+        [lines](const rosgraph_msgs::Log::ConstPtr& message) {
+          std::lock_guard<std::mutex> lock(lines->mutex);
+          lines->all.push_back(message->name + ": " + message->msg);
+        },
+        lines_);
+  }
+  bool contains(const std::string& text)
+  {
+    std::lock_guard<std::mutex> lock(lines_->mutex);
+    return std::any_of(lines_->all.begin(), lines_->all.end(),
+                       [&](const std::string& line) { return line.find(text) != std::string::npos; });
+  }
+
+private:
+  struct Lines
+  {
+    std::mutex mutex;
+    std::vector<std::string> all;
+  };
+  boost::shared_ptr<Lines> lines_ = boost::make_shared<Lines>();
+  ros::Subscriber subscriber_;
+};
+
+TEST(DriverFaults, ARobotThatStopsReadingIsDroppedAndReportedWhileTheCallbacksStayResponsive)
+{
+  RosoutRecorder rosout;
+  DriverUnderTest driver(privateParam("driver", "/driver"));
+  ASSERT_NO_FATAL_FAILURE(driver.connectRobot(4096));
+  StreamingPublisher streaming(driver.joint_publisher_);
+  ASSERT_TRUE(driver.readMode(ControlMode::SERVOJ));
+
+  // From here on the robot reads nothing: its buffer and the driver's fill at 500 frames/s. Meanwhile every call
+  // into the driver's callback queue must come back promptly.
+  double slowest_call = 0;
+  int calls = 0;
+  ros::WallTime next_call = ros::WallTime::now();
+  const bool dropped = waitFor(
+      [&] {
+        if (ros::WallTime::now() >= next_call)
+        {
+          next_call += ros::WallDuration(0.1);
+          const ros::WallTime before = ros::WallTime::now();
+          std_srvs::Trigger trigger;  // refused (no trajectory runs) but answered: that is all this needs
+          EXPECT_TRUE(ros::service::call(driver.ns_ + "/cancel_trajectory", trigger));
+          slowest_call = std::max(slowest_call, (ros::WallTime::now() - before).toSec());
+          ++calls;
+        }
+        return !driver.running_.load();
+      },
+      ros::WallDuration(60.0));
+  ASSERT_TRUE(dropped) << "the driver kept a robot that read nothing for 60 s";
+  EXPECT_GT(calls, 5);
+  EXPECT_LT(slowest_call, 1.0) << "a service call took " << slowest_call << " s while the robot was stalled";
+  EXPECT_TRUE(waitFor([&] { return rosout.contains("did not read its socket"); })) << "the drop must be logged";
+
+  // The robot's socket holds what was queued, then ends: the driver closed it.
+  uint8_t buffer[4096];
+  std::size_t received = 0;
+  ReadResult result = ReadResult::OK;
+  while (result == ReadResult::OK)
+  {
+    result = driver.reverse_.readSome(buffer, sizeof(buffer), received, FRAME_WAIT);
+  }
+  EXPECT_EQ(result, ReadResult::CLOSED);
+  const uint64_t published = streaming.published();
+  EXPECT_TRUE(waitFor([&] { return streaming.published() > published + 20; })) << "the publisher must not block";
+
+  // A robot that reads again is served again.
+  driver.trajectory_.close();
+  ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
+  EXPECT_TRUE(driver.readMode(ControlMode::SERVOJ)) << "streaming must resume after the reconnect";
+}
+
+/// Starts a program with @p arguments (searched on PATH); its pid, or -1.
+pid_t spawn(const std::vector<std::string>& arguments)
+{
+  std::vector<char*> argv;
+  for (const std::string& argument : arguments)
+  {
+    argv.push_back(const_cast<char*>(argument.c_str()));
+  }
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  return posix_spawnp(&pid, argv[0], nullptr, nullptr, argv.data(), environ) == 0 ? pid : -1;
+}
+
+/// Waits up to @p timeout for @p pid to end; true with its wait status when it did.
+bool waitForExit(pid_t pid, ros::WallDuration timeout, int& status)
+{
+  return waitFor([&] { return waitpid(pid, &status, WNOHANG) == pid; }, timeout);
+}
+
+TEST(DriverFaults, SigintToTheManagerWhileStreamingEndsTheProcessCleanly)
+{
+  // The test starts the manager itself so that it can signal it and read its exit status.
+  const std::string manager = "/sigint_manager";
+  const std::string name = "/sigint_driver";
+  ros::NodeHandle driver_nh(name);
+  driver_nh.setParam("reverse_port", 0);
+  driver_nh.setParam("trajectory_port", 0);
+  driver_nh.setParam("script_sender_port", 0);
+  driver_nh.setParam("bind_address", "127.0.0.1");
+  const pid_t pid = spawn({ "rosrun", "nodelet", "nodelet", "manager", "__name:=sigint_manager" });
+  ASSERT_GT(pid, 0) << "cannot start a nodelet manager";
+  struct KillOnFailure
+  {
+    pid_t pid;
+    ~KillOnFailure()
+    {
+      if (::kill(pid, 0) == 0)
+      {
+        ::kill(pid, SIGKILL);
+        int status = 0;
+        ::waitpid(pid, &status, 0);
+      }
+    }
+  } cleanup{ pid };
+  ASSERT_TRUE(ros::service::waitForService(manager + "/load_nodelet", ros::Duration(20.0)));
+  nodelet::NodeletLoad load;
+  load.request.name = name;
+  load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
+  ASSERT_TRUE(ros::service::call(manager + "/load_nodelet", load));
+  ASSERT_TRUE(load.response.success);
+
+  DriverUnderTest driver(name);
+  ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
+  StreamingPublisher streaming(driver.joint_publisher_);
+  ASSERT_TRUE(driver.readMode(ControlMode::SERVOJ));
+  ASSERT_GT(driver.readFor(ros::WallDuration(0.3)).size(), 100u);
+
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  const ros::WallTime signalled = ros::WallTime::now();
+  uint8_t buffer[4096];
+  std::size_t received = 0;
+  ReadResult result = ReadResult::OK;
+  while (result == ReadResult::OK)
+  {
+    result = driver.reverse_.readSome(buffer, sizeof(buffer), received, FRAME_WAIT);
+  }
+  EXPECT_EQ(result, ReadResult::CLOSED) << "the robot's connection must end, not go silent";
+  EXPECT_LT((ros::WallTime::now() - signalled).toSec(), 5.0);
+  int status = 0;
+  ASSERT_TRUE(waitForExit(pid, ros::WallDuration(15.0), status)) << "the manager did not exit within 15 s of SIGINT";
+  EXPECT_TRUE(WIFEXITED(status)) << "the manager died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 0) << "exit status of the manager";
 }
 
 TEST(TwoDrivers, RunSideBySideInOneManager)
