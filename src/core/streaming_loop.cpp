@@ -6,6 +6,7 @@
 #include <sys/prctl.h>
 #include <time.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -88,11 +89,38 @@ void StreamingLoop::start()
 
 void StreamingLoop::stop()
 {
-  if (!running_.exchange(false))
   {
-    return;
+    std::lock_guard<std::mutex> lock(wake_mutex_);  // so that the loop cannot miss the change while going to sleep
+    if (!running_.exchange(false))
+    {
+      return;
+    }
   }
+  wake_.notify_one();
   thread_.join();
+}
+
+void StreamingLoop::wakeForNewInput()
+{
+  {
+    std::lock_guard<std::mutex> lock(wake_mutex_);
+    new_input_ = true;
+    new_input_at_ = Clock::now();
+  }
+  wake_.notify_one();
+}
+
+bool StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived)
+{
+  std::unique_lock<std::mutex> lock(wake_mutex_);
+  // steady_clock: libstdc++ waits on CLOCK_MONOTONIC with an absolute timeout, like clock_nanosleep.
+  if (!wake_.wait_until(lock, deadline, [this] { return new_input_ || !running_; }) || !running_)
+  {
+    return false;
+  }
+  new_input_ = false;
+  input_arrived = new_input_at_;
+  return true;
 }
 
 bool StreamingLoop::isRunning() const
@@ -155,16 +183,22 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
   {
     return reject(valid.reason());
   }
+  bool connected = false;
   {
     std::lock_guard<std::mutex> lock(input_mutex_);
-    if (connected_)
+    connected = connected_;
+    if (connected)
     {
       setpoint_.mode = mode;
       setpoint_.values = values;
       setpoint_.received = received;
       setpoint_.sequence = ++sequence_;
-      return Status::success();
     }
+  }
+  if (connected)
+  {
+    wakeForNewInput();
+    return Status::success();
   }
   return reject("no robot program is connected; the command is not queued");
 }
@@ -194,8 +228,12 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
       {
         ++outstanding_trajectories_;
       }
-      return Status::success();
     }
+  }
+  if (refusal.empty())
+  {
+    wakeForNewInput();
+    return Status::success();
   }
   return reject(refusal);
 }
@@ -471,12 +509,25 @@ void StreamingLoop::run()
     loop_config_ = config_;
   }
   applyRealtimeSettings();
-  Clock::time_point deadline = Clock::now();
+  SendSchedule schedule(Clock::now() + periodOf(loop_config_.control_rate));
   while (running_)
   {
     const std::chrono::nanoseconds period = periodOf(loop_config_.control_rate);
-    deadline += period;
-    sleepUntil(deadline);
+    Clock::time_point deadline = schedule.nextRegular();
+    Clock::time_point input_arrived;
+    if (waitForDeadlineOrInput(deadline, input_arrived))
+    {
+      const Clock::time_point earliest = schedule.earliestForNewInput(period);
+      if (Clock::now() < earliest)
+      {
+        sleepUntil(earliest);  // the robot already got a frame early in this period
+      }
+      deadline = std::max(input_arrived, earliest);
+    }
+    if (!running_)
+    {
+      break;
+    }
     const Clock::time_point now = Clock::now();
     const auto lateness = now - deadline;
     const int64_t lateness_us = std::chrono::duration_cast<std::chrono::microseconds>(lateness).count();
@@ -491,9 +542,8 @@ void StreamingLoop::run()
     if (lateness > period)
     {
       ++late_cycles_;
-      // After a stall, start again from now instead of sending a burst of catch-up frames.
-      deadline = now;
     }
+    schedule.ranAt(now, period);
     cycle(now);
   }
 }

@@ -3,8 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <mutex>
+#include <random>
+#include <thread>
 #include <vector>
 
 #include "test_helpers.h"
@@ -337,6 +340,110 @@ TEST(StreamingLoopThread, RunsAtItsRateAndStopsPromptly)
   EXPECT_EQ(loop.statistics().cycles, cycles) << "no cycle after stop()";
   loop.start();
   EXPECT_TRUE(waitUntil([&] { return loop.statistics().cycles > cycles; })) << "it can be started again";
+}
+
+TEST(SendSchedule, RegularCyclesKeepTheirCadenceWhenWokenSlightlyLate)
+{
+  const Clock::time_point start = Clock::now();
+  SendSchedule schedule(start);
+  for (int i = 0; i < 10; ++i)
+  {
+    EXPECT_EQ(schedule.nextRegular(), start + i * 2ms);
+    schedule.ranAt(schedule.nextRegular() + 300us, 2ms);  // late, but by less than a period: no drift
+  }
+}
+
+TEST(SendSchedule, AfterAStallItStartsAgainFromNowWithoutABurst)
+{
+  const Clock::time_point start = Clock::now();
+  SendSchedule schedule(start);
+  schedule.ranAt(start + 7ms, 2ms);
+  EXPECT_EQ(schedule.nextRegular(), start + 9ms);
+}
+
+TEST(SendSchedule, NewInputMayGoOneRegularPeriodEarlyAndTakesThatCyclesPlace)
+{
+  const Clock::time_point start = Clock::now();
+  SendSchedule schedule(start);
+  schedule.ranAt(start, 2ms);  // regular cycle at 0; the next is due at 2 ms
+  EXPECT_EQ(schedule.earliestForNewInput(2ms), start);
+  schedule.ranAt(start + 500us, 2ms);  // new input at 0.5 ms goes at once
+  EXPECT_EQ(schedule.nextRegular(), start + 4ms) << "the early cycle replaced the one due at 2 ms";
+  EXPECT_EQ(schedule.earliestForNewInput(2ms), start + 2ms) << "a second input within the period waits";
+}
+
+TEST(SendSchedule, NoMoreThanTwoFramesInAPeriodAndTheControlRateInTheLongRun)
+{
+  // Inputs at random times; every cycle runs as early as the schedule allows.
+  std::mt19937 random(42);
+  std::uniform_int_distribution<int> gap_us(0, 5000);
+  const Clock::time_point start = Clock::now();
+  SendSchedule schedule(start);
+  std::vector<Clock::time_point> sends;
+  Clock::time_point input = start;
+  while (sends.size() < 20000)
+  {
+    input += std::chrono::microseconds(gap_us(random));
+    // Regular cycles that fall due before the input arrives.
+    while (schedule.nextRegular() <= input)
+    {
+      sends.push_back(schedule.nextRegular());
+      schedule.ranAt(schedule.nextRegular(), 2ms);
+    }
+    const Clock::time_point at = std::max(input, schedule.earliestForNewInput(2ms));
+    sends.push_back(at);
+    schedule.ranAt(at, 2ms);
+  }
+  for (std::size_t i = 2; i < sends.size(); ++i)
+  {
+    ASSERT_GE(sends[i] - sends[i - 2], 2ms) << "three frames within one period at send " << i;
+  }
+  const auto elapsed = sends.back() - sends.front();
+  EXPECT_LE(static_cast<double>(sends.size() - 1), elapsed / 2ms + 1.0) << "faster than the control rate";
+}
+
+TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
+{
+  std::mutex mutex;
+  std::vector<std::pair<int32_t, Clock::time_point>> sent;  // control mode and time of every frame
+  StreamingConfig config;
+  config.control_rate = 1.0;  // regular cycles a second apart: anything sooner was sent early
+  config.command_timeout = 10s;
+  config.keepalive_timeout = 10s;
+  StreamingLoop loop(
+      config, E_SERIES_STEP_TIME,
+      [&](const ReverseFrame& frame, uint64_t) {
+        std::lock_guard<std::mutex> lock(mutex);
+        sent.emplace_back(frame[7], Clock::now());
+        return true;
+      },
+      [](LogLevel, const std::string&) {});
+  loop.setRobotConnected(true, 1);
+  loop.start();
+  auto count = [&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return sent.size();
+  };
+  ASSERT_TRUE(waitUntil([&] { return count() == 1; }, 5s)) << "the first regular cycle (an IDLE keepalive)";
+
+  const Clock::time_point commanded = Clock::now();
+  for (int i = 0; i < 5; ++i)
+  {
+    ASSERT_TRUE(loop.setRealtimeCommand(ControlMode::SERVOJ, Vector6d{ 0.1 * i, 0, 0, 0, 0, 0 }).ok());
+  }
+  ASSERT_TRUE(waitUntil([&] { return count() == 2; }, 5s));
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(sent[1].first, static_cast<int32_t>(ControlMode::SERVOJ));
+    EXPECT_LT(sent[1].second - commanded, 500ms) << "the command waited for the regular cycle";
+  }
+  // The other four arrived within the same period: no early frames of their own; the next regular cycle, a full
+  // period after the early one, streams the latest.
+  ASSERT_TRUE(waitUntil([&] { return count() >= 3; }, 5s));
+  loop.stop();
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(sent[2].first, static_cast<int32_t>(ControlMode::SERVOJ));
+  EXPECT_GE(sent[2].second - sent[1].second, 990ms) << "a superseded command got an early frame";
 }
 
 TEST(StreamingLoopConstruction, RefusesInvalidSettings)

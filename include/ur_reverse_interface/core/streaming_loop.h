@@ -8,6 +8,7 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <mutex>
@@ -73,6 +74,45 @@ struct StreamingStatistics
 };
 
 /**
+ * @brief When the streaming loop may send: at most one frame per period in the long run (the robot reads one per
+ *        control step, so more would queue up stale frames), yet new input goes out at once.
+ *
+ * A regular cycle (a repeat of the setpoint, a keepalive) runs at nextRegular(). New input may run a cycle early, from
+ * earliestForNewInput() on, one period before the next regular one; that cycle takes the regular one's place. So the
+ * robot never gets more than two frames within one period and the long-run rate is the control rate exactly, while a
+ * command that arrives at or below the control rate is sent without waiting for the next tick. No clock inside: the
+ * caller passes the times.
+ */
+class SendSchedule
+{
+public:
+  using Clock = std::chrono::steady_clock;
+
+  explicit SendSchedule(Clock::time_point first_cycle) : next_regular_(first_cycle)
+  {
+  }
+  /// When the next regular cycle is due.
+  Clock::time_point nextRegular() const
+  {
+    return next_regular_;
+  }
+  /// The earliest time a cycle may run for new input.
+  Clock::time_point earliestForNewInput(std::chrono::nanoseconds period) const
+  {
+    return next_regular_ - period;
+  }
+  /// Records a cycle that ran at @p now. After a stall of more than a period it starts again from @p now rather than
+  /// catching up with a burst.
+  void ranAt(Clock::time_point now, std::chrono::nanoseconds period)
+  {
+    next_regular_ = now - next_regular_ > period ? now + period : next_regular_ + period;
+  }
+
+private:
+  Clock::time_point next_regular_;
+};
+
+/**
  * @brief Decides, once per control cycle, which frame goes to the robot, and writes it.
  *
  * Inputs come from any thread: the latest realtime setpoint (each new one supersedes the previous: that is what
@@ -81,8 +121,9 @@ struct StreamingStatistics
  * program is connected; a connection change clears everything, so a reconnected robot never gets a stale command.
  *
  * cycle() does the work of one cycle at a given time, so the loop is testable with an injected clock; start() runs it
- * on an own thread at control_rate with absolute deadlines. The setpoint path takes a mutex that the loop only ever
- * try-locks, and allocates nothing.
+ * on an own thread at control_rate with absolute deadlines, and runs a cycle early when new input arrives, as
+ * SendSchedule allows. The setpoint path takes a mutex that the loop only ever try-locks, wakes the loop, and
+ * allocates nothing.
  */
 class StreamingLoop
 {
@@ -105,7 +146,8 @@ public:
   StreamingLoop(const StreamingLoop&) = delete;
   StreamingLoop& operator=(const StreamingLoop&) = delete;
 
-  /// Called on the loop thread after each wake-up with the cycle's deadline and the actual wake-up time.
+  /// Called on the loop thread after each wake-up with the cycle's deadline (for a cycle run early for new input: the
+  /// time the input arrived, or the earliest time it was allowed out) and the actual wake-up time.
   using CycleObserver = std::function<void(Clock::time_point deadline, Clock::time_point woke)>;
 
   /// Starts the loop thread (no-op when running). Any thread but the loop's.
@@ -227,6 +269,16 @@ private:
   std::atomic<uint64_t> rejected_commands_{ 0 };
 
   void applyRealtimeSettings();
+  /// Tells the loop thread that new input is waiting (any thread, after input_mutex_ was released).
+  void wakeForNewInput();
+  /// Sleeps until @p deadline or until new input arrives; @return true with its arrival time for new input.
+  bool waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived);
+
+  /// Wake-up of the loop thread for new input; guards new_input_ and new_input_at_.
+  std::mutex wake_mutex_;
+  std::condition_variable wake_;
+  bool new_input_ = false;
+  Clock::time_point new_input_at_;
 
   CycleObserver cycle_observer_;
   mutable std::mutex realtime_mutex_;
