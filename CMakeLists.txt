@@ -128,6 +128,16 @@ add_executable(streaming_bench bench/streaming_bench.cpp)
 target_link_libraries(streaming_bench ur_reverse_interface_core ur_reverse_interface_robot_socket)
 target_compile_options(streaming_bench PRIVATE ${PROJECT_WARNINGS})
 
+# JointState -> robot-read latency through ROS: a probe in the driver's manager and one in a node of its own.
+add_library(ur_reverse_interface_latency_probe bench/latency_probe.cpp bench/latency_probe_nodelet.cpp)
+target_include_directories(ur_reverse_interface_latency_probe SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
+target_link_libraries(ur_reverse_interface_latency_probe PUBLIC ur_reverse_interface_mapping
+                      ur_reverse_interface_robot_socket ${catkin_LIBRARIES})
+target_compile_options(ur_reverse_interface_latency_probe PRIVATE ${PROJECT_WARNINGS})
+add_executable(latency_probe_node bench/latency_probe_node.cpp)
+target_link_libraries(latency_probe_node ur_reverse_interface_latency_probe)
+target_compile_options(latency_probe_node PRIVATE ${PROJECT_WARNINGS})
+
 ###########
 ## Tests (built by `make tests`, run by ctest)
 ###########

@@ -15,4 +15,13 @@
     </description>
   </class>
 </library>
+<library path="lib/libur_reverse_interface_latency_probe">
+  <class name="ur_reverse_interface/LatencyProbeNodelet" type="ur_reverse_interface::bench::LatencyProbeNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>
+      Benchmark only (bench/run_benchmarks.sh): publishes joint commands to a driver in the same manager and times
+      them to the frame the robot reads.
+    </description>
+  </class>
+</library>
 </class_libraries>

@@ -100,27 +100,63 @@ void StreamingLoop::stop()
   thread_.join();
 }
 
-void StreamingLoop::wakeForNewInput()
+void StreamingLoop::onNewInput()
+{
+  if (running_)
+  {
+    // Send it from this thread when the schedule allows and the loop thread is not in a cycle itself: one thread
+    // hop less between a command and the robot.
+    std::unique_lock<std::mutex> cycle_lock(cycle_mutex_, std::try_to_lock);
+    if (cycle_lock.owns_lock() && running_)
+    {
+      const Clock::time_point now = Clock::now();
+      const std::chrono::nanoseconds period = periodOf(loop_config_.control_rate);
+      if (now >= schedule_.earliestForNewInput(period))
+      {
+        schedule_.ranAt(now, period);
+        cycle(now);
+        cycle_lock.unlock();
+        notifyLoop(false);
+        return;
+      }
+    }
+  }
+  notifyLoop(true);
+}
+
+void StreamingLoop::notifyLoop(bool input_waiting)
 {
   {
     std::lock_guard<std::mutex> lock(wake_mutex_);
-    new_input_ = true;
-    new_input_at_ = Clock::now();
+    if (input_waiting)
+    {
+      new_input_ = true;
+      new_input_at_ = Clock::now();
+    }
+    ++schedule_generation_;
   }
   wake_.notify_one();
 }
 
-bool StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived)
+StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, uint64_t& generation,
+                                                          Clock::time_point& input_arrived)
 {
   std::unique_lock<std::mutex> lock(wake_mutex_);
   // steady_clock: libstdc++ waits on CLOCK_MONOTONIC with an absolute timeout, like clock_nanosleep.
-  if (!wake_.wait_until(lock, deadline, [this] { return new_input_ || !running_; }) || !running_)
+  const bool woken =
+      wake_.wait_until(lock, deadline, [&] { return new_input_ || !running_ || schedule_generation_ != generation; });
+  generation = schedule_generation_;
+  if (!running_)
   {
-    return false;
+    return Wake::STOPPING;
   }
-  new_input_ = false;
-  input_arrived = new_input_at_;
-  return true;
+  if (new_input_)
+  {
+    new_input_ = false;
+    input_arrived = new_input_at_;
+    return Wake::NEW_INPUT;
+  }
+  return woken ? Wake::RESCHEDULED : Wake::DEADLINE;
 }
 
 bool StreamingLoop::isRunning() const
@@ -197,7 +233,7 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
   }
   if (connected)
   {
-    wakeForNewInput();
+    onNewInput();
     return Status::success();
   }
   return reject("no robot program is connected; the command is not queued");
@@ -232,7 +268,7 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
   }
   if (refusal.empty())
   {
-    wakeForNewInput();
+    onNewInput();
     return Status::success();
   }
   return reject(refusal);
@@ -509,24 +545,43 @@ void StreamingLoop::run()
     loop_config_ = config_;
   }
   applyRealtimeSettings();
-  SendSchedule schedule(Clock::now() + periodOf(loop_config_.control_rate));
+  {
+    std::lock_guard<std::mutex> lock(cycle_mutex_);
+    schedule_ = SendSchedule(Clock::now() + periodOf(loop_config_.control_rate));
+  }
+  uint64_t generation = 0;
   while (running_)
   {
-    const std::chrono::nanoseconds period = periodOf(loop_config_.control_rate);
-    Clock::time_point deadline = schedule.nextRegular();
-    Clock::time_point input_arrived;
-    if (waitForDeadlineOrInput(deadline, input_arrived))
+    std::chrono::nanoseconds period{};
+    Clock::time_point deadline;
     {
-      const Clock::time_point earliest = schedule.earliestForNewInput(period);
+      std::lock_guard<std::mutex> lock(cycle_mutex_);
+      period = periodOf(loop_config_.control_rate);
+      deadline = schedule_.nextRegular();
+    }
+    Clock::time_point input_arrived;
+    const Wake wake = waitForDeadlineOrInput(deadline, generation, input_arrived);
+    if (wake == Wake::STOPPING)
+    {
+      break;
+    }
+    if (wake == Wake::RESCHEDULED)
+    {
+      continue;  // another thread ran a cycle for new input: wait for the new deadline
+    }
+    std::lock_guard<std::mutex> lock(cycle_mutex_);
+    if (wake == Wake::NEW_INPUT)
+    {
+      const Clock::time_point earliest = schedule_.earliestForNewInput(period);
       if (Clock::now() < earliest)
       {
         sleepUntil(earliest);  // the robot already got a frame early in this period
       }
       deadline = std::max(input_arrived, earliest);
     }
-    if (!running_)
+    else if (schedule_.nextRegular() != deadline)
     {
-      break;
+      continue;  // a cycle for new input ran between the wake-up and the lock
     }
     const Clock::time_point now = Clock::now();
     const auto lateness = now - deadline;
@@ -543,7 +598,7 @@ void StreamingLoop::run()
     {
       ++late_cycles_;
     }
-    schedule.ranAt(now, period);
+    schedule_.ranAt(now, period);
     cycle(now);
   }
 }

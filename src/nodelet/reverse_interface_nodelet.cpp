@@ -58,6 +58,10 @@ ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
   {
     subscriber->shutdown();
   }
+  if (command_spinner_)
+  {
+    command_spinner_->stop();  // joins the command thread: no command callback runs from here on
+  }
   for (ros::ServiceServer* service :
        { &cancel_trajectory_service_, &set_freedrive_service_, &stop_service_, &stop_program_service_ })
   {
@@ -114,11 +118,18 @@ void ReverseInterfaceNodelet::onInit()
 
   // Inputs last: nothing arrives before the servers exist.
   const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
-  joint_command_subscriber_ = nh.subscribe("joint_command", 1, &ReverseInterfaceNodelet::onJointCommand, this, hints);
-  twist_command_subscriber_ = nh.subscribe("twist_command", 1, &ReverseInterfaceNodelet::onTwistCommand, this, hints);
+  ros::NodeHandle command_nh(nh);
+  command_nh.setCallbackQueue(&command_queue_);
+  joint_command_subscriber_ =
+      command_nh.subscribe("joint_command", 1, &ReverseInterfaceNodelet::onJointCommand, this, hints);
+  twist_command_subscriber_ =
+      command_nh.subscribe("twist_command", 1, &ReverseInterfaceNodelet::onTwistCommand, this, hints);
   twist_stamped_command_subscriber_ =
-      nh.subscribe("twist_stamped_command", 1, &ReverseInterfaceNodelet::onTwistStampedCommand, this, hints);
-  pose_command_subscriber_ = nh.subscribe("pose_command", 1, &ReverseInterfaceNodelet::onPoseCommand, this, hints);
+      command_nh.subscribe("twist_stamped_command", 1, &ReverseInterfaceNodelet::onTwistStampedCommand, this, hints);
+  pose_command_subscriber_ =
+      command_nh.subscribe("pose_command", 1, &ReverseInterfaceNodelet::onPoseCommand, this, hints);
+  command_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &command_queue_);
+  command_spinner_->start();
   joint_trajectory_subscriber_ =
       nh.subscribe("joint_trajectory", 10, &ReverseInterfaceNodelet::onJointTrajectory, this);
   cancel_trajectory_service_ =

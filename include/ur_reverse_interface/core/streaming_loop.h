@@ -121,9 +121,9 @@ private:
  * program is connected; a connection change clears everything, so a reconnected robot never gets a stale command.
  *
  * cycle() does the work of one cycle at a given time, so the loop is testable with an injected clock; start() runs it
- * on an own thread at control_rate with absolute deadlines, and runs a cycle early when new input arrives, as
- * SendSchedule allows. The setpoint path takes a mutex that the loop only ever try-locks, wakes the loop, and
- * allocates nothing.
+ * on an own thread at control_rate with absolute deadlines. New input gets a cycle at once where SendSchedule allows
+ * it: on the calling thread when the loop thread is not in a cycle, else on the loop thread. The setpoint path takes
+ * a mutex that the loop only ever try-locks, never waits for a cycle in progress, and allocates nothing.
  */
 class StreamingLoop
 {
@@ -172,7 +172,8 @@ public:
    * @brief Sets the realtime setpoint (SERVOJ, SPEEDJ, SPEEDL or POSE) the loop streams from the next cycle.
    * @param received when the command arrived; the deadman counts from here.
    * @return failure for another mode, an unrepresentable value or no connected robot. Any thread; no allocation on
-   *         success.
+   *         success. While the loop runs and the schedule allows, the frame is written from the calling thread
+   *         (bounded by the writer's own bound), else the loop thread sends it as soon as allowed.
    */
   Status setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received = Clock::now());
 
@@ -190,6 +191,7 @@ public:
   Status stopProgram();
 
   /// Runs one control cycle at @p now: sends queued actions, the setpoint, a deadman frame or a keepalive as due.
+  /// For tests with an injected clock: only while the loop thread is not running.
   void cycle(Clock::time_point now);
 
   /// The mode the loop currently streams or keeps alive (UNINITIALIZED before anything was sent).
@@ -269,16 +271,31 @@ private:
   std::atomic<uint64_t> rejected_commands_{ 0 };
 
   void applyRealtimeSettings();
-  /// Tells the loop thread that new input is waiting (any thread, after input_mutex_ was released).
-  void wakeForNewInput();
-  /// Sleeps until @p deadline or until new input arrives; @return true with its arrival time for new input.
-  bool waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived);
+  enum class Wake
+  {
+    DEADLINE,     ///< the regular cycle is due
+    NEW_INPUT,    ///< input is waiting for a cycle
+    RESCHEDULED,  ///< another thread ran a cycle: the deadline moved
+    STOPPING,
+  };
+  /// After new input (any thread, input_mutex_ released): runs a cycle on this thread when the schedule allows and
+  /// the loop thread is not in one, else leaves the input to the loop thread.
+  void onNewInput();
+  /// Wakes the loop thread; @p input_waiting: for a cycle, else only to look at the schedule again.
+  void notifyLoop(bool input_waiting);
+  /// Sleeps until @p deadline, new input or a schedule change newer than @p generation (updated).
+  Wake waitForDeadlineOrInput(Clock::time_point deadline, uint64_t& generation, Clock::time_point& input_arrived);
 
-  /// Wake-up of the loop thread for new input; guards new_input_ and new_input_at_.
+  /// Held by whichever thread runs cycle() in threaded mode; guards schedule_ and the loop-side state.
+  std::mutex cycle_mutex_;
+  SendSchedule schedule_{ Clock::time_point{} };
+
+  /// Wake-up of the loop thread; guards new_input_, new_input_at_ and schedule_generation_.
   std::mutex wake_mutex_;
   std::condition_variable wake_;
   bool new_input_ = false;
   Clock::time_point new_input_at_;
+  uint64_t schedule_generation_ = 0;
 
   CycleObserver cycle_observer_;
   mutable std::mutex realtime_mutex_;

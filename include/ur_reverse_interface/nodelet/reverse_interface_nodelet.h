@@ -10,6 +10,7 @@
 #include <geometry_msgs/Twist.h>
 #include <geometry_msgs/TwistStamped.h>
 #include <nodelet/nodelet.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
 #include <std_srvs/SetBool.h>
@@ -140,6 +141,10 @@ private:
   ServerSettings active_settings_;
   std::string start_error_;
 
+  // The realtime command topics have a queue and a thread of their own: a command does not wait for the manager's
+  // shared worker threads (nor for a trajectory or a service call being handled there).
+  ros::CallbackQueue command_queue_;
+  std::unique_ptr<ros::AsyncSpinner> command_spinner_;
   ros::Subscriber joint_command_subscriber_;
   ros::Subscriber twist_command_subscriber_;
   ros::Subscriber twist_stamped_command_subscriber_;

@@ -1,0 +1,53 @@
+// The latency probe as a nodelet: loaded into the driver's manager, its JointState messages reach the driver without
+// serialization. Parameters: see LatencyProbeOptions.
+
+#include <nodelet/nodelet.h>
+
+#include <pluginlib/class_list_macros.hpp>
+#include <thread>
+
+#include "latency_probe.h"
+
+namespace ur_reverse_interface
+{
+namespace bench
+{
+class LatencyProbeNodelet : public nodelet::Nodelet
+{
+public:
+  ~LatencyProbeNodelet() override
+  {
+    stop_ = true;
+    if (worker_.joinable())
+    {
+      worker_.join();
+    }
+  }
+
+private:
+  void onInit() override
+  {
+    const LatencyProbeOptions options = readLatencyProbeOptions(getPrivateNodeHandle());
+    // The probe blocks for its whole run; the manager's threads must stay free for the driver.
+    worker_ = std::thread([this, options] {
+      LatencySummary summary;
+      std::string error;
+      if (!runLatencyProbe(getNodeHandle(), options, stop_, summary, error))
+      {
+        NODELET_ERROR_STREAM("latency probe failed: " << error);
+        return;
+      }
+      NODELET_INFO("latency probe (same manager): %d measured, %d missing; p50 %.1f us, p99 %.1f us, p99.9 %.1f us, "
+                   "max %.1f us",
+                   summary.measured, summary.missing, summary.p50, summary.p99, summary.p999, summary.max);
+    });
+  }
+
+  std::atomic<bool> stop_{ false };
+  std::thread worker_;
+};
+
+}  // namespace bench
+}  // namespace ur_reverse_interface
+
+PLUGINLIB_EXPORT_CLASS(ur_reverse_interface::bench::LatencyProbeNodelet, nodelet::Nodelet)
