@@ -134,6 +134,10 @@ target_include_directories(ur_reverse_interface_latency_probe SYSTEM PUBLIC ${ca
 target_link_libraries(ur_reverse_interface_latency_probe PUBLIC ur_reverse_interface_mapping
                       ur_reverse_interface_robot_socket ${catkin_LIBRARIES})
 target_compile_options(ur_reverse_interface_latency_probe PRIVATE ${PROJECT_WARNINGS})
+add_executable(soak_node bench/soak_node.cpp)
+target_include_directories(soak_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(soak_node ur_reverse_interface_mapping ${catkin_LIBRARIES})
+target_compile_options(soak_node PRIVATE ${PROJECT_WARNINGS})
 add_executable(latency_probe_node bench/latency_probe_node.cpp)
 target_link_libraries(latency_probe_node ur_reverse_interface_latency_probe)
 target_compile_options(latency_probe_node PRIVATE ${PROJECT_WARNINGS})

@@ -1,6 +1,10 @@
 #include "latency_probe.h"
 
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <sensor_msgs/JointState.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <boost/make_shared.hpp>
@@ -9,6 +13,7 @@
 #include <mutex>
 #include <thread>
 
+#include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/fake_robot/robot_socket.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
@@ -36,6 +41,143 @@ bool waitFor(const std::function<bool()>& condition, std::chrono::seconds timeou
   return true;
 }
 
+/// The floor: a bare blocking loopback TCP connection, 32 bytes written and read by a blocking reader thread.
+class BareSocketPair
+{
+public:
+  BareSocketPair()
+  {
+    const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t length = sizeof(address);
+    ::bind(listener, reinterpret_cast<sockaddr*>(&address), sizeof(address));
+    ::listen(listener, 1);
+    ::getsockname(listener, reinterpret_cast<sockaddr*>(&address), &length);
+    writer_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    const int one = 1;
+    ::setsockopt(writer_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+    ok_ = ::connect(writer_, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0;
+    reader_ = ::accept(listener, nullptr, nullptr);
+    ::close(listener);
+    ok_ = ok_ && reader_ >= 0;
+  }
+  ~BareSocketPair()
+  {
+    ::close(writer_);
+    ::close(reader_);
+  }
+  bool ok() const
+  {
+    return ok_;
+  }
+  bool write()
+  {
+    const uint8_t frame[core::REVERSE_FRAME_BYTES] = {};
+    return ::send(writer_, frame, sizeof(frame), MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof(frame));
+  }
+  /// Blocks until a whole frame is read; false when the connection ended.
+  bool read()
+  {
+    uint8_t frame[core::REVERSE_FRAME_BYTES];
+    std::size_t got = 0;
+    while (got < sizeof(frame))
+    {
+      const ssize_t n = ::recv(reader_, frame + got, sizeof(frame) - got, 0);
+      if (n <= 0)
+      {
+        return false;
+      }
+      got += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+  void shutdownReader()
+  {
+    ::shutdown(writer_, SHUT_RDWR);
+  }
+
+private:
+  int writer_ = -1;
+  int reader_ = -1;
+  bool ok_ = false;
+};
+
+/// The robot's reverse socket, read with plain blocking recv() exactly like the floor's reader.
+class BlockingRobotSocket
+{
+public:
+  bool connect(uint16_t port)
+  {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    address.sin_port = htons(port);
+    return fd_ >= 0 && ::connect(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0;
+  }
+  ~BlockingRobotSocket()
+  {
+    close();
+  }
+  /// Blocks until a whole frame is read; false when the connection ended.
+  bool readFrame(core::ReverseFrame& frame)
+  {
+    core::ReverseFrameBytes bytes;
+    std::size_t got = 0;
+    while (got < bytes.size())
+    {
+      const ssize_t n = ::recv(fd_, bytes.data() + got, bytes.size() - got, 0);
+      if (n <= 0)
+      {
+        return false;
+      }
+      got += static_cast<std::size_t>(n);
+    }
+    frame = core::decodeReverseFrame(bytes);
+    return true;
+  }
+  /// Ends a blocked readFrame() on another thread.
+  void shutdown()
+  {
+    ::shutdown(fd_, SHUT_RDWR);
+  }
+  void close()
+  {
+    if (fd_ >= 0)
+    {
+      ::close(fd_);
+      fd_ = -1;
+    }
+  }
+
+private:
+  int fd_ = -1;
+};
+
+LatencySummary summarize(std::vector<int64_t> latencies, int missing)
+{
+  LatencySummary summary;
+  summary.missing = missing;
+  summary.measured = static_cast<int>(latencies.size());
+  if (latencies.empty())
+  {
+    return summary;
+  }
+  std::sort(latencies.begin(), latencies.end());
+  auto at = [&](double fraction) {
+    return static_cast<double>(
+               latencies[std::min(latencies.size() - 1, static_cast<std::size_t>(fraction * latencies.size()))]) /
+           1000.0;
+  };
+  summary.p50 = at(0.5);
+  summary.p99 = at(0.99);
+  summary.p999 = at(0.999);
+  summary.max = static_cast<double>(latencies.back()) / 1000.0;
+  return summary;
+}
+
 }  // namespace
 
 LatencyProbeOptions readLatencyProbeOptions(const ros::NodeHandle& private_nh)
@@ -51,7 +193,7 @@ LatencyProbeOptions readLatencyProbeOptions(const ros::NodeHandle& private_nh)
 }
 
 bool runLatencyProbe(ros::NodeHandle& nh, const LatencyProbeOptions& options, const std::atomic<bool>& stop,
-                     LatencySummary& summary, std::string& error)
+                     LatencySummary& summary, LatencySummary& floor, std::string& error)
 {
   if (options.samples <= 0 || options.samples > 1000000 || !(options.rate > 0 && options.rate <= 1000))
   {
@@ -78,16 +220,19 @@ bool runLatencyProbe(ros::NodeHandle& nh, const LatencyProbeOptions& options, co
   }
 
   fake_robot::RobotSocket trajectory;
-  fake_robot::RobotSocket reverse;
-  if (!trajectory.connect("127.0.0.1", static_cast<uint16_t>(trajectory_port), 2s, &error) ||
-      !reverse.connect("127.0.0.1", static_cast<uint16_t>(reverse_port), 2s, &error))
+  BlockingRobotSocket reverse;
+  if (!trajectory.connect("127.0.0.1", static_cast<uint16_t>(trajectory_port), 2s, &error))
   {
+    return false;
+  }
+  if (!reverse.connect(static_cast<uint16_t>(reverse_port)))
+  {
+    error = "cannot connect to the reverse port " + std::to_string(reverse_port);
     return false;
   }
   ros::Publisher publisher = nh.advertise<sensor_msgs::JointState>(options.driver + "/joint_command", 1);
   core::ReverseFrame first;
-  if (reverse.readFrame(first, 2000ms) != fake_robot::ReadResult::OK ||
-      !waitFor([&] { return publisher.getNumSubscribers() > 0; }, 10s, stop))
+  if (!reverse.readFrame(first) || !waitFor([&] { return publisher.getNumSubscribers() > 0; }, 10s, stop))
   {
     error = "the driver neither sent a keepalive nor subscribed to joint_command";
     return false;
@@ -96,20 +241,10 @@ bool runLatencyProbe(ros::NodeHandle& nh, const LatencyProbeOptions& options, co
   const std::size_t count = static_cast<std::size_t>(options.samples);
   std::vector<Clock::time_point> published(count + 1);
   std::vector<Clock::time_point> received(count + 1);
-  std::atomic<bool> reading{ true };
   std::thread reader([&] {
-    while (reading)
+    core::ReverseFrame frame;
+    while (reverse.readFrame(frame))
     {
-      core::ReverseFrame frame;
-      const fake_robot::ReadResult result = reverse.readFrame(frame, 200ms);
-      if (result == fake_robot::ReadResult::TIMED_OUT)
-      {
-        continue;
-      }
-      if (result != fake_robot::ReadResult::OK)
-      {
-        return;
-      }
       const auto now = Clock::now();
       // Joint 1 carries the command's number; repeats of a setpoint carry it again and are not counted.
       const int32_t number = frame[1];
@@ -121,9 +256,32 @@ bool runLatencyProbe(ros::NodeHandle& nh, const LatencyProbeOptions& options, co
     }
   });
 
+  // The floor is measured in the same run, interleaved: a bare socket frame half-way between two commands.
+  BareSocketPair bare;
+  if (!bare.ok())
+  {
+    error = "cannot open the bare loopback socket for the floor";
+    reverse.shutdown();
+    reader.join();
+    return false;
+  }
+  std::vector<Clock::time_point> bare_written(count + 1);
+  std::vector<Clock::time_point> bare_read(count + 1);
+  std::atomic<std::size_t> bare_index{ 0 };
+  std::thread bare_reader([&] {
+    while (bare.read())
+    {
+      const std::size_t index = bare_index;
+      if (index > 0 && index <= count)
+      {
+        bare_read[index] = Clock::now();
+      }
+    }
+  });
+
   const std::vector<std::string> names = mapping::defaultJointNames();
   const auto interval = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / options.rate));
-  const auto start = Clock::now();
+  Clock::time_point next = Clock::now();
   std::size_t sent = 0;
   for (std::size_t number = 1; number <= count && !stop && ros::ok(); ++number)
   {
@@ -133,15 +291,23 @@ bool runLatencyProbe(ros::NodeHandle& nh, const LatencyProbeOptions& options, co
     published[number] = Clock::now();
     publisher.publish(sensor_msgs::JointState::ConstPtr(message));
     sent = number;
-    std::this_thread::sleep_until(start + static_cast<int64_t>(number) * interval);
+    // After a stall of this thread, no catch-up burst: a command that a newer one supersedes before it could be
+    // sent is streaming working as meant, and would be counted as missing here.
+    next = std::max(next + interval, published[number] + interval / 2);
+    std::this_thread::sleep_until(published[number] + interval / 4);
+    bare_index = number;
+    bare_written[number] = Clock::now();
+    bare.write();
+    std::this_thread::sleep_until(next);
   }
   std::this_thread::sleep_for(200ms);
-  reading = false;
+  reverse.shutdown();
   reader.join();
+  bare.shutdownReader();
+  bare_reader.join();
   reverse.close();
   trajectory.close();
 
-  std::vector<int64_t> latencies;
   std::ofstream file;
   if (!options.output.empty())
   {
@@ -151,35 +317,34 @@ bool runLatencyProbe(ros::NodeHandle& nh, const LatencyProbeOptions& options, co
       error = "cannot write " + options.output;
       return false;
     }
+    file << "# latency_ns floor_ns (-1: never read)\n";
   }
-  summary = LatencySummary{};
+  std::vector<int64_t> latencies;
+  std::vector<int64_t> floor_latencies;
+  int missing = 0;
+  auto nanoseconds = [](Clock::time_point from, Clock::time_point to) -> int64_t {
+    return to == Clock::time_point{} ? -1 : std::chrono::duration_cast<std::chrono::nanoseconds>(to - from).count();
+  };
   for (std::size_t number = 1; number <= sent; ++number)
   {
-    if (received[number] == Clock::time_point{})
+    const int64_t latency = nanoseconds(published[number], received[number]);
+    const int64_t floor_latency = nanoseconds(bare_written[number], bare_read[number]);
+    file << latency << " " << floor_latency << "\n";
+    if (latency < 0)
     {
-      ++summary.missing;
-      file << -1 << "\n";
-      continue;
+      ++missing;
     }
-    const int64_t latency =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(received[number] - published[number]).count();
-    latencies.push_back(latency);
-    file << latency << "\n";
+    else
+    {
+      latencies.push_back(latency);
+    }
+    if (floor_latency >= 0)
+    {
+      floor_latencies.push_back(floor_latency);
+    }
   }
-  summary.measured = static_cast<int>(latencies.size());
-  if (!latencies.empty())
-  {
-    std::sort(latencies.begin(), latencies.end());
-    auto at = [&](double fraction) {
-      return static_cast<double>(
-                 latencies[std::min(latencies.size() - 1, static_cast<std::size_t>(fraction * latencies.size()))]) /
-             1000.0;
-    };
-    summary.p50 = at(0.5);
-    summary.p99 = at(0.99);
-    summary.p999 = at(0.999);
-    summary.max = static_cast<double>(latencies.back()) / 1000.0;
-  }
+  summary = summarize(latencies, missing);
+  floor = summarize(floor_latencies, static_cast<int>(sent - floor_latencies.size()));
   if (!options.done_param.empty())
   {
     ros::param::set(options.done_param, true);

@@ -26,7 +26,8 @@ struct LatencyProbeOptions
   int samples = 10000;
   /// Commands per second; below the driver's control rate, so that every command gets a frame of its own.
   double rate = 250.0;
-  /// File the latencies go to, one per line in nanoseconds (-1: the command never reached the robot).
+  /// File the latencies go to, one line per command: its latency and the floor sample after it, in nanoseconds
+  /// (-1: never read).
   std::string output;
   /// Parameter to wait for (true) before starting, so that two probes take turns as the one robot; empty: none.
   std::string wait_for_param;
@@ -48,11 +49,13 @@ struct LatencySummary
 /**
  * @brief Runs one probe: connects to the driver as the robot program does, publishes @p options.samples commands,
  *        each with a unique joint 1 position, and measures publish() -> the robot having read the frame with it.
+ *        Half-way between two commands it measures the floor: 32 bytes over a bare blocking loopback socket.
  * @param stop checked between commands; set it to end the run early.
+ * @param[out] floor the floor's figures, from the same run.
  * @return false with @p error when the driver cannot be reached or the output cannot be written.
  */
 bool runLatencyProbe(ros::NodeHandle& nh, const LatencyProbeOptions& options, const std::atomic<bool>& stop,
-                     LatencySummary& summary, std::string& error);
+                     LatencySummary& summary, LatencySummary& floor, std::string& error);
 
 }  // namespace bench
 }  // namespace ur_reverse_interface

@@ -15,8 +15,9 @@ int main(int argc, char** argv)
   const LatencyProbeOptions options = readLatencyProbeOptions(ros::NodeHandle("~"));
   const std::atomic<bool> stop{ false };
   LatencySummary summary;
+  LatencySummary floor;
   std::string error;
-  const bool ok = runLatencyProbe(nh, options, stop, summary, error);
+  const bool ok = runLatencyProbe(nh, options, stop, summary, floor, error);
   if (!ok)
   {
     ROS_ERROR_STREAM("latency probe failed: " << error);
@@ -24,8 +25,9 @@ int main(int argc, char** argv)
   else
   {
     ROS_INFO("latency probe (separate node): %d measured, %d missing; p50 %.1f us, p99 %.1f us, p99.9 %.1f us, "
-             "max %.1f us",
-             summary.measured, summary.missing, summary.p50, summary.p99, summary.p999, summary.max);
+             "max %.1f us; floor in the same run: p50 %.1f us, p99 %.1f us",
+             summary.measured, summary.missing, summary.p50, summary.p99, summary.p999, summary.max, floor.p50,
+             floor.p99);
   }
   spinner.stop();
   ros::shutdown();

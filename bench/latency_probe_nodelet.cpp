@@ -31,15 +31,17 @@ private:
     // The probe blocks for its whole run; the manager's threads must stay free for the driver.
     worker_ = std::thread([this, options] {
       LatencySummary summary;
+      LatencySummary floor;
       std::string error;
-      if (!runLatencyProbe(getNodeHandle(), options, stop_, summary, error))
+      if (!runLatencyProbe(getNodeHandle(), options, stop_, summary, floor, error))
       {
         NODELET_ERROR_STREAM("latency probe failed: " << error);
         return;
       }
       NODELET_INFO("latency probe (same manager): %d measured, %d missing; p50 %.1f us, p99 %.1f us, p99.9 %.1f us, "
-                   "max %.1f us",
-                   summary.measured, summary.missing, summary.p50, summary.p99, summary.p999, summary.max);
+                   "max %.1f us; floor in the same run: p50 %.1f us, p99 %.1f us",
+                   summary.measured, summary.missing, summary.p50, summary.p99, summary.p999, summary.max, floor.p50,
+                   floor.p99);
     });
   }
 

@@ -1,7 +1,12 @@
 #!/usr/bin/env bash
-# The benchmark command: builds, runs bench/streaming_bench (each figure beside its floor, measured in the same
-# run), prints the table and PASS/FAIL per target, and writes bench/results/streaming.json and streaming.png.
-# Usage: bash bench/run_benchmarks.sh [SECONDS_PER_STREAMING_RUN]   (default 30; about 13 runs of that length)
+# The benchmark command. Builds, then
+#   1. bench/latency.launch: JointState publish -> robot read through the driver nodelet, (a) from a publisher in the
+#      driver's manager and (b) from a node of its own, 10000 commands each, the bare-socket floor interleaved;
+#   2. bench/streaming_bench: core latency, streaming timing at 125/500/1000 Hz idle and loaded, throughput and CPU,
+#      each beside its floor measured in the same run; it also prints the figures of step 1.
+# Prints the tables and PASS/FAIL per target (exit status 1 when a target fails) and writes
+# bench/results/streaming.json and bench/results/streaming.png.
+# Usage: bash bench/run_benchmarks.sh [SECONDS_PER_STREAMING_RUN]   (default 30; about 15 minutes in all)
 set -euo pipefail
 repo_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 seconds=${1:-30}
@@ -16,23 +21,34 @@ if [ "${#missing[@]}" -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-mkdir -p "$repo_root/bench/results"
-prefix="$repo_root/bench/results/streaming"
+results="$repo_root/bench/results"
+mkdir -p "$results"
+rm -f "$results"/latency_same_manager.txt "$results"/latency_separate_node.txt
+echo "== latency through ROS: two probes of 10000 commands at 250 Hz (about 90 s) =="
+# roslaunch starts its own roscore; the probes log their figures, streaming_bench prints them below.
+ROS_MASTER_URI=http://127.0.0.1:11399 timeout 600 roslaunch -p 11399 "$repo_root/bench/latency.launch" samples:=10000 \
+  rate:=250 output_dir:="$results" >"$results/latency_launch.log" 2>&1 || echo "latency probes: roslaunch failed, see $results/latency_launch.log"
+
+prefix="$results/streaming"
 set +e
-"$repo_root/build/devel/lib/ur_reverse_interface/streaming_bench" --seconds "$seconds" --output "$prefix"
+"$repo_root/build/devel/lib/ur_reverse_interface/streaming_bench" --seconds "$seconds" --output "$prefix" \
+  --ros-latency-dir "$results"
 status=$?
 set -e
 gnuplot <<PLOT
 set terminal png size 1200,500
 set output "$prefix.png"
 set multiplot layout 1,2
-set title "write -> robot read latency (us)"
-set style fill transparent solid 0.5
+set title "publish/write -> robot read latency (us)"
+set style fill transparent solid 0.4
 set boxwidth 2
+set datafile missing "?"
 bin(x) = 2 * floor(x / 2)
-set xrange [0:200]
-plot "${prefix}_latency.dat" using (bin(\$1)):(1) smooth freq with boxes title "core", \
-     "${prefix}_latency.dat" using (bin(\$2)):(1) smooth freq with boxes title "bare socket"
+set xrange [0:300]
+plot "${prefix}_latency.dat" using (bin(\$2)):(1) smooth freq with boxes title "bare socket (floor)", \
+     "${prefix}_latency.dat" using (bin(\$1)):(1) smooth freq with boxes title "core write", \
+     "${prefix}_latency.dat" using (bin(\$3)):(1) smooth freq with boxes title "(a) JointState, same manager", \
+     "${prefix}_latency.dat" using (bin(\$4)):(1) smooth freq with boxes title "(b) JointState, own node"
 set title "lateness of each send at 500 Hz, other core busy (us)"
 set xrange [*:*]
 set xlabel "s"

@@ -7,7 +7,10 @@
 //   cpu        driver CPU time per second of streaming at 500 Hz.
 // Prints a table and PASS/FAIL per target, writes JSON and gnuplot data next to --output.
 //
-// Usage: streaming_bench [--seconds N] [--samples N] [--output PREFIX]
+//   ros        JointState publish() -> robot read through the driver nodelet, (a) publisher in the same manager and
+//              (b) in its own node, from the latency probes' files (--ros-latency-dir), each with its own floor.
+//
+// Usage: streaming_bench [--seconds N] [--samples N] [--output PREFIX] [--ros-latency-dir DIR]
 
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -447,6 +450,57 @@ Throughput throughput(double seconds)
   return result;
 }
 
+/// One latency probe's output (bench/latency_probe.h): per command its latency and the floor sample beside it.
+struct RosLatency
+{
+  bool present = false;
+  Percentiles latency;
+  Percentiles floor;
+  std::size_t commands = 0;
+  std::size_t missing = 0;
+  std::vector<int64_t> samples;
+};
+
+RosLatency readRosLatency(const std::string& path)
+{
+  RosLatency result;
+  std::ifstream file(path);
+  if (!file)
+  {
+    return result;
+  }
+  std::vector<int64_t> floor_samples;
+  std::string line;
+  while (std::getline(file, line))
+  {
+    if (line.empty() || line[0] == '#')
+    {
+      continue;
+    }
+    std::istringstream fields(line);
+    int64_t latency = -1;
+    int64_t floor = -1;
+    fields >> latency >> floor;
+    ++result.commands;
+    if (latency < 0)
+    {
+      ++result.missing;
+    }
+    else
+    {
+      result.samples.push_back(latency);
+    }
+    if (floor >= 0)
+    {
+      floor_samples.push_back(floor);
+    }
+  }
+  result.present = result.commands > 0;
+  result.latency = percentiles(result.samples);
+  result.floor = percentiles(floor_samples);
+  return result;
+}
+
 std::string json(const Percentiles& p)
 {
   std::ostringstream text;
@@ -462,6 +516,7 @@ int main(int argc, char** argv)
   double seconds = 30.0;
   int samples = 10000;
   std::string output = "bench/results/streaming";
+  std::string ros_latency_dir;
   for (int i = 1; i + 1 < argc; i += 2)
   {
     const std::string option = argv[i];
@@ -471,6 +526,8 @@ int main(int argc, char** argv)
       samples = std::stoi(argv[i + 1]);
     else if (option == "--output")
       output = argv[i + 1];
+    else if (option == "--ros-latency-dir")
+      ros_latency_dir = argv[i + 1];
   }
   std::vector<std::string> verdicts;
   int failures = 0;
@@ -491,6 +548,35 @@ int main(int argc, char** argv)
               core_latency.p50, core_latency.p99, core_latency.p999, core_latency.max,
               core_latency.p99 / std::max(0.001, floor.p99));
   verdict(core_latency.p99 <= floor.p99 + 50.0, "core write latency p99 <= floor p99 + 50 us");
+
+  // Through ROS: measured by the latency probes (bench/latency.launch), each with its floor interleaved.
+  RosLatency same_manager;
+  RosLatency separate_node;
+  if (!ros_latency_dir.empty())
+  {
+    same_manager = readRosLatency(ros_latency_dir + "/latency_same_manager.txt");
+    separate_node = readRosLatency(ros_latency_dir + "/latency_separate_node.txt");
+    std::printf("\n== latency through ROS: JointState publish() -> robot read, floor interleaved in the same run ==\n");
+    std::printf("%-34s %9s %9s %9s %9s\n", "", "p50 us", "p99 us", "p99.9 us", "max us");
+    for (const auto& [name, run] :
+         { std::pair<const char*, const RosLatency&>{ "(a) publisher in the manager", same_manager },
+           std::pair<const char*, const RosLatency&>{ "(b) publisher in its own node", separate_node } })
+    {
+      if (!run.present)
+      {
+        std::printf("%-34s no data (the probe did not run)\n", name);
+        continue;
+      }
+      std::printf("%-34s %9.1f %9.1f %9.1f %9.1f   (p99 x%.2f of floor; %zu commands, %zu missing)\n", name,
+                  run.latency.p50, run.latency.p99, run.latency.p999, run.latency.max,
+                  run.latency.p99 / std::max(0.001, run.floor.p99), run.commands, run.missing);
+      std::printf("%-34s %9.1f %9.1f %9.1f %9.1f\n", "    its floor: bare socket 32 bytes", run.floor.p50,
+                  run.floor.p99, run.floor.p999, run.floor.max);
+    }
+    verdict(same_manager.present && same_manager.commands >= 10000 && same_manager.missing == 0 &&
+                same_manager.latency.p99 <= same_manager.floor.p99 + 50.0,
+            "latency (a) publisher in the manager: p99 <= floor p99 + 50 us over >= 10000 commands, none missing");
+  }
 
   std::printf("\n== streaming timing, %.0f s per run ==\n", seconds);
   std::printf("%-7s %-7s %-5s %10s %10s %10s %10s %10s %9s %11s  %s\n", "rate", "load", "fifo", "p50 us", "p99 us",
@@ -549,7 +635,17 @@ int main(int argc, char** argv)
   }
 
   std::ofstream out(output + ".json");
-  out << "{\n  \"latency\": {\"floor\": " << json(floor) << ", \"core\": " << json(core_latency) << "},\n";
+  out << "{\n  \"latency\": {\"floor\": " << json(floor) << ", \"core\": " << json(core_latency);
+  for (const auto& [name, run] : { std::pair<const char*, const RosLatency&>{ "same_manager", same_manager },
+                                   std::pair<const char*, const RosLatency&>{ "separate_node", separate_node } })
+  {
+    if (run.present)
+    {
+      out << ", \"" << name << "\": {\"latency\": " << json(run.latency) << ", \"floor\": " << json(run.floor)
+          << ", \"commands\": " << run.commands << ", \"missing\": " << run.missing << "}";
+    }
+  }
+  out << "},\n";
   out << "  \"streaming\": [\n";
   for (std::size_t i = 0; i < runs.size(); ++i)
   {
@@ -564,11 +660,16 @@ int main(int argc, char** argv)
   out << "  ],\n  \"throughput\": {\"written_per_s\": " << sustained.written_per_second
       << ", \"read_per_s\": " << sustained.read_per_second << ", \"backlog\": " << sustained.backlog << "},\n";
   out << "  \"failures\": " << failures << "\n}\n";
+  // Columns: core, bare socket, (a) same manager, (b) separate node; "?" where a series has fewer samples.
   std::ofstream histogram(output + "_latency.dat");
-  for (std::size_t i = 0; i < core_samples.size(); ++i)
+  const std::size_t rows = std::max({ core_samples.size(), same_manager.samples.size(), separate_node.samples.size() });
+  auto column = [](const std::vector<int64_t>& samples, std::size_t i) {
+    return i < samples.size() ? std::to_string(static_cast<double>(samples[i]) / 1000.0) : std::string("?");
+  };
+  for (std::size_t i = 0; i < rows; ++i)
   {
-    histogram << static_cast<double>(core_samples[i]) / 1000.0 << " " << static_cast<double>(floor_samples[i]) / 1000.0
-              << "\n";
+    histogram << column(core_samples, i) << " " << column(floor_samples, i) << " " << column(same_manager.samples, i)
+              << " " << column(separate_node.samples, i) << "\n";
   }
   std::ofstream lateness(output + "_lateness.dat");
   for (const StreamingRun& run : runs)

@@ -113,39 +113,37 @@ void StreamingLoop::onNewInput()
       const std::chrono::nanoseconds period = periodOf(loop_config_.control_rate);
       if (now >= schedule_.earliestForNewInput(period))
       {
+        // The loop thread is not told: waking it would cost the robot's reader a CPU now. It wakes at its old
+        // deadline, which is never later than the new one, sees that the schedule moved, and sleeps again.
         schedule_.ranAt(now, period);
         cycle(now);
-        cycle_lock.unlock();
-        notifyLoop(false);
+        ++inputs_sent_at_once_;
         return;
       }
     }
   }
-  notifyLoop(true);
+  if (running_)
+  {
+    ++inputs_left_to_loop_;
+  }
+  notifyLoop();
 }
 
-void StreamingLoop::notifyLoop(bool input_waiting)
+void StreamingLoop::notifyLoop()
 {
   {
     std::lock_guard<std::mutex> lock(wake_mutex_);
-    if (input_waiting)
-    {
-      new_input_ = true;
-      new_input_at_ = Clock::now();
-    }
-    ++schedule_generation_;
+    new_input_ = true;
+    new_input_at_ = Clock::now();
   }
   wake_.notify_one();
 }
 
-StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, uint64_t& generation,
-                                                          Clock::time_point& input_arrived)
+StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived)
 {
   std::unique_lock<std::mutex> lock(wake_mutex_);
   // steady_clock: libstdc++ waits on CLOCK_MONOTONIC with an absolute timeout, like clock_nanosleep.
-  const bool woken =
-      wake_.wait_until(lock, deadline, [&] { return new_input_ || !running_ || schedule_generation_ != generation; });
-  generation = schedule_generation_;
+  wake_.wait_until(lock, deadline, [&] { return new_input_ || !running_; });
   if (!running_)
   {
     return Wake::STOPPING;
@@ -156,7 +154,7 @@ StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point dead
     input_arrived = new_input_at_;
     return Wake::NEW_INPUT;
   }
-  return woken ? Wake::RESCHEDULED : Wake::DEADLINE;
+  return Wake::DEADLINE;
 }
 
 bool StreamingLoop::isRunning() const
@@ -549,7 +547,6 @@ void StreamingLoop::run()
     std::lock_guard<std::mutex> lock(cycle_mutex_);
     schedule_ = SendSchedule(Clock::now() + periodOf(loop_config_.control_rate));
   }
-  uint64_t generation = 0;
   while (running_)
   {
     std::chrono::nanoseconds period{};
@@ -560,14 +557,10 @@ void StreamingLoop::run()
       deadline = schedule_.nextRegular();
     }
     Clock::time_point input_arrived;
-    const Wake wake = waitForDeadlineOrInput(deadline, generation, input_arrived);
+    const Wake wake = waitForDeadlineOrInput(deadline, input_arrived);
     if (wake == Wake::STOPPING)
     {
       break;
-    }
-    if (wake == Wake::RESCHEDULED)
-    {
-      continue;  // another thread ran a cycle for new input: wait for the new deadline
     }
     std::lock_guard<std::mutex> lock(cycle_mutex_);
     if (wake == Wake::NEW_INPUT)
@@ -581,7 +574,7 @@ void StreamingLoop::run()
     }
     else if (schedule_.nextRegular() != deadline)
     {
-      continue;  // a cycle for new input ran between the wake-up and the lock
+      continue;  // another thread ran a cycle for new input meanwhile: the deadline moved
     }
     const Clock::time_point now = Clock::now();
     const auto lateness = now - deadline;
@@ -623,6 +616,8 @@ StreamingStatistics StreamingLoop::statistics() const
   statistics.max_lateness_us = max_lateness_us_;
   statistics.deadman_trips = deadman_trips_;
   statistics.rejected_commands = rejected_commands_;
+  statistics.inputs_sent_at_once = inputs_sent_at_once_;
+  statistics.inputs_left_to_loop = inputs_left_to_loop_;
   return statistics;
 }
 

@@ -1,9 +1,12 @@
 #include "ur_reverse_interface/nodelet/reverse_interface_nodelet.h"
 
+#include <pthread.h>
 #include <ros/package.h>
+#include <sched.h>
 #include <std_msgs/Bool.h>
 #include <tf2_eigen/tf2_eigen.h>
 
+#include <cstring>
 #include <pluginlib/class_list_macros.hpp>
 
 #include "ur_reverse_interface/ControlModeState.h"
@@ -58,9 +61,10 @@ ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
   {
     subscriber->shutdown();
   }
-  if (command_spinner_)
+  command_thread_running_ = false;
+  if (command_thread_.joinable())
   {
-    command_spinner_->stop();  // joins the command thread: no command callback runs from here on
+    command_thread_.join();  // no command callback runs from here on
   }
   for (ros::ServiceServer* service :
        { &cancel_trajectory_service_, &set_freedrive_service_, &stop_service_, &stop_program_service_ })
@@ -119,7 +123,15 @@ void ReverseInterfaceNodelet::onInit()
   // Inputs last: nothing arrives before the servers exist.
   const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
   ros::NodeHandle command_nh(nh);
-  command_nh.setCallbackQueue(&command_queue_);
+  inline_command_queue_ = std::make_unique<mapping::InlineCallbackQueue>(command_queue_);
+  if (inline_commands_)
+  {
+    command_nh.setCallbackQueue(inline_command_queue_.get());
+  }
+  else
+  {
+    command_nh.setCallbackQueue(&command_queue_);
+  }
   joint_command_subscriber_ =
       command_nh.subscribe("joint_command", 1, &ReverseInterfaceNodelet::onJointCommand, this, hints);
   twist_command_subscriber_ =
@@ -128,8 +140,8 @@ void ReverseInterfaceNodelet::onInit()
       command_nh.subscribe("twist_stamped_command", 1, &ReverseInterfaceNodelet::onTwistStampedCommand, this, hints);
   pose_command_subscriber_ =
       command_nh.subscribe("pose_command", 1, &ReverseInterfaceNodelet::onPoseCommand, this, hints);
-  command_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &command_queue_);
-  command_spinner_->start();
+  command_thread_running_ = true;
+  command_thread_ = std::thread([this] { runCommandThread(); });
   joint_trajectory_subscriber_ =
       nh.subscribe("joint_trajectory", 10, &ReverseInterfaceNodelet::onJointTrajectory, this);
   cancel_trajectory_service_ =
@@ -139,6 +151,28 @@ void ReverseInterfaceNodelet::onInit()
   stop_program_service_ = nh.advertiseService("stop_program", &ReverseInterfaceNodelet::onStopProgram, this);
 
   status_timer_ = nh.createWallTimer(ros::WallDuration(0.05), &ReverseInterfaceNodelet::onStatusTimer, this);
+}
+
+void ReverseInterfaceNodelet::runCommandThread()
+{
+  std::string scheduling = "normal scheduling (realtime_priority is 0)";
+  if (realtime_priority_ > 1)
+  {
+    sched_param parameters{};
+    parameters.sched_priority = realtime_priority_ - 1;
+    const int result = pthread_setschedparam(pthread_self(), SCHED_FIFO, &parameters);
+    scheduling = result == 0 ? "SCHED_FIFO " + std::to_string(parameters.sched_priority)
+                             : std::string("normal scheduling (SCHED_FIFO refused: ") + std::strerror(result) + ")";
+  }
+  NODELET_INFO_STREAM("command thread: " << scheduling);
+  {
+    std::lock_guard<std::mutex> lock(command_thread_mutex_);
+    command_thread_scheduling_ = scheduling;
+  }
+  while (command_thread_running_ && ros::ok())
+  {
+    command_queue_.callAvailable(ros::WallDuration(0.1));
+  }
 }
 
 void ReverseInterfaceNodelet::loadStaticParameters()
@@ -167,6 +201,13 @@ void ReverseInterfaceNodelet::loadStaticParameters()
   const int max_points = nh.param<int>("max_trajectory_points", 10000);
   max_trajectory_points_ = max_points > 0 ? static_cast<std::size_t>(max_points) : 1;
   bind_retry_interval_ = std::max(0.1, nh.param<double>("bind_retry_interval", 1.0));
+  inline_commands_ = nh.param<bool>("inline_command_callbacks", true);
+  realtime_priority_ = nh.param<int>("realtime_priority", 80);
+  if (realtime_priority_ < 0 || realtime_priority_ > 99)
+  {
+    NODELET_ERROR_STREAM("realtime_priority " << realtime_priority_ << " is outside [0, 99]; using 80");
+    realtime_priority_ = 80;
+  }
 
   script_file_ = nh.param<std::string>("script_file", "");
   if (script_file_.empty())
@@ -212,6 +253,7 @@ void ReverseInterfaceNodelet::applyPendingConfig()
   streaming.robot_receive_timeout = std::chrono::milliseconds(config.robot_receive_timeout_ms);
   streaming.keepalive_timeout = std::chrono::milliseconds(config.keepalive_timeout_ms);
   streaming.command_timeout = std::chrono::milliseconds(config.command_timeout_ms);
+  streaming.realtime_priority = realtime_priority_;
 
   std::unique_lock<std::shared_mutex> lock(servers_mutex_);
   if (servers_ && settings == active_settings_)
@@ -622,9 +664,15 @@ void ReverseInterfaceNodelet::updateDiagnostics(diagnostic_updater::DiagnosticSt
   status.add("send rate [Hz]", send_rate);
   status.add("frames sent", reverse.frames_sent);
   status.add("streaming thread", servers_->loop->realtimeStatus().summary);
+  {
+    std::lock_guard<std::mutex> lock(command_thread_mutex_);
+    status.add("command thread", command_thread_scheduling_);
+  }
   status.add("late cycles", streaming.late_cycles);
   status.add("max cycle lateness [us]", streaming.max_lateness_us);
   status.add("deadman trips", streaming.deadman_trips);
+  status.add("commands sent at once", streaming.inputs_sent_at_once);
+  status.add("commands left to the streaming thread", streaming.inputs_left_to_loop);
   status.add("write failures", reverse.failed_writes + streaming.write_failures);
   status.add("refused commands", streaming.rejected_commands);
   status.add("refused connections",

@@ -71,6 +71,10 @@ struct StreamingStatistics
   uint64_t deadman_trips = 0;
   /// Commands refused (bad value, no robot, full action queue).
   uint64_t rejected_commands = 0;
+  /// New input sent at once from the thread that gave it.
+  uint64_t inputs_sent_at_once = 0;
+  /// New input left to the loop thread: the robot had its frame for the period already, or a cycle was in progress.
+  uint64_t inputs_left_to_loop = 0;
 };
 
 /**
@@ -269,33 +273,33 @@ private:
   std::atomic<int64_t> max_lateness_us_{ 0 };
   std::atomic<uint64_t> deadman_trips_{ 0 };
   std::atomic<uint64_t> rejected_commands_{ 0 };
+  std::atomic<uint64_t> inputs_sent_at_once_{ 0 };
+  std::atomic<uint64_t> inputs_left_to_loop_{ 0 };
 
   void applyRealtimeSettings();
   enum class Wake
   {
-    DEADLINE,     ///< the regular cycle is due
-    NEW_INPUT,    ///< input is waiting for a cycle
-    RESCHEDULED,  ///< another thread ran a cycle: the deadline moved
+    DEADLINE,   ///< the deadline passed (the schedule may have moved meanwhile)
+    NEW_INPUT,  ///< input is waiting for a cycle
     STOPPING,
   };
   /// After new input (any thread, input_mutex_ released): runs a cycle on this thread when the schedule allows and
   /// the loop thread is not in one, else leaves the input to the loop thread.
   void onNewInput();
-  /// Wakes the loop thread; @p input_waiting: for a cycle, else only to look at the schedule again.
-  void notifyLoop(bool input_waiting);
-  /// Sleeps until @p deadline, new input or a schedule change newer than @p generation (updated).
-  Wake waitForDeadlineOrInput(Clock::time_point deadline, uint64_t& generation, Clock::time_point& input_arrived);
+  /// Wakes the loop thread for input that waits for a cycle.
+  void notifyLoop();
+  /// Sleeps until @p deadline or new input.
+  Wake waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived);
 
   /// Held by whichever thread runs cycle() in threaded mode; guards schedule_ and the loop-side state.
   std::mutex cycle_mutex_;
   SendSchedule schedule_{ Clock::time_point{} };
 
-  /// Wake-up of the loop thread; guards new_input_, new_input_at_ and schedule_generation_.
+  /// Wake-up of the loop thread; guards new_input_ and new_input_at_.
   std::mutex wake_mutex_;
   std::condition_variable wake_;
   bool new_input_ = false;
   Clock::time_point new_input_at_;
-  uint64_t schedule_generation_ = 0;
 
   CycleObserver cycle_observer_;
   mutable std::mutex realtime_mutex_;

@@ -26,6 +26,7 @@
 #include <mutex>
 #include <shared_mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "ur_reverse_interface/ReverseInterfaceConfig.h"
@@ -33,6 +34,7 @@
 #include "ur_reverse_interface/core/spsc_ring.h"
 #include "ur_reverse_interface/core/streaming_loop.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
+#include "ur_reverse_interface/ros/inline_callback_queue.h"
 
 namespace ur_reverse_interface
 {
@@ -112,6 +114,8 @@ private:
   template <typename Response, typename Action>
   bool answerWithLoop(Response& response, const char* done, Action&& action);
 
+  /// Body of the command thread: realtime priority if allowed, then the command callbacks until shutdown.
+  void runCommandThread();
   void onRobotProgramState(bool running, uint64_t connection_id);
   void onTrajectoryResult(core::TrajectoryResult result);
   void onStatusTimer(const ros::WallTimerEvent& event);
@@ -126,6 +130,8 @@ private:
   std::chrono::milliseconds step_time_{ 2 };
   std::size_t max_trajectory_points_ = 10000;
   double bind_retry_interval_ = 1.0;
+  /// SCHED_FIFO priority of the streaming thread (the command thread gets one less); 0: normal scheduling.
+  int realtime_priority_ = 80;
 
   // dynamic_reconfigure: the callback only copies into pending_config_.
   boost::recursive_mutex reconfigure_mutex_;
@@ -141,10 +147,16 @@ private:
   ServerSettings active_settings_;
   std::string start_error_;
 
-  // The realtime command topics have a queue and a thread of their own: a command does not wait for the manager's
-  // shared worker threads (nor for a trajectory or a service call being handled there).
+  // The realtime command topics never wait for the manager's shared worker threads (nor for a trajectory or a
+  // service call being handled there): their callbacks run inline on the delivering thread (inline_commands_), or on
+  // a thread of their own, which also takes what cannot run inline.
   ros::CallbackQueue command_queue_;
-  std::unique_ptr<ros::AsyncSpinner> command_spinner_;
+  std::unique_ptr<mapping::InlineCallbackQueue> inline_command_queue_;
+  bool inline_commands_ = true;
+  std::thread command_thread_;
+  std::atomic<bool> command_thread_running_{ false };
+  std::mutex command_thread_mutex_;  // guards command_thread_scheduling_
+  std::string command_thread_scheduling_ = "not started";
   ros::Subscriber joint_command_subscriber_;
   ros::Subscriber twist_command_subscriber_;
   ros::Subscriber twist_stamped_command_subscriber_;
