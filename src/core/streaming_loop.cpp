@@ -502,17 +502,17 @@ RealtimeStatus StreamingLoop::realtimeStatus() const
   return realtime_status_;
 }
 
-void StreamingLoop::applyRealtimeSettings()
+void StreamingLoop::applyRealtimeSettings(const StreamingConfig& config)
 {
   RealtimeStatus status;
   std::string summary;
-  if (loop_config_.realtime_priority > 0)
+  if (config.realtime_priority > 0)
   {
     sched_param parameters{};
-    parameters.sched_priority = loop_config_.realtime_priority;
+    parameters.sched_priority = config.realtime_priority;
     const int result = pthread_setschedparam(pthread_self(), SCHED_FIFO, &parameters);
     status.fifo_scheduling = result == 0;
-    status.priority = status.fifo_scheduling ? loop_config_.realtime_priority : 0;
+    status.priority = status.fifo_scheduling ? config.realtime_priority : 0;
     summary = status.fifo_scheduling
                   ? "SCHED_FIFO " + std::to_string(status.priority)
                   : std::string("normal scheduling (SCHED_FIFO refused: ") + std::strerror(result) + ")";
@@ -523,7 +523,7 @@ void StreamingLoop::applyRealtimeSettings()
   }
   status.minimal_timer_slack = prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0;
   summary += status.minimal_timer_slack ? ", timer slack 1 ns" : ", default timer slack";
-  if (loop_config_.lock_memory)
+  if (config.lock_memory)
   {
     status.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
     summary +=
@@ -538,15 +538,16 @@ void StreamingLoop::applyRealtimeSettings()
 
 void StreamingLoop::run()
 {
+  StreamingConfig config;
   {
-    std::lock_guard<std::mutex> lock(input_mutex_);
+    // Input threads may run cycles from now on: loop_config_ is theirs too, under cycle_mutex_.
+    std::lock_guard<std::mutex> cycle_lock(cycle_mutex_);
+    std::lock_guard<std::mutex> input_lock(input_mutex_);
     loop_config_ = config_;
+    config = config_;
+    schedule_ = SendSchedule(Clock::now() + periodOf(config.control_rate));
   }
-  applyRealtimeSettings();
-  {
-    std::lock_guard<std::mutex> lock(cycle_mutex_);
-    schedule_ = SendSchedule(Clock::now() + periodOf(loop_config_.control_rate));
-  }
+  applyRealtimeSettings(config);
   while (running_)
   {
     std::chrono::nanoseconds period{};

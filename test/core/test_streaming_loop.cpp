@@ -446,6 +446,69 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
   EXPECT_GE(sent[2].second - sent[1].second, 990ms) << "a superseded command got an early frame";
 }
 
+TEST(StreamingLoopThread, InputFromSeveralThreadsWhileTheLoopRunsIsSentWhole)
+{
+  // For the sanitizers above all: cycles run on the loop thread and on the input threads, never at the same time.
+  std::atomic<bool> in_cycle{ false };
+  std::atomic<int> overlaps{ 0 };
+  std::atomic<uint64_t> written{ 0 };
+  std::mutex mutex;
+  std::vector<int32_t> modes;
+  StreamingConfig config;
+  config.control_rate = 1000;
+  StreamingLoop loop(
+      config, E_SERIES_STEP_TIME,
+      [&](const ReverseFrame& frame, uint64_t) {
+        if (in_cycle.exchange(true))
+        {
+          ++overlaps;
+        }
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          modes.push_back(frame[7]);
+        }
+        ++written;
+        in_cycle = false;
+        return true;
+      },
+      [](LogLevel, const std::string&) {});
+  loop.setRobotConnected(true, 1);
+  loop.start();
+  std::vector<std::thread> inputs;
+  for (int t = 0; t < 3; ++t)
+  {
+    inputs.emplace_back([&loop, t] {
+      for (int i = 0; i < 2000; ++i)
+      {
+        if (t == 2 && i % 100 == 0)
+        {
+          (void)loop.stopMotion();
+        }
+        else
+        {
+          (void)loop.setRealtimeCommand(t == 0 ? ControlMode::SERVOJ : ControlMode::SPEEDJ,
+                                        Vector6d{ 0.001 * i, 0, 0, 0, 0, 0 });
+        }
+      }
+    });
+  }
+  for (std::thread& input : inputs)
+  {
+    input.join();
+  }
+  ASSERT_TRUE(waitUntil([&] { return loop.statistics().cycles > 10; }));
+  loop.stop();
+  EXPECT_EQ(overlaps.load(), 0) << "two threads were in a cycle at once";
+  EXPECT_EQ(loop.statistics().frames_sent, written.load());
+  std::lock_guard<std::mutex> lock(mutex);
+  for (const int32_t mode : modes)
+  {
+    EXPECT_TRUE(mode == static_cast<int32_t>(ControlMode::SERVOJ) ||
+                mode == static_cast<int32_t>(ControlMode::SPEEDJ) || mode == static_cast<int32_t>(ControlMode::IDLE))
+        << "unexpected mode " << mode;
+  }
+}
+
 TEST(StreamingLoopConstruction, RefusesInvalidSettings)
 {
   const auto writer = [](const ReverseFrame&, uint64_t) { return true; };

@@ -276,7 +276,7 @@ private:
   std::atomic<uint64_t> inputs_sent_at_once_{ 0 };
   std::atomic<uint64_t> inputs_left_to_loop_{ 0 };
 
-  void applyRealtimeSettings();
+  void applyRealtimeSettings(const StreamingConfig& config);
   enum class Wake
   {
     DEADLINE,   ///< the deadline passed (the schedule may have moved meanwhile)
