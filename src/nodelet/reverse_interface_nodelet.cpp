@@ -310,6 +310,7 @@ std::unique_ptr<ReverseInterfaceNodelet::Servers> ReverseInterfaceNodelet::makeS
           const int64_t now_ns =
               std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
                   .count();
+          // One producer at a time: the loop runs its cycles, on whichever thread, under one lock.
           if (!sent_frames_.push(MonitoredFrame{ frame, now_ns }))
           {
             ++monitor_overflows_;

@@ -134,7 +134,8 @@ class StreamingLoop
 public:
   using Clock = std::chrono::steady_clock;
   /// Sends one frame to the robot connection @p connection_id (as given to setRobotConnected()); returns false when
-  /// it could not, or when that connection is no longer the current one. Called on the loop's thread.
+  /// it could not, or when that connection is no longer the current one. Called by one cycle at a time, on
+  /// the loop thread or on a thread that gave new input (see setRealtimeCommand()).
   using FrameWriter = std::function<bool(const ReverseFrame& frame, uint64_t connection_id)>;
 
   /**
