@@ -26,18 +26,6 @@ std::chrono::nanoseconds periodOf(double control_rate)
   return std::chrono::nanoseconds(static_cast<int64_t>(std::llround(1e9 / control_rate)));
 }
 
-void sleepUntil(StreamingLoop::Clock::time_point deadline)
-{
-  // steady_clock is CLOCK_MONOTONIC on Linux; an absolute deadline keeps the rate free of drift.
-  const auto since_epoch = std::chrono::duration_cast<std::chrono::nanoseconds>(deadline.time_since_epoch());
-  timespec target{};
-  target.tv_sec = static_cast<time_t>(since_epoch.count() / 1000000000);
-  target.tv_nsec = static_cast<long>(since_epoch.count() % 1000000000);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &target, nullptr) == EINTR)
-  {
-  }
-}
-
 }  // namespace
 
 Status validateStreamingConfig(const StreamingConfig& config)
@@ -100,13 +88,13 @@ void StreamingLoop::stop()
   thread_.join();
 }
 
-void StreamingLoop::onNewInput()
+void StreamingLoop::onNewInput(uint64_t sequence)
 {
   if (running_)
   {
     // Send it from this thread when the schedule allows and the loop thread is not in a cycle itself: one thread
     // hop less between a command and the robot.
-    std::unique_lock<std::mutex> cycle_lock(cycle_mutex_, std::try_to_lock);
+    std::unique_lock<PriorityInheritanceMutex> cycle_lock(cycle_mutex_, std::try_to_lock);
     if (cycle_lock.owns_lock() && running_)
     {
       const Clock::time_point now = Clock::now();
@@ -125,21 +113,23 @@ void StreamingLoop::onNewInput()
   if (running_)
   {
     ++inputs_left_to_loop_;
+    notifyLoop(sequence);
   }
-  notifyLoop();
 }
 
-void StreamingLoop::notifyLoop()
+void StreamingLoop::notifyLoop(uint64_t sequence)
 {
   {
     std::lock_guard<std::mutex> lock(wake_mutex_);
     new_input_ = true;
     new_input_at_ = Clock::now();
+    new_input_sequence_ = std::max(new_input_sequence_, sequence);
   }
   wake_.notify_one();
 }
 
-StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived)
+StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived,
+                                                          uint64_t& input_sequence)
 {
   std::unique_lock<std::mutex> lock(wake_mutex_);
   // steady_clock: libstdc++ waits on CLOCK_MONOTONIC with an absolute timeout, like clock_nanosleep.
@@ -152,6 +142,7 @@ StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point dead
   {
     new_input_ = false;
     input_arrived = new_input_at_;
+    input_sequence = new_input_sequence_;
     return Wake::NEW_INPUT;
   }
   return Wake::DEADLINE;
@@ -218,6 +209,7 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
     return reject(valid.reason());
   }
   bool connected = false;
+  uint64_t sequence = 0;
   {
     std::lock_guard<std::mutex> lock(input_mutex_);
     connected = connected_;
@@ -226,12 +218,12 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
       setpoint_.mode = mode;
       setpoint_.values = values;
       setpoint_.received = received;
-      setpoint_.sequence = ++sequence_;
+      setpoint_.sequence = sequence = ++sequence_;
     }
   }
   if (connected)
   {
-    onNewInput();
+    onNewInput(sequence);
     return Status::success();
   }
   return reject("no robot program is connected; the command is not queued");
@@ -240,6 +232,7 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
 Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what)
 {
   std::string refusal;
+  uint64_t sequence = 0;
   {
     std::lock_guard<std::mutex> lock(input_mutex_);
     if (!connected_)
@@ -255,7 +248,7 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
       Action& action = actions_[(action_head_ + action_count_) % actions_.size()];
       action.frame = frame;
       action.resulting_mode = resulting_mode;
-      action.sequence = ++sequence_;
+      action.sequence = sequence = ++sequence_;
       ++action_count_;
       if (frame[FRAME_CONTROL_MODE_INDEX] == static_cast<int32_t>(ControlMode::FORWARD) &&
           frame[1] == static_cast<int32_t>(TrajectoryControlMessage::START))
@@ -266,7 +259,7 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
   }
   if (refusal.empty())
   {
-    onNewInput();
+    onNewInput(sequence);
     return Status::success();
   }
   return reject(refusal);
@@ -425,6 +418,7 @@ void StreamingLoop::cycle(Clock::time_point now)
     {
       loop_config_ = config_;
       loop_setpoint_ = setpoint_;
+      loop_seen_sequence_ = sequence_;
       loop_connected_ = connected_;
       loop_connection_id_ = connection_id_;
       for (; action_count < action_count_; ++action_count)
@@ -541,41 +535,66 @@ void StreamingLoop::run()
   StreamingConfig config;
   {
     // Input threads may run cycles from now on: loop_config_ is theirs too, under cycle_mutex_.
-    std::lock_guard<std::mutex> cycle_lock(cycle_mutex_);
+    std::lock_guard<PriorityInheritanceMutex> cycle_lock(cycle_mutex_);
     std::lock_guard<std::mutex> input_lock(input_mutex_);
     loop_config_ = config_;
     config = config_;
     schedule_ = SendSchedule(Clock::now() + periodOf(config.control_rate));
   }
   applyRealtimeSettings(config);
+  {
+    // Input given while the loop was stopped is in the setpoint already; the first cycle sends it.
+    std::lock_guard<std::mutex> lock(wake_mutex_);
+    new_input_ = false;
+  }
+  // Input the loop thread has to send once the schedule allows (an input thread could not), and since when.
+  bool input_pending = false;
+  Clock::time_point input_pending_since;
   while (running_)
   {
     std::chrono::nanoseconds period{};
+    Clock::time_point scheduled;  // the schedule's next regular cycle when this wait began
     Clock::time_point deadline;
     {
-      std::lock_guard<std::mutex> lock(cycle_mutex_);
+      std::lock_guard<PriorityInheritanceMutex> lock(cycle_mutex_);
       period = periodOf(loop_config_.control_rate);
-      deadline = schedule_.nextRegular();
+      scheduled = schedule_.nextRegular();
+      deadline = input_pending ? schedule_.earliestForNewInput(period) : scheduled;
     }
     Clock::time_point input_arrived;
-    const Wake wake = waitForDeadlineOrInput(deadline, input_arrived);
+    uint64_t input_sequence = 0;
+    const Wake wake = waitForDeadlineOrInput(deadline, input_arrived, input_sequence);
     if (wake == Wake::STOPPING)
     {
       break;
     }
-    std::lock_guard<std::mutex> lock(cycle_mutex_);
+    std::lock_guard<PriorityInheritanceMutex> lock(cycle_mutex_);
+    if (schedule_.nextRegular() != scheduled)
+    {
+      // An input thread ran a cycle meanwhile: it sent the latest input too, and the deadline moved.
+      input_pending = false;
+      continue;
+    }
+    if (wake == Wake::NEW_INPUT && input_sequence <= loop_seen_sequence_ && !input_pending)
+    {
+      continue;  // a cycle since has sent it
+    }
     if (wake == Wake::NEW_INPUT)
     {
-      const Clock::time_point earliest = schedule_.earliestForNewInput(period);
-      if (Clock::now() < earliest)
+      if (!input_pending)
       {
-        sleepUntil(earliest);  // the robot already got a frame early in this period
+        input_pending = true;
+        input_pending_since = input_arrived;
       }
-      deadline = std::max(input_arrived, earliest);
+      deadline = std::max(input_pending_since, schedule_.earliestForNewInput(period));
+      if (Clock::now() < deadline)
+      {
+        continue;  // the robot already got an early frame in this period: wait until the next one may go
+      }
     }
-    else if (schedule_.nextRegular() != deadline)
+    else if (input_pending)
     {
-      continue;  // another thread ran a cycle for new input meanwhile: the deadline moved
+      deadline = std::max(input_pending_since, deadline);
     }
     const Clock::time_point now = Clock::now();
     const auto lateness = now - deadline;
@@ -592,6 +611,7 @@ void StreamingLoop::run()
     {
       ++late_cycles_;
     }
+    input_pending = false;
     schedule_.ranAt(now, period);
     cycle(now);
   }

@@ -17,6 +17,7 @@
 
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/priority_inheritance_mutex.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/status.h"
 
@@ -258,6 +259,8 @@ private:
   uint64_t loop_connection_id_ = 0;
   bool last_frame_realtime_ = false;
   uint64_t last_action_sequence_ = 0;
+  /// The input sequence number as of the last cycle that read the inputs: anything up to it has been sent.
+  uint64_t loop_seen_sequence_ = 0;
   ControlMode base_mode_ = ControlMode::IDLE;
   bool sent_anything_ = false;
   Clock::time_point last_send_;
@@ -284,23 +287,25 @@ private:
     NEW_INPUT,  ///< input is waiting for a cycle
     STOPPING,
   };
-  /// After new input (any thread, input_mutex_ released): runs a cycle on this thread when the schedule allows and
-  /// the loop thread is not in one, else leaves the input to the loop thread.
-  void onNewInput();
-  /// Wakes the loop thread for input that waits for a cycle.
-  void notifyLoop();
-  /// Sleeps until @p deadline or new input.
-  Wake waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived);
+  /// After new input number @p sequence (any thread, input_mutex_ released): runs a cycle on this thread when the
+  /// schedule allows and the loop thread is not in one, else leaves the input to the loop thread.
+  void onNewInput(uint64_t sequence);
+  /// Wakes the loop thread for input number @p sequence, which waits for a cycle.
+  void notifyLoop(uint64_t sequence);
+  /// Sleeps until @p deadline or new input (then its arrival and the newest input number waiting).
+  Wake waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived, uint64_t& input_sequence);
 
-  /// Held by whichever thread runs cycle() in threaded mode; guards schedule_ and the loop-side state.
-  std::mutex cycle_mutex_;
+  /// Held by whichever thread runs cycle() in threaded mode; guards schedule_ and the loop-side state. The loop thread
+  /// (SCHED_FIFO) may wait for it while a normally scheduled input thread holds it: hence priority inheritance.
+  PriorityInheritanceMutex cycle_mutex_;
   SendSchedule schedule_{ Clock::time_point{} };
 
-  /// Wake-up of the loop thread; guards new_input_ and new_input_at_.
+  /// Wake-up of the loop thread; guards new_input_, new_input_at_ and new_input_sequence_.
   std::mutex wake_mutex_;
   std::condition_variable wake_;
   bool new_input_ = false;
   Clock::time_point new_input_at_;
+  uint64_t new_input_sequence_ = 0;
 
   CycleObserver cycle_observer_;
   mutable std::mutex realtime_mutex_;
