@@ -241,6 +241,16 @@ sensor_msgs::JointState jointState(const std::vector<double>& positions, const s
   return message;
 }
 
+/// Loads a driver nodelet named @p name into @p manager through its load_nodelet service.
+void loadDriver(const std::string& manager, const std::string& name)
+{
+  nodelet::NodeletLoad load;
+  load.request.name = name;
+  load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
+  ASSERT_TRUE(ros::service::call(manager + "/load_nodelet", load)) << manager << " did not answer";
+  ASSERT_TRUE(load.response.success) << manager << " could not load " << name;
+}
+
 /// Publishes a joint position command every 5 ms from its own thread, as a motion source does, until destroyed.
 class StreamingPublisher
 {
@@ -703,11 +713,7 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   nh.setParam("trajectory_port", trajectory_port);
   nh.setParam("script_sender_port", sender_port);
   EXPECT_FALSE(nh.hasParam("bound_ports")) << "an unloaded driver must not advertise ports it no longer holds";
-  nodelet::NodeletLoad load;
-  load.request.name = name;
-  load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
-  ASSERT_TRUE(ros::service::call(manager + "/load_nodelet", load));
-  ASSERT_TRUE(load.response.success);
+  ASSERT_NO_FATAL_FAILURE(loadDriver(manager, name));
   DriverUnderTest reloaded(name);
   ASSERT_EQ(reloaded.boundPort("reverse"), reverse_port);
   ASSERT_NO_FATAL_FAILURE(reloaded.connectRobot());
@@ -767,11 +773,7 @@ TEST(DriverLifecycle, APortInUseIsReportedByNumberAndRetried)
   driver_nh.setParam("script_sender_port", 0);
   driver_nh.setParam("bind_address", "127.0.0.1");
   driver_nh.setParam("bind_retry_interval", 0.2);
-  nodelet::NodeletLoad load;
-  load.request.name = name;
-  load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
-  ASSERT_TRUE(ros::service::call(privateParam("manager", "/manager") + "/load_nodelet", load));
-  ASSERT_TRUE(load.response.success);
+  ASSERT_NO_FATAL_FAILURE(loadDriver(privateParam("manager", "/manager"), name));
   EXPECT_TRUE(waitFor([&] {
     return reported("2 servers not running: reverse interface: cannot listen on 127.0.0.1:" + std::to_string(port));
   })) << "diagnostics must report the error (level ERROR) naming the port";
@@ -914,11 +916,7 @@ TEST(DriverFaults, SigintToTheManagerWhileStreamingEndsTheProcessCleanly)
     }
   } cleanup{ pid };
   ASSERT_TRUE(ros::service::waitForService(manager + "/load_nodelet", ros::Duration(20.0)));
-  nodelet::NodeletLoad load;
-  load.request.name = name;
-  load.request.type = "ur_reverse_interface/ReverseInterfaceNodelet";
-  ASSERT_TRUE(ros::service::call(manager + "/load_nodelet", load));
-  ASSERT_TRUE(load.response.success);
+  ASSERT_NO_FATAL_FAILURE(loadDriver(manager, name));
 
   DriverUnderTest driver(name);
   ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
