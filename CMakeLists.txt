@@ -158,14 +158,15 @@ if(CATKIN_ENABLE_TESTING)
   )
   foreach(test_name ${CORE_TESTS})
     catkin_add_gtest(${test_name} test/core/${test_name}.cpp)
-    target_link_libraries(${test_name} ur_reverse_interface_core ur_reverse_interface_robot_socket)
+    # gtest_main provides main(): the test files only define tests.
+    target_link_libraries(${test_name} ur_reverse_interface_core ur_reverse_interface_robot_socket GTest::gtest_main)
     target_compile_options(${test_name} PRIVATE ${PROJECT_WARNINGS})
     target_compile_definitions(${test_name} PRIVATE
       ROBOT_PROGRAM_PATH="${CMAKE_CURRENT_SOURCE_DIR}/urscript/external_control.urscript")
   endforeach()
 
   catkin_add_gtest(test_command_mapping test/ros/test_command_mapping.cpp)
-  target_link_libraries(test_command_mapping ur_reverse_interface_mapping)
+  target_link_libraries(test_command_mapping ur_reverse_interface_mapping GTest::gtest_main)
   target_compile_options(test_command_mapping PRIVATE ${PROJECT_WARNINGS})
 
   find_package(rostest REQUIRED)

@@ -457,9 +457,3 @@ TEST(TrajectoryPointCodec, DecodeRefusesMalformedPoints)
 }  // namespace
 }  // namespace core
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

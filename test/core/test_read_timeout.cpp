@@ -122,9 +122,3 @@ TEST(ReadTimeout, RefusesNegativeAndOversizedTimeoutsAndBadStepTimes)
 }  // namespace
 }  // namespace core
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

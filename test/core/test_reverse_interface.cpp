@@ -614,9 +614,3 @@ TEST(ReverseInterfaceConstruction, ListensOnAllInterfacesByDefault)
 }  // namespace
 }  // namespace core
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

@@ -304,9 +304,3 @@ TEST(SecondaryInterface, ReportsAnUnreachableRobot)
 }  // namespace
 }  // namespace core
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

@@ -129,9 +129,3 @@ TEST(TrajectoryResultReader, ReportsUnknownValuesAndDiscardsStaleFragments)
 }  // namespace
 }  // namespace core
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

@@ -522,9 +522,3 @@ TEST(StreamingLoopConstruction, RefusesInvalidSettings)
 }  // namespace
 }  // namespace core
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

@@ -273,9 +273,3 @@ TEST_F(TrajectoryPointInterfaceTest, ReportsConnectionsAndRefusesASecondRobot)
 }  // namespace
 }  // namespace core
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

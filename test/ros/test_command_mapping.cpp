@@ -367,9 +367,3 @@ TEST(Rejections, EveryReasonHasAName)
 }  // namespace
 }  // namespace mapping
 }  // namespace ur_reverse_interface
-
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}
