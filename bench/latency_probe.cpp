@@ -41,6 +41,23 @@ bool waitFor(const std::function<bool()>& condition, std::chrono::seconds timeou
   return true;
 }
 
+/// Blocking recv() until @p size bytes are in; false when the connection ended. The floor's reader and the
+/// robot's reader both read this way, so that they differ in nothing but what is behind the socket.
+bool receiveAll(int fd, uint8_t* data, std::size_t size)
+{
+  std::size_t got = 0;
+  while (got < size)
+  {
+    const ssize_t n = ::recv(fd, data + got, size - got, 0);
+    if (n <= 0)
+    {
+      return false;
+    }
+    got += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
 /// The floor: a bare blocking loopback TCP connection, 32 bytes written and read by a blocking reader thread.
 class BareSocketPair
 {
@@ -81,17 +98,7 @@ public:
   bool read()
   {
     uint8_t frame[core::REVERSE_FRAME_BYTES];
-    std::size_t got = 0;
-    while (got < sizeof(frame))
-    {
-      const ssize_t n = ::recv(reader_, frame + got, sizeof(frame) - got, 0);
-      if (n <= 0)
-      {
-        return false;
-      }
-      got += static_cast<std::size_t>(n);
-    }
-    return true;
+    return receiveAll(reader_, frame, sizeof(frame));
   }
   void shutdownReader()
   {
@@ -125,15 +132,9 @@ public:
   bool readFrame(core::ReverseFrame& frame)
   {
     core::ReverseFrameBytes bytes;
-    std::size_t got = 0;
-    while (got < bytes.size())
+    if (!receiveAll(fd_, bytes.data(), bytes.size()))
     {
-      const ssize_t n = ::recv(fd_, bytes.data() + got, bytes.size() - got, 0);
-      if (n <= 0)
-      {
-        return false;
-      }
-      got += static_cast<std::size_t>(n);
+      return false;
     }
     frame = core::decodeReverseFrame(bytes);
     return true;
