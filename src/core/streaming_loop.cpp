@@ -90,7 +90,10 @@ void StreamingLoop::stop()
 
 void StreamingLoop::onNewInput(uint64_t sequence)
 {
-  if (running_)
+  if (!running_)
+  {
+    return;  // cycle() is the caller's (tests with an injected clock); start() sends the latest input anyway
+  }
   {
     // Send it from this thread when the schedule allows and the loop thread is not in a cycle itself: one thread
     // hop less between a command and the robot.
@@ -110,11 +113,8 @@ void StreamingLoop::onNewInput(uint64_t sequence)
       }
     }
   }
-  if (running_)
-  {
-    ++inputs_left_to_loop_;
-    notifyLoop(sequence);
-  }
+  ++inputs_left_to_loop_;
+  notifyLoop(sequence);
 }
 
 void StreamingLoop::notifyLoop(uint64_t sequence)
