@@ -51,6 +51,7 @@ set(PROJECT_WARNINGS -Wall -Wextra -Wpedantic)
 ## Core: the ROS-free layer. It must include and link nothing from ROS (test: core_is_ros_free).
 ###########
 add_library(ur_reverse_interface_core
+  src/core/driver.cpp
   src/core/frame_codec.cpp
   src/core/logging.cpp
   src/core/protocol.cpp
@@ -106,7 +107,7 @@ target_compile_options(urscript_run PRIVATE ${PROJECT_WARNINGS})
 ###########
 ## ROS layers: the mapping functions and the nodelet
 ###########
-add_library(ur_reverse_interface_mapping src/ros/command_mapping.cpp)
+add_library(ur_reverse_interface_mapping src/ros/command_mapping.cpp src/ros/driver_diagnostics.cpp)
 target_include_directories(ur_reverse_interface_mapping SYSTEM PUBLIC ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIRS})
 target_link_libraries(ur_reverse_interface_mapping PUBLIC ur_reverse_interface_core ${catkin_LIBRARIES})
 target_compile_options(ur_reverse_interface_mapping PRIVATE ${PROJECT_WARNINGS})
@@ -183,6 +184,7 @@ target_compile_options(latency_probe_node PRIVATE ${PROJECT_WARNINGS})
 ###########
 if(CATKIN_ENABLE_TESTING)
   set(CORE_TESTS
+    test_core_driver
     test_protocol_and_codec
     test_read_timeout
     test_reverse_interface
@@ -212,9 +214,11 @@ if(CATKIN_ENABLE_TESTING)
       URSCRIPT_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/urscript_sim/corpus")
   endforeach()
 
-  catkin_add_gtest(test_command_mapping test/ros/test_command_mapping.cpp test/gtest_main.cpp)
-  target_link_libraries(test_command_mapping ur_reverse_interface_mapping)
-  target_compile_options(test_command_mapping PRIVATE ${PROJECT_WARNINGS})
+  foreach(test_name test_command_mapping test_driver_diagnostics)
+    catkin_add_gtest(${test_name} test/ros/${test_name}.cpp test/gtest_main.cpp)
+    target_link_libraries(${test_name} ur_reverse_interface_mapping)
+    target_compile_options(${test_name} PRIVATE ${PROJECT_WARNINGS})
+  endforeach()
 
   find_package(rostest REQUIRED)
   add_rostest_gtest(test_driver test/rostest/driver_inputs.test test/rostest/test_driver.cpp)

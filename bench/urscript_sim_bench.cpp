@@ -21,11 +21,8 @@
 #include <thread>
 #include <vector>
 
-#include "ur_reverse_interface/core/reverse_interface.h"
+#include "ur_reverse_interface/core/driver.h"
 #include "ur_reverse_interface/core/robot_program.h"
-#include "ur_reverse_interface/core/script_sender.h"
-#include "ur_reverse_interface/core/streaming_loop.h"
-#include "ur_reverse_interface/core/trajectory_point_interface.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 #include "ur_reverse_interface/urscript_sim/controller.h"
 
@@ -67,54 +64,38 @@ core::LogHandler quiet()
   };
 }
 
-/// The PC side: reverse and trajectory servers, script sender and the streaming loop, as the nodelet wires them.
+/// The PC side: the core::Driver the nodelet runs, on loopback ports.
 struct PcSide
 {
   explicit PcSide(int step_ms)
   {
     const std::chrono::milliseconds step(step_ms);
-    core::StreamingConfig streaming;
-    streaming.control_rate = 1000.0 / step_ms;
-    // As the shipped configurations: 20 ms on e-Series, 40 ms (five steps) on CB3.
-    streaming.robot_receive_timeout = std::max(core::DEFAULT_REALTIME_READ_TIMEOUT, 5 * step);
-    streaming.realtime_priority = 0;
-    streaming.lock_memory = false;
-    loop = std::make_unique<core::StreamingLoop>(
-        streaming, step,
-        [this](const core::ReverseFrame& frame, uint64_t id) { return reverse->writeFrame(frame, id); }, quiet());
-    core::ReverseInterfaceConfig reverse_config;
-    reverse_config.port = 0;
-    reverse_config.bind_address = "127.0.0.1";
-    reverse_config.step_time = step;
-    reverse_config.log_handler = quiet();
-    reverse = std::make_unique<core::ReverseInterface>(
-        reverse_config,
-        [this](bool running, const core::ConnectionInfo& c) { loop->setRobotConnected(running, c.id); });
-    core::TrajectoryPointInterfaceConfig trajectory_config;
-    trajectory_config.port = 0;
-    trajectory_config.bind_address = "127.0.0.1";
-    trajectory_config.log_handler = quiet();
-    trajectory = std::make_unique<core::TrajectoryPointInterface>(trajectory_config);
-    core::ScriptSenderConfig sender_config;
-    sender_config.port = 0;
-    sender_config.bind_address = "127.0.0.1";
-    sender_config.log_handler = quiet();
-    core::RobotProgramSettings settings;
-    settings.pc_address = "127.0.0.1";
-    settings.reverse_port = reverse->port();
-    settings.trajectory_port = trajectory->port();
-    settings.step_time = step;
-    std::string program_template;
-    if (!core::loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, program_template).ok())
+    core::DriverConfig config;
+    config.step_time = step;
+    config.bind_address = "127.0.0.1";
+    config.log_handler = quiet();
+    if (!core::loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, config.program_template).ok())
     {
       throw std::runtime_error("cannot read " ROBOT_PROGRAM_PATH);
     }
-    sender = std::make_unique<core::ScriptSender>(sender_config, program_template, settings);
-    loop->start();
-  }
-  ~PcSide()
-  {
-    loop->stop();
+    driver = std::make_unique<core::Driver>(config);
+    core::DriverSettings settings;
+    settings.reverse_port = 0;
+    settings.trajectory_port = 0;
+    settings.script_sender_port = 0;
+    settings.program.pc_address = "127.0.0.1";
+    settings.streaming.control_rate = 1000.0 / step_ms;
+    // As the shipped configurations: 20 ms on e-Series, 40 ms (five steps) on CB3.
+    settings.streaming.robot_receive_timeout = std::max(core::DEFAULT_REALTIME_READ_TIMEOUT, 5 * step);
+    settings.streaming.realtime_priority = 0;
+    const core::Status started = driver->configure(settings);
+    if (!started.ok())
+    {
+      throw std::runtime_error(started.reason());
+    }
+    const core::DriverStatistics statistics = driver->statistics();
+    reverse_port = statistics.reverse_port;
+    script_sender_port = statistics.script_sender_port;
   }
 
   /// Streams a slow SERVOJ sine from @p start for @p seconds at the control rate, as a ROS controller would.
@@ -129,7 +110,7 @@ struct PcSide
       const double t = static_cast<double>(i) / rate;
       q[0] += 0.2 * std::sin(2.0 * M_PI * 0.25 * t);
       q[3] += 0.1 * (std::sin(2.0 * M_PI * 0.5 * t));
-      const core::Status status = loop->setRealtimeCommand(core::ControlMode::SERVOJ, q);
+      const core::Status status = driver->setRealtimeCommand(core::ControlMode::SERVOJ, q);
       if (!status.ok())
       {
         ++refused_commands;
@@ -138,10 +119,9 @@ struct PcSide
   }
 
   uint64_t refused_commands = 0;
-  std::unique_ptr<core::StreamingLoop> loop;
-  std::unique_ptr<core::ReverseInterface> reverse;
-  std::unique_ptr<core::TrajectoryPointInterface> trajectory;
-  std::unique_ptr<core::ScriptSender> sender;
+  std::unique_ptr<core::Driver> driver;
+  uint16_t reverse_port = 0;
+  uint16_t script_sender_port = 0;
 };
 
 struct Phase
@@ -164,7 +144,7 @@ Phase floorPhase(int step_ms, double seconds)
   PcSide pc(step_ms);
   client::RobotSocket robot;
   std::string error;
-  if (!robot.connect("127.0.0.1", pc.reverse->port(), 2000ms, &error))
+  if (!robot.connect("127.0.0.1", pc.reverse_port, 2000ms, &error))
   {
     throw std::runtime_error("floor: cannot connect: " + error);
   }
@@ -240,7 +220,7 @@ Phase simulatorPhase(int step_ms, double seconds)
   sim::Controller controller(config, callbacks);
   std::string program;
   std::string error;
-  if (!sim::requestProgram("127.0.0.1", pc.sender->port(), 5s, 200ms, program, error))
+  if (!sim::requestProgram("127.0.0.1", pc.script_sender_port, 5s, 200ms, program, error))
   {
     throw std::runtime_error("simulator: " + error);
   }
@@ -251,11 +231,11 @@ Phase simulatorPhase(int step_ms, double seconds)
   }
   controller.start();
   const auto connected_by = Clock::now() + 5s;
-  while (!pc.loop->robotConnected() && Clock::now() < connected_by)
+  while (!pc.driver->robotConnected() && Clock::now() < connected_by)
   {
     std::this_thread::sleep_for(10ms);
   }
-  if (!pc.loop->robotConnected())
+  if (!pc.driver->robotConnected())
   {
     throw std::runtime_error("simulator: the program did not connect: " + controller.status().toString());
   }

@@ -7,8 +7,9 @@ repo_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
 
 unit_tests=(
-  test_protocol_and_codec test_read_timeout test_reverse_interface test_robot_program test_script_sender
+  test_core_driver test_protocol_and_codec test_read_timeout test_reverse_interface test_robot_program test_script_sender
   test_stream_readers test_streaming_loop test_trajectory_point_interface test_command_mapping
+  test_driver_diagnostics
   test_kinematics test_builtin_catalogue test_urscript_corpus test_urscript_interpreter test_urscript_sockets
   test_served_program test_robot_program_review
 )

@@ -213,6 +213,7 @@ int StreamingLoop::setRobotConnected(bool connected, uint64_t connection_id)
   connection_id_ = connected ? connection_id : 0;
   setpoint_ = Setpoint{};
   action_count_ = 0;
+  reserved_starts_ = 0;
   ++connection_epoch_;
   return outstanding_trajectories_.exchange(0);
 }
@@ -260,7 +261,8 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
   return reject("no robot program is connected; the command is not queued");
 }
 
-Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what)
+Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
+                                  bool uses_reservation)
 {
   std::string refusal;
   uint64_t sequence = 0;
@@ -270,7 +272,11 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
     {
       refusal = std::string(what) + ": no robot program is connected; nothing is queued";
     }
-    else if (action_count_ == actions_.size())
+    else if (uses_reservation && reserved_starts_ == 0)
+    {
+      refusal = std::string(what) + ": the robot connection changed since its place was reserved; nothing is queued";
+    }
+    else if (!uses_reservation && action_count_ + reserved_starts_ >= actions_.size())
     {
       refusal = std::string(what) + ": " + std::to_string(actions_.size()) + " actions are already waiting to be sent";
     }
@@ -281,6 +287,10 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
       action.resulting_mode = resulting_mode;
       action.sequence = sequence = ++sequence_;
       ++action_count_;
+      if (uses_reservation)
+      {
+        --reserved_starts_;
+      }
       if (frame[FRAME_CONTROL_MODE_INDEX] == static_cast<int32_t>(ControlMode::FORWARD) &&
           frame[1] == static_cast<int32_t>(TrajectoryControlMessage::START))
       {
@@ -298,6 +308,51 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
 
 Status StreamingLoop::startTrajectory(int32_t point_count)
 {
+  return queueTrajectoryStart(point_count, false);
+}
+
+Status StreamingLoop::reserveTrajectoryStart()
+{
+  std::string refusal;
+  {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    if (!connected_)
+    {
+      refusal = "trajectory start: no robot program is connected";
+    }
+    else if (action_count_ + reserved_starts_ >= actions_.size())
+    {
+      refusal = "trajectory start: " + std::to_string(actions_.size()) + " actions are already waiting to be sent";
+    }
+    else
+    {
+      ++reserved_starts_;
+    }
+  }
+  return refusal.empty() ? Status::success() : reject(refusal);
+}
+
+Status StreamingLoop::startReservedTrajectory(int32_t point_count)
+{
+  const Status queued = queueTrajectoryStart(point_count, true);
+  if (!queued.ok())
+  {
+    releaseTrajectoryStart();
+  }
+  return queued;
+}
+
+void StreamingLoop::releaseTrajectoryStart()
+{
+  std::lock_guard<std::mutex> lock(input_mutex_);
+  if (reserved_starts_ > 0)
+  {
+    --reserved_starts_;
+  }
+}
+
+Status StreamingLoop::queueTrajectoryStart(int32_t point_count, bool uses_reservation)
+{
   ReverseFrame frame;
   const Status status =
       buildTrajectoryControlFrame(TrajectoryControlMessage::START, point_count,
@@ -310,7 +365,7 @@ Status StreamingLoop::startTrajectory(int32_t point_count)
   {
     return reject("a trajectory needs at least one point");
   }
-  return queueAction(frame, ControlMode::FORWARD, "trajectory start");
+  return queueAction(frame, ControlMode::FORWARD, "trajectory start", uses_reservation);
 }
 
 Status StreamingLoop::cancelTrajectory()
@@ -554,6 +609,10 @@ void StreamingLoop::applyRealtimeSettings(const StreamingConfig& config)
     status.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
     summary +=
         status.memory_locked ? ", memory locked" : std::string(", memory not locked (") + std::strerror(errno) + ")";
+  }
+  else
+  {
+    summary += ", memory not locked (lock_memory is off)";
   }
   status.summary = summary;
   logTo(log_handler_, status.fifo_scheduling ? LogLevel::INFO : LogLevel::WARN,

@@ -318,6 +318,50 @@ TEST_F(StreamingLoopTest, TheActionQueueIsBoundedAndSaysSo)
   }
 }
 
+TEST_F(StreamingLoopTest, AReservedTrajectoryStartKeepsItsPlaceInAFullQueue)
+{
+  connect();
+  ASSERT_TRUE(loop_.reserveTrajectoryStart().ok());
+  int accepted = 0;
+  while (loop_.setFreedrive(accepted % 2 == 0).ok())
+  {
+    ++accepted;
+    ASSERT_LT(accepted, 1000);
+  }
+  EXPECT_EQ(accepted, 31) << "the reservation holds one of the 32 places";
+  EXPECT_FALSE(loop_.reserveTrajectoryStart().ok()) << "no place left to reserve";
+  ASSERT_TRUE(loop_.startReservedTrajectory(4).ok());
+  EXPECT_FALSE(loop_.startReservedTrajectory(4).ok()) << "a reservation is used once";
+  Frames sent;
+  for (int i = 0; i < 32; ++i)
+  {
+    const Frames frames = cycleAt(std::chrono::milliseconds(2 * i));
+    sent.insert(sent.end(), frames.begin(), frames.end());
+  }
+  ASSERT_EQ(sent.size(), 32u);
+  EXPECT_EQ(sent.back(), (ReverseFrame{ 200, 1, 4, 0, 0, 0, 0, 3 })) << "START with the number of points, last";
+}
+
+TEST_F(StreamingLoopTest, AConnectionChangeVoidsAReservationAndAReleasedOneFreesItsPlace)
+{
+  connect();
+  ASSERT_TRUE(loop_.reserveTrajectoryStart().ok());
+  connect(CONNECTION + 1);
+  const Status voided = loop_.startReservedTrajectory(2);
+  ASSERT_FALSE(voided.ok());
+  EXPECT_NE(voided.reason().find("connection changed"), std::string::npos) << voided.reason();
+  EXPECT_EQ(loop_.outstandingTrajectories(), 0);
+
+  ASSERT_TRUE(loop_.reserveTrajectoryStart().ok());
+  loop_.releaseTrajectoryStart();
+  int accepted = 0;
+  while (loop_.setFreedrive(accepted % 2 == 0).ok())
+  {
+    ++accepted;
+    ASSERT_LT(accepted, 1000);
+  }
+  EXPECT_EQ(accepted, 32) << "the released place is free again";
+}
 TEST_F(StreamingLoopTest, ActionsAndASetpointFromManyCallersStillGoOneFramePerCycleInOrder)
 {
   connect();

@@ -1,6 +1,6 @@
-// A cell on loopback without ROS: the PC side (reverse interface, trajectory point interface, script sender and the
-// streaming loop, wired as the nodelet wires them) and the simulated controller, which fetches the served program
-// from the script sender and runs it in real time.
+// Cells on loopback without ROS: the PC side (the core::Driver the nodelet runs, or bare servers for a test that
+// steps the controller by hand) and the simulated controller, which fetches the served program from the script
+// sender and runs it.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "sim_test_helpers.h"
+#include "ur_reverse_interface/core/driver.h"
 #include "ur_reverse_interface/core/reverse_interface.h"
 #include "ur_reverse_interface/core/robot_program.h"
 #include "ur_reverse_interface/core/script_sender.h"
@@ -77,6 +78,8 @@ using SettingsAdjustment = std::function<void(core::RobotProgramSettings&)>;
 /// Turns the served program into what the controller runs (tests of the URCap's splitting); identity when empty.
 using ProgramTransformation = std::function<std::string(const std::string&)>;
 
+/// The PC side as the nodelet runs it (one core::Driver on loopback ports) and the simulated controller running the
+/// program the driver serves.
 class ServedProgramCell
 {
 public:
@@ -84,70 +87,57 @@ public:
   explicit ServedProgramCell(int step_time_ms = 2, const SettingsAdjustment& adjust = {})
   {
     const std::chrono::milliseconds step_time(step_time_ms);
-    core::ReverseInterfaceConfig reverse_config;
-    reverse_config.port = 0;
-    reverse_config.bind_address = "127.0.0.1";
-    reverse_config.step_time = step_time;
-    reverse_config.log_handler = quietLog();
-    core::StreamingConfig streaming;
-    streaming.control_rate = 1000.0 / step_time_ms;
-    // As the shipped configurations: 20 ms on e-Series, 40 ms (five steps) on CB3.
-    streaming.robot_receive_timeout = std::max(core::DEFAULT_REALTIME_READ_TIMEOUT, 5 * step_time);
-    streaming.realtime_priority = 0;
-    streaming.lock_memory = false;
-    loop_ = std::make_unique<core::StreamingLoop>(
-        streaming, step_time,
-        [this](const core::ReverseFrame& frame, uint64_t id) { return reverse_->writeFrame(frame, id); }, quietLog());
-    reverse_ = std::make_unique<core::ReverseInterface>(reverse_config,
-                                                        [this](bool running, const core::ConnectionInfo& connection) {
-                                                          loop_->setRobotConnected(running, connection.id);
-                                                        });
-    core::TrajectoryPointInterfaceConfig trajectory_config;
-    trajectory_config.port = 0;
-    trajectory_config.bind_address = "127.0.0.1";
-    trajectory_config.log_handler = quietLog();
-    trajectory_ = std::make_unique<core::TrajectoryPointInterface>(trajectory_config, [this](core::TrajectoryResult r) {
-      loop_->onTrajectoryResult(r);
-      std::lock_guard<std::mutex> lock(mutex_);
-      results_.push_back(r);
-      result_steps_.push_back(controller_ ? controller_->stepCount() : 0);
-    });
-    core::ScriptSenderConfig sender_config;
-    sender_config.port = 0;
-    sender_config.bind_address = "127.0.0.1";
-    sender_config.log_handler = quietLog();
-    core::RobotProgramSettings settings;
-    settings.pc_address = "127.0.0.1";
-    settings.reverse_port = reverse_->port();
-    settings.trajectory_port = trajectory_->port();
-    settings.step_time = step_time;
-    if (adjust)
-    {
-      adjust(settings);
-    }
-    std::string program_template;
-    const core::Status loaded = core::loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, program_template);
+    core::DriverConfig config;
+    config.step_time = step_time;
+    config.bind_address = "127.0.0.1";
+    config.log_handler = quietLog();
+    const core::Status loaded = core::loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, config.program_template);
     if (!loaded.ok())
     {
       throw std::runtime_error(loaded.reason());
     }
-    sender_ = std::make_unique<core::ScriptSender>(sender_config, program_template, settings);
-    loop_->start();
+    core::DriverCallbacks callbacks;
+    callbacks.on_trajectory_result = [this](core::TrajectoryResult result, const std::string&) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      results_.push_back(result);
+      result_steps_.push_back(controller_ ? controller_->stepCount() : 0);
+    };
+    driver_ = std::make_unique<core::Driver>(config, callbacks);
+
+    core::DriverSettings settings;
+    settings.reverse_port = 0;
+    settings.trajectory_port = 0;
+    settings.script_sender_port = 0;
+    settings.program.pc_address = "127.0.0.1";
+    if (adjust)
+    {
+      adjust(settings.program);
+    }
+    settings.streaming.control_rate = 1000.0 / step_time_ms;
+    // As the shipped configurations: 20 ms on e-Series, 40 ms (five steps) on CB3.
+    settings.streaming.robot_receive_timeout = std::max(core::DEFAULT_REALTIME_READ_TIMEOUT, 5 * step_time);
+    settings.streaming.realtime_priority = 0;
+    const core::Status started = driver_->configure(settings);
+    if (!started.ok())
+    {
+      throw std::runtime_error(started.reason());
+    }
 
     ControllerConfig controller_config;
     controller_config.step_time = step_time_ms / 1000.0;
-    ControllerCallbacks callbacks;
-    callbacks.on_socket_read = [this](const std::string& socket, const std::vector<int32_t>& values, uint64_t step) {
+    ControllerCallbacks controller_callbacks;
+    controller_callbacks.on_socket_read = [this](const std::string& socket, const std::vector<int32_t>& values,
+                                                 uint64_t step) {
       std::lock_guard<std::mutex> lock(mutex_);
       reads_.push_back(Read{ socket, values, step });
     };
-    controller_ = std::make_unique<Controller>(controller_config, callbacks);
+    controller_ = std::make_unique<Controller>(controller_config, controller_callbacks);
   }
 
   ~ServedProgramCell()
   {
     controller_->stop();
-    loop_->stop();
+    driver_.reset();
   }
 
   /// Fetches the program from the script sender as the URCap does, checks it and presses play.
@@ -155,12 +145,13 @@ public:
   {
     std::string program;
     std::string error;
-    ASSERT_TRUE(requestProgram("127.0.0.1", sender_->port(), 5s, 200ms, program, error)) << error;
+    ASSERT_TRUE(requestProgram("127.0.0.1", driver_->statistics().script_sender_port, 5s, 200ms, program, error))
+        << error;
     std::vector<Diagnostic> diagnostics;
     ASSERT_TRUE(controller_->load(program, "served program", diagnostics))
         << (diagnostics.empty() ? "" : diagnostics.front().toString());
     ASSERT_TRUE(controller_->start());
-    ASSERT_TRUE(eventually([this] { return loop_->robotConnected() && trajectory_->isRobotConnected(); }))
+    ASSERT_TRUE(eventually([this] { return driver_->trajectoryConnected(); }))
         << controller_->status().toString() << "\n"
         << messages();
   }
@@ -212,17 +203,9 @@ public:
     return reads_;
   }
 
-  core::StreamingLoop& loop()
+  core::Driver& driver()
   {
-    return *loop_;
-  }
-  core::TrajectoryPointInterface& trajectory()
-  {
-    return *trajectory_;
-  }
-  core::ReverseInterface& reverse()
-  {
-    return *reverse_;
+    return *driver_;
   }
   Controller& controller()
   {
@@ -232,10 +215,7 @@ public:
 private:
   // Declared first so that it goes last: the trajectory result callback reads its step count.
   std::unique_ptr<Controller> controller_;
-  std::unique_ptr<core::StreamingLoop> loop_;
-  std::unique_ptr<core::ReverseInterface> reverse_;
-  std::unique_ptr<core::TrajectoryPointInterface> trajectory_;
-  std::unique_ptr<core::ScriptSender> sender_;
+  std::unique_ptr<core::Driver> driver_;
   mutable std::mutex mutex_;
   std::vector<core::TrajectoryResult> results_;
   std::vector<uint64_t> result_steps_;

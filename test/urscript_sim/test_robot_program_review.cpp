@@ -60,8 +60,7 @@ TEST_P(CancelAndReplace, ALongTrajectoryCanceledMidWayLeavesTheProgramRunningAnd
   ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
   const Vector6d start = toVector(cell.controller().armState().positions);
   const std::vector<TrajectoryPoint> sweep = slowSweep(start, 1000, 0.016, 0.05);
-  ASSERT_TRUE(cell.trajectory().writeTrajectoryPoints(sweep));
-  ASSERT_TRUE(cell.loop().startTrajectory(1000).ok());
+  ASSERT_TRUE(cell.driver().executeTrajectory(sweep).ok());
   auto trajectory_reads = [&] {
     std::size_t count = 0;
     for (const auto& read : cell.reads())
@@ -71,15 +70,14 @@ TEST_P(CancelAndReplace, ALongTrajectoryCanceledMidWayLeavesTheProgramRunningAnd
     return count;
   };
   ASSERT_TRUE(eventually([&] { return trajectory_reads() >= 60; })) << cell.messages();
-  ASSERT_TRUE(cell.loop().cancelTrajectory().ok());
+  ASSERT_TRUE(cell.driver().cancelTrajectory().ok());
   ASSERT_TRUE(eventually([&] { return cell.results().size() == 1; })) << cell.messages();
   EXPECT_EQ(cell.results()[0], TrajectoryResult::CANCELED);
 
   // The replacement goes out at once, while the robot is still throwing the old points away.
   Vector6d target = toVector(cell.controller().armState().target_positions);
   target[1] -= 0.05;
-  ASSERT_TRUE(cell.trajectory().writeTrajectoryPoints({ TrajectoryPoint::joint(target, 0.3) }));
-  ASSERT_TRUE(cell.loop().startTrajectory(1).ok());
+  ASSERT_TRUE(cell.driver().executeTrajectory({ TrajectoryPoint::joint(target, 0.3) }).ok());
   ASSERT_TRUE(eventually([&] { return cell.results().size() == 2; }, 20s)) << cell.messages();
   EXPECT_EQ(cell.results()[1], TrajectoryResult::SUCCESS) << cell.messages();
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.controller().status().toString();

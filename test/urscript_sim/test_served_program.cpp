@@ -25,7 +25,7 @@ using testing_helpers::toVector;
 using namespace std::chrono_literals;
 
 /// Streams @p command(t) at @p rate for @p seconds, as a ROS publisher would.
-void stream(core::StreamingLoop& loop, ControlMode mode, const std::function<Vector6d(double)>& command, double seconds,
+void stream(core::Driver& driver, ControlMode mode, const std::function<Vector6d(double)>& command, double seconds,
             double rate = 500.0)
 {
   const auto start = std::chrono::steady_clock::now();
@@ -33,7 +33,7 @@ void stream(core::StreamingLoop& loop, ControlMode mode, const std::function<Vec
   for (int i = 0; i * (1.0 / rate) < seconds; ++i)
   {
     std::this_thread::sleep_until(start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(period * i));
-    const core::Status status = loop.setRealtimeCommand(mode, command(i / rate));
+    const core::Status status = driver.setRealtimeCommand(mode, command(i / rate));
     ASSERT_TRUE(status.ok()) << status.reason();
   }
 }
@@ -81,7 +81,7 @@ TEST_F(ServedProgramTest, ServojTracksAStreamedSine)
   const Vector6d start = toVector(cell.controller().armState().positions);
   double worst = 0.0;
   stream(
-      cell.loop(), ControlMode::SERVOJ,
+      cell.driver(), ControlMode::SERVOJ,
       [&](double t) {
         Vector6d q = start;
         // At most 0.16 rad/s: after a stall of the PC the next target is that many steps further on, and a target
@@ -110,7 +110,7 @@ TEST_F(ServedProgramTest, SpeedjIntegratesTheStreamedVelocity)
 {
   const JointVector start = cell.controller().armState().positions;
   stream(
-      cell.loop(), ControlMode::SPEEDJ, [](double) { return Vector6d{ 0.2, 0, 0, 0, 0, -0.1 }; }, 0.5);
+      cell.driver(), ControlMode::SPEEDJ, [](double) { return Vector6d{ 0.2, 0, 0, 0, 0, -0.1 }; }, 0.5);
   ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
   ASSERT_TRUE(eventually([&] { return std::fabs(cell.controller().armState().velocities[0]) < 1e-6; }));
   const JointVector end = cell.controller().armState().positions;
@@ -126,7 +126,7 @@ TEST_F(ServedProgramTest, SpeedlMovesTheTcpInTheCommandedBaseFrameDirection)
 {
   const PoseVector start = cell.controller().armState().tcp_pose;
   stream(
-      cell.loop(), ControlMode::SPEEDL, [](double) { return Vector6d{ 0.03, 0, 0.05, 0, 0, 0 }; }, 0.5);
+      cell.driver(), ControlMode::SPEEDL, [](double) { return Vector6d{ 0.03, 0, 0.05, 0, 0, 0 }; }, 0.5);
   ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
   ASSERT_TRUE(eventually([&] {
     const auto v = cell.controller().armState().velocities;
@@ -147,7 +147,7 @@ TEST_F(ServedProgramTest, PoseReachesTheStreamedPose)
   target[0] += 0.03;
   target[1] -= 0.02;
   stream(
-      cell.loop(), ControlMode::POSE,
+      cell.driver(), ControlMode::POSE,
       [&](double t) {
         const double fraction = std::min(1.0, t / 0.5);
         Vector6d pose{};
@@ -177,9 +177,8 @@ TrajectoryRun runTrajectory(ServedProgramCell& cell, const std::vector<Trajector
 {
   TrajectoryRun run;
   const std::size_t results_before = cell.results().size();
-  EXPECT_TRUE(cell.trajectory().writeTrajectoryPoints(points));
   const uint64_t start_step = cell.controller().stepCount();
-  EXPECT_TRUE(cell.loop().startTrajectory(static_cast<int32_t>(points.size())).ok());
+  EXPECT_TRUE(cell.driver().executeTrajectory(points).ok());
   EXPECT_TRUE(eventually([&] { return cell.results().size() > results_before; }, 20s)) << cell.messages();
   if (cell.results().size() <= results_before)
   {
@@ -253,10 +252,9 @@ TEST_F(ServedProgramTest, CancelStopsTheTrajectoryAndReportsCanceled)
   const std::size_t before = cell.results().size();
   Vector6d far = toVector(cell.controller().armState().positions);
   far[0] += 1.0;
-  ASSERT_TRUE(cell.trajectory().writeTrajectoryPoints({ TrajectoryPoint::joint(far, 3.0) }));
-  ASSERT_TRUE(cell.loop().startTrajectory(1).ok());
+  ASSERT_TRUE(cell.driver().executeTrajectory({ TrajectoryPoint::joint(far, 3.0) }).ok());
   ASSERT_TRUE(eventually([&] { return std::fabs(cell.controller().armState().velocities[0]) > 0.05; }));
-  ASSERT_TRUE(cell.loop().cancelTrajectory().ok());
+  ASSERT_TRUE(cell.driver().cancelTrajectory().ok());
   ASSERT_TRUE(eventually([&] { return cell.results().size() > before; })) << cell.messages();
   EXPECT_EQ(cell.results()[before], TrajectoryResult::CANCELED);
   ASSERT_TRUE(eventually([&] { return std::fabs(cell.controller().armState().velocities[0]) < 1e-6; }));
@@ -264,55 +262,64 @@ TEST_F(ServedProgramTest, CancelStopsTheTrajectoryAndReportsCanceled)
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.messages();
 }
 
-TEST_F(ServedProgramTest, AnAnnouncedPointThatNeverComesIsAFailure)
-{
-  const std::size_t before = cell.results().size();
-  Vector6d a = toVector(cell.controller().armState().positions);
-  a[0] += 0.05;
-  ASSERT_TRUE(cell.trajectory().writeTrajectoryPoints({ TrajectoryPoint::joint(a, 0.2) }));
-  ASSERT_TRUE(cell.loop().startTrajectory(2).ok()) << "two announced, one sent";
-  ASSERT_TRUE(eventually([&] { return cell.results().size() > before; })) << cell.messages();
-  EXPECT_EQ(cell.results()[before], TrajectoryResult::FAILURE);
-  EXPECT_TRUE(cell.hasMessage("trajectory point did not arrive")) << cell.messages();
-  EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.messages();
-}
-
 TEST_F(ServedProgramTest, FreedriveStartsAndStops)
 {
-  ASSERT_TRUE(cell.loop().setFreedrive(true).ok());
+  ASSERT_TRUE(cell.driver().setFreedrive(true).ok());
   ASSERT_TRUE(eventually([&] { return cell.controller().armState().freedrive; })) << cell.messages();
   JointVector pushed = cell.controller().armState().positions;
   pushed[3] += 0.1;
   EXPECT_TRUE(cell.controller().pushInFreedrive(pushed));
-  ASSERT_TRUE(cell.loop().setFreedrive(false).ok());
+  ASSERT_TRUE(cell.driver().setFreedrive(false).ok());
   ASSERT_TRUE(eventually([&] { return !cell.controller().armState().freedrive; })) << cell.messages();
   EXPECT_NEAR(cell.controller().armState().positions[3], pushed[3], 1e-12);
 }
 
 TEST_F(ServedProgramTest, StoppedEndsTheProgramCleanly)
 {
-  ASSERT_TRUE(cell.loop().stopProgram().ok());
+  ASSERT_TRUE(cell.driver().stopProgram().ok());
   ASSERT_TRUE(cell.controller().waitForEnd(5s));
   EXPECT_EQ(cell.controller().status().state, ProgramState::FINISHED) << cell.controller().status().toString();
   EXPECT_TRUE(cell.hasMessage("STOPPED received")) << cell.messages();
-  EXPECT_TRUE(eventually([&] { return !cell.loop().robotConnected() && !cell.trajectory().isRobotConnected(); }));
+  EXPECT_TRUE(
+      eventually([&] { return !cell.driver().robotConnected() && !cell.driver().statistics().trajectory_connected; }));
 }
 
-TEST_F(ServedProgramTest, ASilentPcMakesTheProgramHaltAndPlayReconnects)
+// The two below break the PC side's own rules (the driver never announces a point it did not send, and never falls
+// silent while it runs), so they write to bare servers stepped by hand.
+TEST(ServedProgramStepped, AnAnnouncedPointThatNeverComesIsAFailure)
 {
-  cell.loop().stop();
-  ASSERT_TRUE(cell.controller().waitForEnd(5s));
+  SteppedCell cell;
+  ASSERT_NO_FATAL_FAILURE(cell.start());
+  Vector6d a = toVector(cell.controller().armState().positions);
+  a[0] += 0.05;
+  ASSERT_TRUE(cell.trajectory().writeTrajectoryPoints({ TrajectoryPoint::joint(a, 0.2) }));
+  ASSERT_TRUE(cell.reverse().writeTrajectoryControlMessage(core::TrajectoryControlMessage::START, 2, 1000ms))
+      << "two announced, one sent";
+  cell.keepAliveInForward();
+  ASSERT_TRUE(cell.stepUntilResults(1, 5000)) << cell.messages();
+  EXPECT_EQ(cell.results()[0], TrajectoryResult::FAILURE);
+  EXPECT_TRUE(cell.hasMessage("trajectory point did not arrive")) << cell.messages();
+  EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.messages();
+}
+
+TEST(ServedProgramStepped, ASilentPcMakesTheProgramHaltAndPlayReconnects)
+{
+  SteppedCell cell;
+  ASSERT_NO_FATAL_FAILURE(cell.start());
+  const Vector6d velocity{ 0, 0.1, 0, 0, 0, 0 };
+  ASSERT_TRUE(cell.reverse().write(&velocity, ControlMode::SPEEDJ, 20ms));
+  cell.step();
+  // Nothing more from the PC: the program's read times out after 20 ms (ten steps) and the program halts.
+  cell.stepUntil([] { return false; }, 100);
   EXPECT_EQ(cell.controller().status().state, ProgramState::HALTED) << cell.controller().status().toString();
   EXPECT_TRUE(cell.hasMessage("no command from the PC in time")) << cell.messages();
-  ASSERT_TRUE(eventually([&] { return !cell.loop().robotConnected(); }));
+  ASSERT_TRUE(eventually([&] { return !cell.reverse().isRobotConnected(); }));
 
-  cell.loop().start();
-  ASSERT_NO_FATAL_FAILURE(cell.startRobotProgram());
-  ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
-  stream(
-      cell.loop(), ControlMode::SPEEDJ, [](double) { return Vector6d{ 0, 0.1, 0, 0, 0, 0 }; }, 0.2);
-  EXPECT_TRUE(eventually([&] { return std::fabs(cell.controller().armState().velocities[1]) > 0.05; }))
-      << "served again after the restart";
+  // Play on the pendant: the program fetches itself again and is served.
+  ASSERT_NO_FATAL_FAILURE(cell.start());
+  cell.keepalive([&] { ASSERT_TRUE(cell.reverse().write(&velocity, ControlMode::SPEEDJ, 20ms)); });
+  EXPECT_TRUE(cell.stepUntil([&] { return std::fabs(cell.controller().armState().velocities[1]) > 0.05; }, 100))
+      << "served again after the restart: " << cell.messages();
 }
 
 TEST(ServedProgramStepped, ServojExtrapolationDoesNotFeedBackOnItself)

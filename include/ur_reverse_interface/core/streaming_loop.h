@@ -42,7 +42,9 @@ struct StreamingConfig
   /// privilege the loop runs on, normally scheduled, and says so (realtimeStatus()).
   int realtime_priority = 80;
   /// Whether the loop thread locks the process's memory (mlockall) when it starts, so no page fault stalls a cycle.
-  bool lock_memory = true;
+  /// Off by default: mlockall locks the whole process, every other nodelet of a shared manager included, and makes
+  /// their allocations fail under a normal user's memlock limit. An opt-in for a manager that runs the driver alone.
+  bool lock_memory = false;
 };
 
 /// What the loop thread got of the realtime settings it asked for.
@@ -196,6 +198,15 @@ public:
 
   /// Queues FORWARD START with the number of points the caller then sends on the trajectory socket.
   Status startTrajectory(int32_t point_count);
+  /// Reserves a place in the action queue for one START, so that once the caller has sent a trajectory's points its
+  /// START cannot be refused for a full queue (points without their START would wait in the robot's socket for the
+  /// next trajectory). Fails when no robot is connected or the queue is full. A connection change voids it.
+  Status reserveTrajectoryStart();
+  /// Queues START in a place reserved with reserveTrajectoryStart(); fails (and gives the place back) when the
+  /// connection changed since, or for an invalid @p point_count.
+  Status startReservedTrajectory(int32_t point_count);
+  /// Gives back a reservation that will not be used.
+  void releaseTrajectoryStart();
   /// Queues FORWARD CANCEL.
   Status cancelTrajectory();
   /// Reports a result from the trajectory socket; the loop leaves FORWARD when no trajectory is outstanding.
@@ -238,7 +249,9 @@ private:
 
   static constexpr std::size_t ACTION_QUEUE_CAPACITY = 32;
 
-  Status queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what);
+  Status queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
+                     bool uses_reservation = false);
+  Status queueTrajectoryStart(int32_t point_count, bool uses_reservation);
   Status reject(const std::string& reason);
   bool send(const ReverseFrame& frame, Clock::time_point now);
   void sendKeepaliveIfDue(Clock::time_point now);
@@ -257,6 +270,8 @@ private:
   std::array<Action, ACTION_QUEUE_CAPACITY> actions_{};
   std::size_t action_head_ = 0;
   std::size_t action_count_ = 0;
+  /// Places in the action queue held for a trajectory START (reserveTrajectoryStart()).
+  std::size_t reserved_starts_ = 0;
   bool connected_ = false;
   uint64_t connection_id_ = 0;
   uint64_t sequence_ = 0;

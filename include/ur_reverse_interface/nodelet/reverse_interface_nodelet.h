@@ -22,44 +22,37 @@
 #include <array>
 #include <atomic>
 #include <boost/thread/recursive_mutex.hpp>
-#include <condition_variable>
 #include <memory>
 #include <mutex>
-#include <shared_mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "ur_reverse_interface/ReverseInterfaceConfig.h"
+#include "ur_reverse_interface/core/driver.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/spsc_ring.h"
 #include "ur_reverse_interface/core/streaming_loop.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
+#include "ur_reverse_interface/ros/driver_diagnostics.h"
 #include "ur_reverse_interface/ros/inline_callback_queue.h"
 
 namespace ur_reverse_interface
 {
-namespace core
-{
-class ReverseInterface;
-class ScriptSender;
-class TrajectoryPointInterface;
-}  // namespace core
-
 /**
- * @brief Nodelet `ur_reverse_interface/ReverseInterfaceNodelet`: owns the reverse interface, the trajectory point
- *        interface, the script sender and the streaming thread, and maps ROS inputs to control modes.
+ * @brief Nodelet `ur_reverse_interface/ReverseInterfaceNodelet`: the ROS shell around one core::Driver, which owns the
+ *        servers, the streaming loop and the rules between them. This class only maps ROS to it and back.
  *
  * Inputs (private namespace): joint_command, twist_command, twist_stamped_command, pose_command, joint_trajectory;
  * services cancel_trajectory, set_freedrive, stop, stop_program, resend_robot_program. Outputs: robot_program_running
  * and control_mode (latched), trajectory_result (with the reason; FAILURE from the driver when the robot can no
  * longer report), sent_frames (only while subscribed), /diagnostics (hardware id per robot). Parameters come from the
  * parameter server and dynamic_reconfigure (config/ReverseInterface.cfg); a port change rebinds the servers without
- * reloading, timing the robot cannot live with is refused. In headless_mode the program goes to robot_ip's secondary
- * interface when the servers start.
+ * reloading, settings the robot cannot live with are refused. In headless_mode the program goes to robot_ip's
+ * secondary interface when the servers start.
  *
- * Callbacks may run concurrently on the manager's threads. The setpoint path (message -> mapping -> streaming loop)
- * takes only a shared lock and allocates nothing.
+ * Callbacks may run concurrently on the manager's threads. The setpoint path (message -> mapping -> driver) takes
+ * only the driver's shared lock and allocates nothing.
  */
 class ReverseInterfaceNodelet : public nodelet::Nodelet
 {
@@ -69,26 +62,6 @@ public:
   ~ReverseInterfaceNodelet() override;
 
 private:
-  /// Settings whose change needs new servers.
-  struct ServerSettings
-  {
-    uint16_t reverse_port = 0;
-    uint16_t trajectory_port = 0;
-    uint16_t script_sender_port = 0;
-    std::string robot_ip;
-    double servoj_gain = 0.0;
-    double servoj_lookahead_time = 0.0;
-    double speedj_acceleration = 0.0;
-    double speedl_acceleration = 0.0;
-    double max_joint_speed = 0.0;
-    std::string robot_software_version;
-
-    bool operator==(const ServerSettings& other) const;
-  };
-
-  /// One generation of servers and the streaming loop that writes to them.
-  struct Servers;
-
   /// A frame as the streaming thread sent it, queued for the sent_frames topic.
   struct MonitoredFrame
   {
@@ -99,17 +72,17 @@ private:
   void onInit() override;
   void loadStaticParameters();
   core::LogHandler logHandler();
+  core::DriverCallbacks driverCallbacks();
 
   /// Validates the timing against the robot's step (refused: logged, counted, and @p config set back to the timing
-  /// that stays in effect, which is what the caller's reconfigure result then shows) and hands it to the status timer.
+  /// that stays in effect, which is what the caller's reconfigure result then shows) and leaves the settings for the
+  /// status timer to apply (the dynamic_reconfigure callback only checks and copies).
   void onReconfigure(ReverseInterfaceConfig& config, uint32_t level);
-  core::StreamingConfig streamingConfigOf(const ReverseInterfaceConfig& config) const;
+  core::DriverSettings driverSettingsOf(const ReverseInterfaceConfig& config) const;
   void applyPendingConfig();
   /// The diagnostics hardware id: the hardware_id parameter, else the robot's address, else the nodelet's name, so
   /// that several drivers in one manager are told apart.
   std::string hardwareId(const std::string& robot_ip) const;
-  std::unique_ptr<Servers> makeServers(const ServerSettings& settings, const core::StreamingConfig& streaming);
-  void stopServers();
 
   void onJointCommand(const sensor_msgs::JointState::ConstPtr& message);
   void onTwistCommand(const geometry_msgs::Twist::ConstPtr& message);
@@ -124,21 +97,17 @@ private:
   void sendRealtime(core::ControlMode mode, const core::Vector6d& values, core::StreamingLoop::Clock::time_point at);
   bool lookupRotation(const std::string& frame, Eigen::Isometry3d& base_from_frame, std::string& error);
   void reject(mapping::Rejection rejection, const std::string& input, const std::string& message);
-  /// Runs @p action on the streaming loop under the shared lock and fills a Trigger/SetBool response from its Status.
-  template <typename Response, typename Action>
-  bool answerWithLoop(Response& response, const char* done, Action&& action);
+  /// Fills a Trigger/SetBool response from @p status: @p done on success, else the reason.
+  template <typename Response>
+  static bool answer(Response& response, const core::Status& status, const char* done);
 
   /// Body of the command thread: realtime priority if allowed, then the command callbacks until shutdown.
   void runCommandThread();
-  void onRobotProgramState(bool running, uint64_t connection_id);
+  void onRobotProgramState(bool running);
   /// Publishes a trajectory_result; @p reason empty: as the robot reported it.
-  void onTrajectoryResult(core::TrajectoryResult result, const std::string& reason = "");
-  /// Publishes FAILURE with @p reason for each of @p count trajectories the robot can no longer report.
-  void onTrajectoriesLost(int count, const std::string& reason);
-  /// Fills the program for the running servers and sends it to robot_ip's secondary interface.
-  core::Status sendProgramToRobot();
-  void requestProgramSend();
-  void runProgramSender();
+  void onTrajectoryResult(core::TrajectoryResult result, const std::string& reason);
+  void onFrameSent(const core::ReverseFrame& frame);
+  void onServersChanged(uint16_t reverse_port, uint16_t trajectory_port, uint16_t script_sender_port);
   bool onResendRobotProgram(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
   void onStatusTimer(const ros::WallTimerEvent& event);
   void updateDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& status);
@@ -146,50 +115,35 @@ private:
   // Parameters read once at start.
   std::vector<std::string> joint_names_;
   std::string base_frame_;
-  std::string bind_address_;
   std::string script_file_;
-  std::string program_template_;
-  std::chrono::milliseconds step_time_{ 2 };
+  core::DriverConfig driver_config_;
   std::size_t max_trajectory_points_ = 10000;
-  double bind_retry_interval_ = 1.0;
   /// SCHED_FIFO priority of the streaming thread (the command thread gets one less); 0: normal scheduling.
   int realtime_priority_ = 80;
+  /// mlockall of the whole manager process by the streaming thread; off unless asked for (StreamingConfig).
+  bool lock_memory_ = false;
+  bool inline_commands_ = true;
+  std::string hardware_id_;
 
-  // dynamic_reconfigure: the callback only checks the timing and copies into pending_config_.
+  /// Everything that talks to the robot; null when the robot program could not be loaded (no_driver_reason_ says why).
+  std::unique_ptr<core::Driver> driver_;
+  std::string no_driver_reason_;
+
+  // dynamic_reconfigure: the callback only checks the settings and copies them into pending_config_.
   boost::recursive_mutex reconfigure_mutex_;
   std::unique_ptr<dynamic_reconfigure::Server<ReverseInterfaceConfig>> reconfigure_server_;
   std::mutex pending_mutex_;
   ReverseInterfaceConfig pending_config_;
   bool config_pending_ = false;
-  ros::WallTime next_start_attempt_;
-
-  // The servers; callbacks hold the shared lock while they use them, a restart holds the exclusive one.
-  std::shared_mutex servers_mutex_;
-  std::unique_ptr<Servers> servers_;
-  ServerSettings active_settings_;
-  std::string start_error_;
+  /// pending_config_ holds an accepted configuration (it keeps the last one after it was applied).
+  bool config_received_ = false;
+  std::atomic<uint64_t> refused_settings_{ 0 };
 
   // The realtime command topics never wait for the manager's shared worker threads (nor for a trajectory or a
   // service call being handled there): their callbacks run inline on the delivering thread (inline_commands_), or on
   // a thread of their own, which also takes what cannot run inline.
   ros::CallbackQueue command_queue_;
   std::unique_ptr<mapping::InlineCallbackQueue> inline_command_queue_;
-  bool inline_commands_ = true;
-  std::string hardware_id_;
-  /// Headless mode: the program goes to the robot's secondary interface when the servers start, retried until it
-  /// arrives, on a thread of its own; resend_robot_program sends it again (with or without headless mode).
-  bool headless_mode_ = false;
-  uint16_t secondary_interface_port_ = 30002;
-  std::thread program_sender_thread_;
-  std::mutex program_sender_mutex_;
-  std::condition_variable program_sender_wake_;
-  bool program_send_due_ = false;
-  bool program_sender_running_ = false;
-  std::atomic<uint64_t> trajectories_lost_{ 0 };
-  std::atomic<uint64_t> refused_settings_{ 0 };
-  /// pending_config_ holds an accepted configuration (it keeps the last one after it was applied).
-  bool config_received_ = false;
-  std::atomic<uint64_t> unexpected_trajectory_results_{ 0 };
   std::thread command_thread_;
   std::atomic<bool> command_thread_running_{ false };
   std::mutex command_thread_mutex_;  // guards command_thread_scheduling_
@@ -220,7 +174,6 @@ private:
   std::atomic<uint64_t> monitor_overflows_{ 0 };
   int32_t published_mode_ = -100;
 
-  std::atomic<bool> robot_program_running_{ false };
   std::array<std::atomic<uint64_t>, mapping::REJECTION_COUNT> rejections_{};
   std::array<core::LogThrottle, mapping::REJECTION_COUNT> rejection_throttles_;
   uint64_t frames_at_last_diagnostics_ = 0;

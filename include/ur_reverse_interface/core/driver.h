@@ -1,0 +1,233 @@
+/**
+ * @file driver.h
+ * @brief One robot's PC side, wired in one place and free of ROS: the reverse interface, the trajectory point
+ *        interface, the script sender, the streaming loop, and the rules between them.
+ */
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <shared_mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/reverse_interface.h"
+#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/script_sender.h"
+#include "ur_reverse_interface/core/status.h"
+#include "ur_reverse_interface/core/streaming_loop.h"
+#include "ur_reverse_interface/core/trajectory_point_interface.h"
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+/// Settings fixed for the life of a Driver.
+struct DriverConfig
+{
+  /// The robot's control period: 2 ms (e-Series) or 8 ms (CB3).
+  std::chrono::milliseconds step_time = E_SERIES_STEP_TIME;
+  /// The robot program with its placeholders (loadRobotProgramTemplate()); must not be empty.
+  std::string program_template;
+  /// Local address every server listens on; empty: all IPv4 interfaces.
+  std::string bind_address;
+  /// Send the program to robot_ip's secondary interface whenever the servers start (no URCap on the robot).
+  bool headless_mode = false;
+  uint16_t secondary_interface_port = DEFAULT_SECONDARY_INTERFACE_PORT;
+  /// Bound of one attempt to send the program to the secondary interface.
+  std::chrono::milliseconds secondary_interface_timeout{ 1000 };
+  /// A server start that failed (port taken) and a headless program send that failed are retried this often.
+  std::chrono::milliseconds retry_interval{ 1000 };
+  /// Receives every log line; empty: stderr.
+  LogHandler log_handler;
+};
+
+/// Settings that may change while the driver runs (Driver::configure()).
+struct DriverSettings
+{
+  /// Ports of the reverse interface, the trajectory point interface and the script sender; 0 picks a free port.
+  uint16_t reverse_port = DEFAULT_REVERSE_PORT;
+  uint16_t trajectory_port = DEFAULT_TRAJECTORY_PORT;
+  uint16_t script_sender_port = DEFAULT_SCRIPT_SENDER_PORT;
+  /// The robot's address: only it may connect (empty: any address), and headless mode sends the program there.
+  std::string robot_ip;
+  /// What the script sender fills into the program. Its ports and step time are the driver's own (filled in).
+  RobotProgramSettings program;
+  /// The streaming loop's settings; the only ones that change without new servers.
+  StreamingConfig streaming;
+
+  /// Whether @p other needs new servers: any setting but the streaming ones differs.
+  bool needsNewServers(const DriverSettings& other) const;
+};
+
+/// What the driver tells its owner. Each is called on a driver thread and must not call back into the Driver.
+struct DriverCallbacks
+{
+  /// The robot program connected to the reverse socket (true) or left it, or the servers went (false).
+  std::function<void(bool connected)> on_robot_program_state;
+  /// A trajectory ended. @p reason empty: the robot reported @p result; else FAILURE from the driver, because the
+  /// robot can no longer report (it disconnected, or the servers restarted).
+  std::function<void(TrajectoryResult result, const std::string& reason)> on_trajectory_result;
+  /// Every frame written to the robot, on the thread that wrote it, one call at a time; must not block.
+  std::function<void(const ReverseFrame& frame)> on_frame_sent;
+  /// The servers started (with the ports they bound) or stopped (all ports 0).
+  std::function<void(uint16_t reverse_port, uint16_t trajectory_port, uint16_t script_sender_port)> on_servers_changed;
+};
+
+/// A snapshot of the driver's state and counters (Driver::statistics()).
+struct DriverStatistics
+{
+  bool servers_running = false;
+  /// Why the servers do not run (empty while they do).
+  std::string start_error;
+  uint16_t reverse_port = 0;
+  uint16_t trajectory_port = 0;
+  uint16_t script_sender_port = 0;
+  std::string robot_ip;
+  /// The robot program on the reverse socket, and on both sockets (what a trajectory needs).
+  bool robot_connected = false;
+  bool trajectory_connected = false;
+  std::string robot_address;
+  ControlMode active_mode = ControlMode::UNINITIALIZED;
+  RealtimeStatus streaming_thread;
+  /// Counters of the running servers and loop (they start from zero with new servers).
+  ReverseInterfaceStatistics reverse;
+  TrajectoryPointInterfaceStatistics trajectory;
+  ScriptSenderStatistics script_sender;
+  StreamingStatistics streaming;
+  /// Counters over the driver's life.
+  uint64_t server_starts = 0;
+  uint64_t failed_server_starts = 0;
+  uint64_t refused_settings = 0;
+  uint64_t trajectories_started = 0;
+  uint64_t refused_trajectories = 0;
+  uint64_t trajectories_lost = 0;
+  uint64_t unexpected_trajectory_results = 0;
+  uint64_t programs_sent_to_robot = 0;
+  uint64_t failed_program_sends = 0;
+};
+
+/**
+ * @brief One robot's PC side: owns and wires the servers the robot program connects to, the streaming loop that
+ *        writes to the reverse socket, and (headless mode) the sending of the program; enforces the rules between
+ *        them.
+ *
+ * The rules: a trajectory needs the program on both sockets; its points go before the START frame that announces
+ * them, and two trajectories never interleave; a new robot connection drops every command meant for the previous
+ * one; a trajectory that can no longer get a result from the robot (disconnect, server restart) ends with FAILURE
+ * and the reason; a result while no trajectory runs is counted, not passed on; a change of any setting but the
+ * streaming ones restarts the servers (the program must reconnect).
+ *
+ * Threads: commands may come from any thread, concurrently; they take a shared lock on the servers, a restart the
+ * exclusive one. The servers' I/O threads deliver connection changes and results; the streaming loop has its own
+ * thread; a worker thread retries a failed server start and sends the program in headless mode.
+ */
+class Driver
+{
+public:
+  using Clock = StreamingLoop::Clock;
+
+  /// @throws std::invalid_argument for an empty program template or a step time outside [1, 200] ms.
+  explicit Driver(DriverConfig config, DriverCallbacks callbacks = {});
+  /// Stops the worker, the loop and the servers; the ports are free when it returns.
+  ~Driver();
+
+  Driver(const Driver&) = delete;
+  Driver& operator=(const Driver&) = delete;
+
+  /**
+   * @brief Applies @p settings: only the streaming ones changed: from the next cycle; else new servers (outstanding
+   *        trajectories end with FAILURE). A start that fails (a port in use) is retried every retry_interval.
+   * @return failure, changing nothing, for streaming settings the robot cannot live with (validateStreamingConfig());
+   *         failure with the reason when the servers could not start: a port in use (retried), or program settings the
+   *         robot program cannot run with, such as a robot_software_version too old for it (the servers stay down
+   *         until settings that work come).
+   */
+  Status configure(const DriverSettings& settings);
+  /// Stops the servers and the loop until the next configure(); trajectories in progress end with FAILURE.
+  void stopServers();
+
+  /// Streams a realtime setpoint (SERVOJ, SPEEDJ, SPEEDL, POSE); @p received starts the deadman.
+  Status setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received = Clock::now());
+  /// Sends @p points on the trajectory socket, then START with their number. Needs the program on both sockets.
+  Status executeTrajectory(const std::vector<TrajectoryPoint>& points);
+  Status cancelTrajectory();
+  Status setFreedrive(bool active);
+  /// IDLE: no motion.
+  Status stopMotion();
+  /// STOPPED: the robot program exits.
+  Status stopProgram();
+  /// Sends the program for the running servers to robot_ip's secondary interface now (blocking, bounded).
+  Status sendProgramToRobot();
+
+  bool robotConnected() const;
+  /// The program is on both sockets: a trajectory may start.
+  bool trajectoryConnected() const;
+  ControlMode activeMode() const;
+  DriverStatistics statistics() const;
+  std::chrono::milliseconds stepTime() const
+  {
+    return config_.step_time;
+  }
+
+private:
+  struct Servers;
+
+  /// Starts servers for @p settings; servers_mutex_ held exclusively, none running.
+  Status startServersLocked(const DriverSettings& settings);
+  /// Stops the running servers; servers_mutex_ held exclusively. @p why: the FAILURE reason for lost trajectories.
+  void stopServersLocked(const std::string& why);
+  void trajectoriesLost(int count, const std::string& reason);
+  template <typename Action>
+  Status withLoop(Action&& action);
+  void requestProgramSend();
+  void runWorker();
+  void log(LogLevel level, const std::string& message) const;
+
+  const DriverConfig config_;
+  const DriverCallbacks callbacks_;
+
+  /// Commands hold it shared while they use the servers; configure() and stopServers() exclusively.
+  mutable std::shared_mutex servers_mutex_;
+  std::unique_ptr<Servers> servers_;
+  /// The settings last accepted, and whether servers should run for them (false after stopServers()).
+  DriverSettings settings_;
+  bool wanted_ = false;
+  std::string start_error_;
+  /// Serializes trajectories: the points and START of one never interleave with another's.
+  std::mutex trajectory_mutex_;
+
+  /// The worker's schedule; guards what follows. Lock order: servers_mutex_ before worker_mutex_.
+  std::mutex worker_mutex_;
+  std::condition_variable worker_wake_;
+  bool worker_running_ = true;
+  bool start_retry_due_ = false;
+  Clock::time_point next_start_attempt_;
+  bool program_send_due_ = false;
+  Clock::time_point next_program_send_;
+  std::thread worker_;
+
+  std::atomic<uint64_t> server_starts_{ 0 };
+  std::atomic<uint64_t> failed_server_starts_{ 0 };
+  std::atomic<uint64_t> refused_settings_{ 0 };
+  std::atomic<uint64_t> trajectories_started_{ 0 };
+  std::atomic<uint64_t> refused_trajectories_{ 0 };
+  std::atomic<uint64_t> trajectories_lost_{ 0 };
+  std::atomic<uint64_t> unexpected_trajectory_results_{ 0 };
+  std::atomic<uint64_t> programs_sent_to_robot_{ 0 };
+  std::atomic<uint64_t> failed_program_sends_{ 0 };
+  LogThrottle unexpected_result_throttle_;
+  LogThrottle program_send_throttle_;
+};
+
+}  // namespace core
+}  // namespace ur_reverse_interface

@@ -1,0 +1,534 @@
+#include "ur_reverse_interface/core/driver.h"
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+namespace
+{
+constexpr const char* LOST_ON_DISCONNECT =
+    "the robot program disconnected while the trajectory ran (protective stop, stop on the pendant, program halt, or "
+    "the network); the robot did not report a result";
+constexpr const char* LOST_ON_RESTART =
+    "the driver restarted its servers for new settings while the trajectory ran; the robot program must reconnect";
+constexpr const char* LOST_ON_STOP = "the driver stopped its servers while the trajectory ran";
+
+std::string yesNo(bool value)
+{
+  return value ? "yes" : "no";
+}
+}  // namespace
+
+struct Driver::Servers
+{
+  // Declared first, destroyed last: the servers' callbacks use it.
+  std::unique_ptr<StreamingLoop> loop;
+  std::unique_ptr<ReverseInterface> reverse_interface;
+  std::unique_ptr<TrajectoryPointInterface> trajectory_interface;
+  std::unique_ptr<ScriptSender> script_sender;
+  /// What the script sender fills in, for sending the same program to the secondary interface.
+  RobotProgramSettings program;
+  std::string robot_ip;
+
+  ~Servers()
+  {
+    // The loop writes to the reverse interface, so it stops before anything is torn down.
+    if (loop)
+    {
+      loop->stop();
+    }
+    script_sender.reset();
+    trajectory_interface.reset();
+    reverse_interface.reset();
+  }
+};
+
+bool DriverSettings::needsNewServers(const DriverSettings& other) const
+{
+  const RobotProgramSettings& a = program;
+  const RobotProgramSettings& b = other.program;
+  return reverse_port != other.reverse_port || trajectory_port != other.trajectory_port ||
+         script_sender_port != other.script_sender_port || robot_ip != other.robot_ip || a.pc_address != b.pc_address ||
+         a.servoj_gain != b.servoj_gain || a.servoj_lookahead_time != b.servoj_lookahead_time ||
+         a.speedj_acceleration != b.speedj_acceleration || a.speedl_acceleration != b.speedl_acceleration ||
+         a.max_joint_speed != b.max_joint_speed || a.robot_software_version != b.robot_software_version;
+}
+
+Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
+  : config_(std::move(config)), callbacks_(std::move(callbacks)), program_send_throttle_(std::chrono::seconds(10))
+{
+  if (config_.program_template.empty())
+  {
+    throw std::invalid_argument("the driver needs a robot program template; it is empty");
+  }
+  if (config_.step_time < std::chrono::milliseconds(1) || config_.step_time > std::chrono::milliseconds(200))
+  {
+    throw std::invalid_argument("step_time " + std::to_string(config_.step_time.count()) +
+                                " ms is outside [1, 200] ms");
+  }
+  worker_ = std::thread([this] { runWorker(); });
+}
+
+Driver::~Driver()
+{
+  {
+    std::lock_guard<std::mutex> lock(worker_mutex_);
+    worker_running_ = false;
+  }
+  worker_wake_.notify_all();
+  worker_.join();
+  stopServers();
+}
+
+void Driver::log(LogLevel level, const std::string& message) const
+{
+  logTo(config_.log_handler, level, message);
+}
+
+Status Driver::configure(const DriverSettings& settings)
+{
+  const Status valid = validateStreamingConfig(settings.streaming, config_.step_time);
+  if (!valid.ok())
+  {
+    ++refused_settings_;
+    log(LogLevel::ERROR, "refused the streaming settings: " + valid.reason() + "; the previous ones stay in effect");
+    return valid;
+  }
+  std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+  if (servers_ && !settings.needsNewServers(settings_))
+  {
+    const Status applied = servers_->loop->setConfig(settings.streaming);
+    if (applied.ok())
+    {
+      settings_ = settings;
+    }
+    return applied;
+  }
+  if (servers_)
+  {
+    log(LogLevel::INFO, "restarting the servers for the new settings; the robot program must reconnect");
+    stopServersLocked(LOST_ON_RESTART);
+  }
+  settings_ = settings;
+  wanted_ = true;
+  return startServersLocked(settings_);
+}
+
+void Driver::stopServers()
+{
+  std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+  wanted_ = false;
+  start_error_.clear();
+  {
+    std::lock_guard<std::mutex> worker_lock(worker_mutex_);
+    start_retry_due_ = false;
+    program_send_due_ = false;
+  }
+  stopServersLocked(LOST_ON_STOP);
+}
+
+Status Driver::startServersLocked(const DriverSettings& settings)
+{
+  auto servers = std::make_unique<Servers>();
+  Servers* const raw = servers.get();
+  try
+  {
+    servers->loop = std::make_unique<StreamingLoop>(
+        settings.streaming, config_.step_time,
+        [this, raw](const ReverseFrame& frame, uint64_t connection_id) {
+          const bool sent = raw->reverse_interface->writeFrame(frame, connection_id);
+          if (sent && callbacks_.on_frame_sent)
+          {
+            callbacks_.on_frame_sent(frame);
+          }
+          return sent;
+        },
+        config_.log_handler);
+
+    ReverseInterfaceConfig reverse_config;
+    reverse_config.port = settings.reverse_port;
+    reverse_config.bind_address = config_.bind_address;
+    reverse_config.robot_ip = settings.robot_ip;
+    reverse_config.step_time = config_.step_time;
+    reverse_config.log_handler = config_.log_handler;
+    servers->reverse_interface =
+        std::make_unique<ReverseInterface>(reverse_config, [this, raw](bool running, const ConnectionInfo& connection) {
+          const int lost = raw->loop->setRobotConnected(running, connection.id);
+          if (callbacks_.on_robot_program_state)
+          {
+            callbacks_.on_robot_program_state(running);
+          }
+          if (!running && lost > 0)
+          {
+            trajectoriesLost(lost, LOST_ON_DISCONNECT);
+          }
+        });
+
+    TrajectoryPointInterfaceConfig trajectory_config;
+    trajectory_config.port = settings.trajectory_port;
+    trajectory_config.bind_address = config_.bind_address;
+    trajectory_config.robot_ip = settings.robot_ip;
+    trajectory_config.log_handler = config_.log_handler;
+    servers->trajectory_interface =
+        std::make_unique<TrajectoryPointInterface>(trajectory_config, [this, raw](TrajectoryResult result) {
+          if (raw->loop->onTrajectoryResult(result))
+          {
+            if (callbacks_.on_trajectory_result)
+            {
+              callbacks_.on_trajectory_result(result, "");
+            }
+            return;
+          }
+          // Counted, not passed on: nothing the PC started is waiting for it.
+          ++unexpected_trajectory_results_;
+          unexpected_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+            return std::string("the robot reported a trajectory result (") + toString(result) +
+                   ") while none was running; ignored";
+          });
+        });
+
+    ScriptSenderConfig sender_config;
+    sender_config.port = settings.script_sender_port;
+    sender_config.bind_address = config_.bind_address;
+    sender_config.robot_ip = settings.robot_ip;
+    sender_config.log_handler = config_.log_handler;
+    servers->program = settings.program;
+    servers->program.reverse_port = servers->reverse_interface->port();
+    servers->program.trajectory_port = servers->trajectory_interface->port();
+    servers->program.step_time = config_.step_time;
+    servers->robot_ip = settings.robot_ip;
+    servers->script_sender = std::make_unique<ScriptSender>(sender_config, config_.program_template, servers->program);
+  }
+  catch (const std::exception& error)
+  {
+    servers.reset();
+    ++failed_server_starts_;
+    if (start_error_ != error.what())
+    {
+      log(LogLevel::ERROR, std::string("cannot start the servers: ") + error.what() + "; retrying every " +
+                               std::to_string(config_.retry_interval.count()) + " ms");
+    }
+    start_error_ = error.what();
+    {
+      std::lock_guard<std::mutex> worker_lock(worker_mutex_);
+      start_retry_due_ = true;
+      next_start_attempt_ = Clock::now() + config_.retry_interval;
+    }
+    worker_wake_.notify_all();
+    return Status::failure("cannot start the servers: " + start_error_);
+  }
+
+  servers->loop->start();
+  servers_ = std::move(servers);
+  start_error_.clear();
+  ++server_starts_;
+  log(LogLevel::INFO, "ready: reverse port " + std::to_string(servers_->reverse_interface->port()) +
+                          ", trajectory port " + std::to_string(servers_->trajectory_interface->port()) +
+                          ", script sender port " + std::to_string(servers_->script_sender->port()) +
+                          ", streaming at " + std::to_string(settings.streaming.control_rate) + " Hz");
+  if (callbacks_.on_servers_changed)
+  {
+    callbacks_.on_servers_changed(servers_->reverse_interface->port(), servers_->trajectory_interface->port(),
+                                  servers_->script_sender->port());
+  }
+  if (config_.headless_mode)
+  {
+    if (settings.robot_ip.empty())
+    {
+      log(LogLevel::ERROR, "headless_mode needs robot_ip, the address to send the robot program to; not sending it");
+    }
+    else
+    {
+      requestProgramSend();
+    }
+  }
+  return Status::success();
+}
+
+void Driver::stopServersLocked(const std::string& why)
+{
+  if (!servers_)
+  {
+    return;
+  }
+  // The servers go without their disconnect callbacks, so the loop is told here.
+  const int lost = servers_->loop->setRobotConnected(false);
+  servers_.reset();
+  if (callbacks_.on_servers_changed)
+  {
+    callbacks_.on_servers_changed(0, 0, 0);
+  }
+  if (callbacks_.on_robot_program_state)
+  {
+    callbacks_.on_robot_program_state(false);
+  }
+  if (lost > 0)
+  {
+    trajectoriesLost(lost, why);
+  }
+}
+
+void Driver::trajectoriesLost(int count, const std::string& reason)
+{
+  trajectories_lost_ += static_cast<uint64_t>(count);
+  log(LogLevel::WARN, std::to_string(count) + " trajectory(ies) in progress: FAILURE, " + reason);
+  if (callbacks_.on_trajectory_result)
+  {
+    for (int i = 0; i < count; ++i)
+    {
+      callbacks_.on_trajectory_result(TrajectoryResult::FAILURE, reason);
+    }
+  }
+}
+
+template <typename Action>
+Status Driver::withLoop(Action&& action)
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
+  {
+    return Status::failure(start_error_.empty() ? std::string("the servers are stopped")
+                                                : "the servers are not running: " + start_error_);
+  }
+  return action(*servers_->loop);
+}
+
+Status Driver::setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received)
+{
+  return withLoop([&](StreamingLoop& loop) { return loop.setRealtimeCommand(mode, values, received); });
+}
+
+Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points)
+{
+  if (points.empty() || points.size() > static_cast<std::size_t>(std::numeric_limits<int32_t>::max()))
+  {
+    ++refused_trajectories_;
+    return Status::failure("a trajectory needs between 1 and 2^31-1 points, not " + std::to_string(points.size()));
+  }
+  std::lock_guard<std::mutex> one_trajectory_at_a_time(trajectory_mutex_);
+  const Status status = withLoop([&](StreamingLoop& loop) {
+    const bool reverse = servers_->reverse_interface->isRobotConnected();
+    const bool trajectory = servers_->trajectory_interface->isRobotConnected();
+    if (!reverse || !trajectory)
+    {
+      return Status::failure("the robot program is not connected to both sockets (reverse: " + yesNo(reverse) +
+                             ", trajectory: " + yesNo(trajectory) + ")");
+    }
+    // Its place first: points whose START never follows would wait in the robot's socket for the next trajectory.
+    const Status reserved = loop.reserveTrajectoryStart();
+    if (!reserved.ok())
+    {
+      return reserved;
+    }
+    // The points go before START: the robot reads them only after the START frame, which announces their number.
+    if (!servers_->trajectory_interface->writeTrajectoryPoints(points))
+    {
+      loop.releaseTrajectoryStart();
+      return Status::failure("the points could not be sent to the robot (the log says why)");
+    }
+    return loop.startReservedTrajectory(static_cast<int32_t>(points.size()));
+  });
+  if (status.ok())
+  {
+    ++trajectories_started_;
+  }
+  else
+  {
+    ++refused_trajectories_;
+  }
+  return status;
+}
+
+Status Driver::cancelTrajectory()
+{
+  return withLoop([](StreamingLoop& loop) { return loop.cancelTrajectory(); });
+}
+
+Status Driver::setFreedrive(bool active)
+{
+  return withLoop([active](StreamingLoop& loop) { return loop.setFreedrive(active); });
+}
+
+Status Driver::stopMotion()
+{
+  return withLoop([](StreamingLoop& loop) { return loop.stopMotion(); });
+}
+
+Status Driver::stopProgram()
+{
+  return withLoop([](StreamingLoop& loop) { return loop.stopProgram(); });
+}
+
+Status Driver::sendProgramToRobot()
+{
+  RobotProgramSettings program;
+  std::string robot_ip;
+  {
+    std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+    if (!servers_)
+    {
+      return Status::failure(start_error_.empty() ? std::string("the servers are stopped")
+                                                  : "the servers are not running: " + start_error_);
+    }
+    program = servers_->program;
+    robot_ip = servers_->robot_ip;
+  }
+  if (robot_ip.empty())
+  {
+    return Status::failure("sending the program to the robot needs robot_ip");
+  }
+  const Status sent =
+      sendProgramToSecondaryInterface(robot_ip, config_.program_template, program, config_.secondary_interface_port,
+                                      config_.secondary_interface_timeout);
+  if (sent.ok())
+  {
+    ++programs_sent_to_robot_;
+    log(LogLevel::INFO, "sent the robot program to the secondary interface at " + robot_ip + ":" +
+                            std::to_string(config_.secondary_interface_port));
+  }
+  else
+  {
+    ++failed_program_sends_;
+  }
+  return sent;
+}
+
+void Driver::requestProgramSend()
+{
+  {
+    std::lock_guard<std::mutex> lock(worker_mutex_);
+    program_send_due_ = true;
+    next_program_send_ = Clock::now();
+  }
+  worker_wake_.notify_all();
+}
+
+void Driver::runWorker()
+{
+  std::unique_lock<std::mutex> lock(worker_mutex_);
+  while (worker_running_)
+  {
+    Clock::time_point wake = Clock::time_point::max();
+    if (start_retry_due_)
+    {
+      wake = std::min(wake, next_start_attempt_);
+    }
+    if (program_send_due_)
+    {
+      wake = std::min(wake, next_program_send_);
+    }
+    if (wake == Clock::time_point::max())
+    {
+      worker_wake_.wait(lock);
+    }
+    else
+    {
+      worker_wake_.wait_until(lock, wake);
+    }
+    if (!worker_running_)
+    {
+      break;
+    }
+    const Clock::time_point now = Clock::now();
+    if (start_retry_due_ && now >= next_start_attempt_)
+    {
+      start_retry_due_ = false;
+      lock.unlock();  // lock order: servers_mutex_ first
+      {
+        std::unique_lock<std::shared_mutex> servers_lock(servers_mutex_);
+        if (wanted_ && !servers_)
+        {
+          static_cast<void>(startServersLocked(settings_));  // a failure schedules the next attempt
+        }
+      }
+      lock.lock();
+      continue;
+    }
+    if (program_send_due_ && now >= next_program_send_)
+    {
+      program_send_due_ = false;
+      lock.unlock();
+      const Status sent = sendProgramToRobot();
+      bool running = false;
+      {
+        std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+        running = servers_ != nullptr;
+      }
+      lock.lock();
+      // Retried while the servers run, unless a newer request came meanwhile; a new start asks again anyway.
+      if (!sent.ok() && running && !program_send_due_)
+      {
+        program_send_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+          return "headless mode: cannot send the robot program: " + sent.reason() + "; retrying every " +
+                 std::to_string(config_.retry_interval.count()) + " ms";
+        });
+        program_send_due_ = true;
+        next_program_send_ = Clock::now() + config_.retry_interval;
+      }
+    }
+  }
+}
+
+bool Driver::robotConnected() const
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  return servers_ && servers_->loop->robotConnected();
+}
+
+bool Driver::trajectoryConnected() const
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  return servers_ && servers_->reverse_interface->isRobotConnected() &&
+         servers_->trajectory_interface->isRobotConnected();
+}
+
+ControlMode Driver::activeMode() const
+{
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  return servers_ ? servers_->loop->activeMode() : ControlMode::UNINITIALIZED;
+}
+
+DriverStatistics Driver::statistics() const
+{
+  DriverStatistics statistics;
+  {
+    std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+    statistics.servers_running = servers_ != nullptr;
+    statistics.start_error = start_error_;
+    statistics.robot_ip = settings_.robot_ip;
+    if (servers_)
+    {
+      statistics.reverse_port = servers_->reverse_interface->port();
+      statistics.trajectory_port = servers_->trajectory_interface->port();
+      statistics.script_sender_port = servers_->script_sender->port();
+      statistics.robot_connected = servers_->reverse_interface->isRobotConnected();
+      statistics.trajectory_connected =
+          statistics.robot_connected && servers_->trajectory_interface->isRobotConnected();
+      statistics.robot_address = servers_->reverse_interface->robotConnection().address;
+      statistics.active_mode = servers_->loop->activeMode();
+      statistics.streaming_thread = servers_->loop->realtimeStatus();
+      statistics.reverse = servers_->reverse_interface->statistics();
+      statistics.trajectory = servers_->trajectory_interface->statistics();
+      statistics.script_sender = servers_->script_sender->statistics();
+      statistics.streaming = servers_->loop->statistics();
+    }
+  }
+  statistics.server_starts = server_starts_;
+  statistics.failed_server_starts = failed_server_starts_;
+  statistics.refused_settings = refused_settings_;
+  statistics.trajectories_started = trajectories_started_;
+  statistics.refused_trajectories = refused_trajectories_;
+  statistics.trajectories_lost = trajectories_lost_;
+  statistics.unexpected_trajectory_results = unexpected_trajectory_results_;
+  statistics.programs_sent_to_robot = programs_sent_to_robot_;
+  statistics.failed_program_sends = failed_program_sends_;
+  return statistics;
+}
+
+}  // namespace core
+}  // namespace ur_reverse_interface

@@ -1,0 +1,79 @@
+#include "ur_reverse_interface/ros/driver_diagnostics.h"
+
+#include <diagnostic_msgs/DiagnosticStatus.h>
+
+namespace ur_reverse_interface
+{
+namespace mapping
+{
+double sendRate(uint64_t frames_before, uint64_t frames_now, double elapsed_seconds)
+{
+  if (elapsed_seconds <= 0.0 || frames_now < frames_before)
+  {
+    return 0.0;
+  }
+  return static_cast<double>(frames_now - frames_before) / elapsed_seconds;
+}
+
+void fillDriverDiagnostics(const core::DriverStatistics& driver, const NodeletStatistics& nodelet, double send_rate_hz,
+                           diagnostic_updater::DiagnosticStatusWrapper& status)
+{
+  if (!driver.servers_running)
+  {
+    status.summary(
+        diagnostic_msgs::DiagnosticStatus::ERROR,
+        "servers not running: " + (driver.start_error.empty() ? std::string("stopped") : driver.start_error));
+  }
+  else if (driver.robot_connected)
+  {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "robot program connected");
+  }
+  else
+  {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "waiting for the robot program");
+  }
+  status.add("robot connected", driver.robot_connected);
+  status.add("trajectory socket connected", driver.trajectory_connected);
+  status.add("robot address", driver.robot_address);
+  status.add("reverse port", driver.reverse_port);
+  status.add("trajectory port", driver.trajectory_port);
+  status.add("script sender port", driver.script_sender_port);
+  status.add("control mode", core::toString(driver.active_mode));
+  status.add("send rate [Hz]", send_rate_hz);
+  status.add("frames sent", driver.reverse.frames_sent);
+  status.add("streaming thread", driver.streaming_thread.summary);
+  status.add("command thread", nodelet.command_thread);
+  status.add("late cycles", driver.streaming.late_cycles);
+  status.add("max cycle lateness [us]", driver.streaming.max_lateness_us);
+  status.add("deadman trips", driver.streaming.deadman_trips);
+  status.add("commands sent at once", driver.streaming.inputs_sent_at_once);
+  status.add("commands left to the streaming thread", driver.streaming.inputs_left_to_loop);
+  status.add("write failures", driver.reverse.failed_writes + driver.streaming.write_failures);
+  status.add("refused commands", driver.streaming.rejected_commands);
+  status.add("refused settings", nodelet.refused_settings + driver.refused_settings);
+  status.add("server starts", driver.server_starts);
+  status.add("failed server starts", driver.failed_server_starts);
+  status.add("trajectories started", driver.trajectories_started);
+  status.add("refused trajectories", driver.refused_trajectories);
+  status.add("trajectories failed without a robot result", driver.trajectories_lost);
+  status.add("trajectory results while none ran", driver.unexpected_trajectory_results);
+  status.add("refused connections", driver.reverse.server.refused_connections +
+                                        driver.trajectory.server.refused_connections +
+                                        driver.script_sender.refused_connections);
+  status.add("trajectory points sent", driver.trajectory.points_sent);
+  status.add("trajectory results", driver.trajectory.results_received);
+  status.add("malformed trajectory results",
+             driver.trajectory.unknown_results + driver.trajectory.malformed_result_bytes);
+  status.add("ignored bytes on reverse socket", driver.reverse.ignored_bytes_received);
+  status.add("programs sent", driver.script_sender.programs_sent);
+  status.add("programs sent to the secondary interface", driver.programs_sent_to_robot);
+  status.add("failed program sends to the secondary interface", driver.failed_program_sends);
+  status.add("sent_frames overflows", nodelet.sent_frames_overflows);
+  for (std::size_t i = 1; i < REJECTION_COUNT; ++i)
+  {
+    status.add(std::string("rejected input: ") + toString(static_cast<Rejection>(i)), nodelet.rejections[i]);
+  }
+}
+
+}  // namespace mapping
+}  // namespace ur_reverse_interface

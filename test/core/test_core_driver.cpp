@@ -1,0 +1,562 @@
+// core::Driver against a bare loopback robot: the rules between the servers, proven without ROS.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "test_helpers.h"
+#include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/robot_server.h"
+#include "ur_reverse_interface/robot_client/robot_socket.h"
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+namespace
+{
+using namespace std::chrono_literals;
+using robot_client::ReadResult;
+using robot_client::RobotSocket;
+using testing_helpers::EVENT_TIMEOUT;
+using testing_helpers::EventRecorder;
+using testing_helpers::LogCapture;
+using testing_helpers::shippedProgramTemplate;
+using testing_helpers::waitUntil;
+
+struct ReportedResult
+{
+  TrajectoryResult result;
+  std::string reason;
+};
+
+/// Asks the script sender for the program as the URCap does; what arrived until it went quiet.
+std::string fetchProgram(uint16_t port)
+{
+  RobotSocket client;
+  std::string program;
+  if (!client.connect("127.0.0.1", port, EVENT_TIMEOUT))
+  {
+    ADD_FAILURE() << "cannot connect to the script sender";
+    return program;
+  }
+  const std::string request = std::string(PROGRAM_REQUEST) + "\n";
+  EXPECT_TRUE(client.writeAll(reinterpret_cast<const uint8_t*>(request.data()), request.size()));
+  std::vector<uint8_t> buffer(65536);
+  std::size_t received = 0;
+  while (client.readSome(buffer.data(), buffer.size(), received, program.empty() ? EVENT_TIMEOUT : 300ms) ==
+         ReadResult::OK)
+  {
+    program.append(reinterpret_cast<const char*>(buffer.data()), received);
+  }
+  return program;
+}
+
+/// The most a TCP socket's send buffer grows to (the third figure of net.ipv4.tcp_wmem), 4 MiB when unknown.
+std::size_t largestSendBuffer()
+{
+  std::ifstream file("/proc/sys/net/ipv4/tcp_wmem");
+  std::size_t minimum = 0;
+  std::size_t initial = 0;
+  std::size_t maximum = 0;
+  return (file >> minimum >> initial >> maximum) ? maximum : std::size_t{ 4 } << 20;
+}
+
+DriverSettings loopbackSettings()
+{
+  DriverSettings settings;
+  settings.reverse_port = 0;
+  settings.trajectory_port = 0;
+  settings.script_sender_port = 0;
+  settings.program.pc_address = "127.0.0.1";
+  settings.streaming.realtime_priority = 0;
+  return settings;
+}
+
+/// A driver on free loopback ports and the two sockets of a robot program that connects to it.
+class DriverTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    ASSERT_NO_FATAL_FAILURE(makeDriver());
+  }
+
+  void makeDriver(DriverConfig config = {})
+  {
+    config.program_template = shippedProgramTemplate();
+    config.bind_address = "127.0.0.1";
+    config.retry_interval = 50ms;
+    config.log_handler = log_.handler();
+    DriverCallbacks callbacks;
+    callbacks.on_robot_program_state = [this](bool connected) { program_states_.record(connected); };
+    callbacks.on_trajectory_result = [this](TrajectoryResult result, const std::string& reason) {
+      results_.record(ReportedResult{ result, reason });
+    };
+    callbacks.on_frame_sent = [this](const ReverseFrame&) { ++frames_seen_; };
+    callbacks.on_servers_changed = [this](uint16_t reverse, uint16_t, uint16_t) { server_changes_.record(reverse); };
+    driver_.reset();
+    driver_ = std::make_unique<Driver>(config, callbacks);
+  }
+
+  void connectReverse()
+  {
+    std::string error;
+    ASSERT_TRUE(reverse_.connect("127.0.0.1", driver_->statistics().reverse_port, EVENT_TIMEOUT, &error)) << error;
+    ASSERT_TRUE(waitUntil([&] { return driver_->robotConnected(); }));
+  }
+
+  void connectBoth()
+  {
+    ASSERT_NO_FATAL_FAILURE(connectReverse());
+    std::string error;
+    ASSERT_TRUE(trajectory_.connect("127.0.0.1", driver_->statistics().trajectory_port, EVENT_TIMEOUT, &error))
+        << error;
+    ASSERT_TRUE(waitUntil([&] { return driver_->trajectoryConnected(); }));
+  }
+
+  /// Reads frames until one of @p mode (and, for FORWARD, trajectory message @p message) or the timeout.
+  std::optional<ReverseFrame> readUntil(ControlMode mode, std::optional<TrajectoryControlMessage> message = {},
+                                        std::chrono::milliseconds timeout = EVENT_TIMEOUT)
+  {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline)
+    {
+      ReverseFrame frame;
+      if (reverse_.readFrame(frame, 100ms) != ReadResult::OK)
+      {
+        continue;
+      }
+      ++frames_read_;
+      if (frame[FRAME_CONTROL_MODE_INDEX] == static_cast<int32_t>(mode) &&
+          (!message || frame[1] == static_cast<int32_t>(*message)))
+      {
+        return frame;
+      }
+    }
+    return std::nullopt;
+  }
+
+  void sendResult(TrajectoryResult result)
+  {
+    const std::vector<uint8_t> bytes = testing_helpers::bigEndian({ static_cast<int32_t>(result) });
+    ASSERT_TRUE(trajectory_.writeAll(bytes.data(), bytes.size()));
+  }
+
+  static std::vector<TrajectoryPoint> points(std::size_t count)
+  {
+    std::vector<TrajectoryPoint> points;
+    for (std::size_t i = 0; i < count; ++i)
+    {
+      points.push_back(TrajectoryPoint::joint(Vector6d{ 0.001 * static_cast<double>(i % 1000), 0, 0, 0, 0, 0 }, 0.5));
+    }
+    return points;
+  }
+
+  LogCapture log_;
+  EventRecorder<bool> program_states_;
+  EventRecorder<ReportedResult> results_;
+  EventRecorder<uint16_t> server_changes_;
+  std::atomic<uint64_t> frames_seen_{ 0 };
+  /// Frames readUntil() read.
+  uint64_t frames_read_ = 0;
+  std::unique_ptr<Driver> driver_;
+  RobotSocket reverse_;
+  RobotSocket trajectory_;
+};
+
+TEST_F(DriverTest, NothingRunsBeforeTheFirstConfigurationAndCommandsSayWhy)
+{
+  const DriverStatistics statistics = driver_->statistics();
+  EXPECT_FALSE(statistics.servers_running);
+  const Status refused = driver_->setRealtimeCommand(ControlMode::SPEEDJ, Vector6d{});
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.reason().find("stopped"), std::string::npos) << refused.reason();
+  EXPECT_FALSE(driver_->executeTrajectory(points(1)).ok());
+  EXPECT_FALSE(driver_->sendProgramToRobot().ok());
+}
+
+TEST_F(DriverTest, ConfigureStartsTheServersAndServesTheProgramWithTheirPorts)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  const DriverStatistics statistics = driver_->statistics();
+  ASSERT_TRUE(statistics.servers_running);
+  EXPECT_GT(statistics.reverse_port, 0);
+  EXPECT_GT(statistics.trajectory_port, 0);
+  EXPECT_GT(statistics.script_sender_port, 0);
+  ASSERT_TRUE(server_changes_.waitForCount(1));
+  EXPECT_EQ(server_changes_.events().back(), statistics.reverse_port);
+
+  const std::string program = fetchProgram(statistics.script_sender_port);
+  EXPECT_NE(program.find(std::to_string(statistics.reverse_port)), std::string::npos);
+  EXPECT_NE(program.find(std::to_string(statistics.trajectory_port)), std::string::npos);
+}
+
+TEST_F(DriverTest, ATrajectoryNeedsTheProgramOnBothSocketsAndSendsNothingWithoutThem)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  const Status refused = driver_->executeTrajectory(points(2));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.reason().find("trajectory: no"), std::string::npos) << refused.reason();
+  EXPECT_EQ(driver_->statistics().trajectory.points_sent, 0u);
+  EXPECT_EQ(driver_->statistics().refused_trajectories, 1u);
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START, 300ms)) << "no START went out";
+
+  std::string error;
+  ASSERT_TRUE(trajectory_.connect("127.0.0.1", driver_->statistics().trajectory_port, EVENT_TIMEOUT, &error));
+  ASSERT_TRUE(waitUntil([&] { return driver_->trajectoryConnected(); }));
+  EXPECT_TRUE(driver_->executeTrajectory(points(2)).ok());
+}
+
+TEST_F(DriverTest, TheStartThatAnnouncesThePointsGoesOnlyOnceAllOfThemAreSent)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  // A robot that does not read its trajectory socket yet: the points wait in the buffers, which they overfill.
+  std::string error;
+  ASSERT_TRUE(trajectory_.connect("127.0.0.1", driver_->statistics().trajectory_port, EVENT_TIMEOUT, &error)) << error;
+  ASSERT_TRUE(waitUntil([&] { return driver_->trajectoryConnected(); }));
+  const std::size_t POINTS = (2 * largestSendBuffer() + (1 << 20)) / TRAJECTORY_POINT_BYTES;  // more than fits
+  std::atomic<bool> done{ false };
+  Status result = Status::failure("not run");
+  std::thread sender([&] {
+    result = driver_->executeTrajectory(points(POINTS));
+    done = true;
+  });
+  // Well within the trajectory interface's write timeout (1 s), after which it would drop the robot.
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START, 150ms))
+      << "START before its points are sent";
+  EXPECT_FALSE(done) << "the points must fill the socket buffers for this test to mean anything";
+  std::vector<uint8_t> bytes(POINTS * TRAJECTORY_POINT_BYTES);
+  EXPECT_EQ(trajectory_.readExact(bytes.data(), bytes.size(), EVENT_TIMEOUT), ReadResult::OK);
+  sender.join();
+  ASSERT_TRUE(result.ok()) << result.reason() << "\n" << log_.all();
+  const std::optional<ReverseFrame> start = readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START);
+  ASSERT_TRUE(start);
+  EXPECT_EQ((*start)[2], static_cast<int32_t>(POINTS)) << "START announces the number of points";
+  EXPECT_GT(POINTS * TRAJECTORY_POINT_BYTES, largestSendBuffer());
+  EXPECT_EQ(driver_->statistics().trajectories_started, 1u);
+}
+
+TEST_F(DriverTest, AFullActionQueueRefusesATrajectoryBeforeAnyOfItsPointsIsSent)
+{
+  DriverSettings slow = loopbackSettings();
+  slow.streaming.control_rate = 1.0;  // one action per second leaves the queue full
+  slow.streaming.robot_receive_timeout = 3000ms;
+  slow.streaming.keepalive_timeout = 0ms;
+  ASSERT_TRUE(driver_->configure(slow).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  int queued = 0;
+  while (driver_->setFreedrive(queued % 2 == 0).ok())
+  {
+    ASSERT_LT(++queued, 100) << "the action queue has a bound";
+  }
+  const Status refused = driver_->executeTrajectory(points(2));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.reason().find("already waiting"), std::string::npos) << refused.reason();
+  EXPECT_EQ(driver_->statistics().trajectory.points_sent, 0u) << "points without their START would wait for the next";
+  std::size_t received = 0;
+  uint8_t byte = 0;
+  EXPECT_EQ(trajectory_.readSome(&byte, 1, received, 100ms), ReadResult::TIMED_OUT);
+}
+
+TEST_F(DriverTest, TwoTrajectoriesFromTwoThreadsNeverInterleaveTheirPoints)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  std::vector<TrajectoryPoint> first = points(200);
+  std::vector<TrajectoryPoint> second = points(200);
+  for (TrajectoryPoint& point : second)
+  {
+    point.positions[1] = 1.0;  // tells the second's points apart
+  }
+  std::thread other([&] { EXPECT_TRUE(driver_->executeTrajectory(second).ok()); });
+  EXPECT_TRUE(driver_->executeTrajectory(first).ok());
+  other.join();
+  std::vector<uint8_t> bytes(400 * TRAJECTORY_POINT_BYTES);
+  ASSERT_EQ(trajectory_.readExact(bytes.data(), bytes.size(), EVENT_TIMEOUT), ReadResult::OK);
+  // Field 1 (joint 1 position) of each point: 200 of one trajectory, then 200 of the other.
+  int changes = 0;
+  int32_t previous = 0;
+  for (std::size_t i = 0; i < 400; ++i)
+  {
+    const uint8_t* field = bytes.data() + i * TRAJECTORY_POINT_BYTES + 4;
+    const int32_t value = static_cast<int32_t>((uint32_t{ field[0] } << 24) | (uint32_t{ field[1] } << 16) |
+                                               (uint32_t{ field[2] } << 8) | uint32_t{ field[3] });
+    if (i > 0 && value != previous)
+    {
+      ++changes;
+    }
+    previous = value;
+  }
+  EXPECT_EQ(changes, 1);
+}
+
+TEST_F(DriverTest, ARobotThatDisconnectsDuringATrajectoryEndsItWithFailureAndTheReason)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  reverse_.close();
+  trajectory_.close();
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
+  EXPECT_NE(results_.events()[0].reason.find("disconnected"), std::string::npos) << results_.events()[0].reason;
+  EXPECT_EQ(driver_->statistics().trajectories_lost, 1u);
+  ASSERT_TRUE(program_states_.waitForCount(2));
+  EXPECT_EQ(program_states_.events(), (std::vector<bool>{ true, false }));
+}
+
+TEST_F(DriverTest, TheRobotsResultIsPassedOnAndAResultWhileNoneRunsIsOnlyCounted)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::SUCCESS));
+  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().unexpected_trajectory_results == 1; }));
+  EXPECT_TRUE(log_.waitFor("while none was running"));
+  EXPECT_TRUE(results_.events().empty());
+
+  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_EQ(results_.events()[0].result, TrajectoryResult::CANCELED);
+  EXPECT_EQ(results_.events()[0].reason, "") << "empty: as the robot reported it";
+}
+
+TEST_F(DriverTest, ANewConnectionGetsNothingMeantForThePreviousOne)
+{
+  DriverSettings slow = loopbackSettings();
+  slow.streaming.control_rate = 2.0;  // actions wait in the queue long enough to be overtaken by a reconnect
+  slow.streaming.robot_receive_timeout = 2000ms;
+  slow.streaming.keepalive_timeout = 400ms;
+  ASSERT_TRUE(driver_->configure(slow).ok());
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  for (int i = 0; i < 10; ++i)
+  {
+    ASSERT_TRUE(driver_->setFreedrive(i % 2 == 0).ok());
+  }
+  reverse_.close();
+  ASSERT_TRUE(waitUntil([&] { return !driver_->robotConnected(); }));
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  // The new connection hears keepalives of the mode the loop is in, never the old connection's queued actions.
+  for (int i = 0; i < 3; ++i)
+  {
+    ReverseFrame frame;
+    ASSERT_EQ(reverse_.readFrame(frame, EVENT_TIMEOUT), ReadResult::OK);
+    EXPECT_NE(frame[1], static_cast<int32_t>(FreedriveControlMessage::START)) << "frame " << i;
+    EXPECT_NE(frame[FRAME_CONTROL_MODE_INDEX], static_cast<int32_t>(ControlMode::FREEDRIVE)) << "frame " << i;
+  }
+  EXPECT_EQ(driver_->statistics().trajectories_lost, 0u);
+}
+
+TEST_F(DriverTest, OnlyStreamingChangesKeepTheServersAndTheRobotConnected)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  DriverSettings faster = loopbackSettings();
+  faster.streaming.control_rate = 250.0;
+  faster.streaming.command_timeout = 50ms;
+  ASSERT_TRUE(driver_->configure(faster).ok());
+  EXPECT_EQ(driver_->statistics().server_starts, 1u);
+  EXPECT_TRUE(driver_->trajectoryConnected());
+}
+
+TEST_F(DriverTest, AServerSettingChangeRestartsTheServersAndFailsTheRunningTrajectory)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  DriverSettings new_gain = loopbackSettings();
+  new_gain.program.servoj_gain = 1000.0;
+  ASSERT_TRUE(driver_->configure(new_gain).ok());
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
+  EXPECT_NE(results_.events()[0].reason.find("restarted its servers"), std::string::npos);
+  EXPECT_EQ(driver_->statistics().server_starts, 2u);
+  EXPECT_FALSE(driver_->robotConnected()) << "the program must reconnect to the new servers";
+  ReverseFrame frame;
+  EXPECT_EQ(reverse_.readFrame(frame, EVENT_TIMEOUT), ReadResult::CLOSED) << "the old connection is closed";
+  // stopped (0), then started again
+  ASSERT_TRUE(server_changes_.waitForCount(3));
+  EXPECT_EQ(server_changes_.events()[1], 0);
+  EXPECT_GT(server_changes_.events()[2], 0);
+}
+
+TEST_F(DriverTest, StreamingSettingsTheRobotCannotLiveWithAreRefusedAndChangeNothing)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  DriverSettings too_fast = loopbackSettings();
+  too_fast.streaming.control_rate = 1000.0;  // a robot that steps every 2 ms would only queue
+  too_fast.program.servoj_gain = 1000.0;     // refused with the rest
+  const Status refused = driver_->configure(too_fast);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.reason().find("1000"), std::string::npos) << refused.reason();
+  const DriverStatistics statistics = driver_->statistics();
+  EXPECT_EQ(statistics.refused_settings, 1u);
+  EXPECT_EQ(statistics.server_starts, 1u);
+  EXPECT_TRUE(driver_->robotConnected());
+  EXPECT_TRUE(log_.contains("refused the streaming settings"));
+}
+
+TEST_F(DriverTest, AProgramSettingTheRobotCannotRunKeepsTheServersDownWithTheReason)
+{
+  DriverSettings old_robot = loopbackSettings();
+  old_robot.program.robot_software_version = "5.3.0";
+  const Status refused = driver_->configure(old_robot);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.reason().find("5.3.0"), std::string::npos) << refused.reason();
+  EXPECT_FALSE(driver_->statistics().servers_running);
+  EXPECT_NE(driver_->statistics().start_error.find("5.3.0"), std::string::npos);
+  EXPECT_FALSE(driver_->setRealtimeCommand(ControlMode::SPEEDJ, Vector6d{}).ok());
+
+  old_robot.program.robot_software_version = "5.11.4";
+  ASSERT_TRUE(driver_->configure(old_robot).ok());
+  EXPECT_TRUE(driver_->statistics().servers_running);
+}
+
+TEST_F(DriverTest, APortInUseIsRetriedUntilItIsFree)
+{
+  RobotServerConfig blocker_config;
+  blocker_config.bind_address = "127.0.0.1";
+  blocker_config.log_handler = [](LogLevel, const std::string&) {};
+  auto blocker = std::make_unique<RobotServer>(blocker_config, RobotServer::Callbacks{});
+  DriverSettings settings = loopbackSettings();
+  settings.reverse_port = blocker->port();
+  const Status failed = driver_->configure(settings);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(failed.reason().find(std::to_string(settings.reverse_port)), std::string::npos) << failed.reason();
+  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().failed_server_starts >= 2; })) << "retried";
+  EXPECT_EQ(log_.count("cannot start the servers"), 1u) << "the same error is logged once";
+  blocker.reset();
+  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().servers_running; }));
+  EXPECT_EQ(driver_->statistics().reverse_port, settings.reverse_port);
+  EXPECT_TRUE(driver_->statistics().start_error.empty());
+}
+
+TEST_F(DriverTest, StopServersFreesThePortsAndFailsTheRunningTrajectory)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  const uint16_t port = driver_->statistics().reverse_port;
+  driver_->stopServers();
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
+  EXPECT_FALSE(driver_->statistics().servers_running);
+  RobotSocket late;
+  EXPECT_FALSE(late.connect("127.0.0.1", port, 200ms));
+}
+
+TEST_F(DriverTest, EveryFrameSentIsReportedToTheOwner)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  ASSERT_TRUE(driver_->setRealtimeCommand(ControlMode::SPEEDJ, Vector6d{ 0.1, 0, 0, 0, 0, 0 }).ok());
+  ASSERT_TRUE(readUntil(ControlMode::SPEEDJ));
+  ASSERT_TRUE(driver_->stopMotion().ok());
+  ASSERT_TRUE(readUntil(ControlMode::IDLE));
+  EXPECT_EQ(driver_->activeMode(), ControlMode::IDLE);
+  driver_->stopServers();
+  EXPECT_EQ(driver_->activeMode(), ControlMode::UNINITIALIZED);
+  // What the robot read, counted again to the end of the connection, is what the owner was told of.
+  uint64_t read = 0;
+  ReverseFrame frame;
+  while (reverse_.readFrame(frame, EVENT_TIMEOUT) == ReadResult::OK)
+  {
+    ++read;
+  }
+  EXPECT_EQ(read + frames_read_, frames_seen_.load());
+  EXPECT_GE(frames_seen_.load(), 2u);
+}
+
+/// A stand-in for the robot's secondary interface: records what a client sends.
+class SecondaryInterface
+{
+public:
+  SecondaryInterface()
+  {
+    RobotServerConfig config;
+    config.bind_address = "127.0.0.1";
+    config.log_handler = [](LogLevel, const std::string&) {};
+    RobotServer::Callbacks callbacks;
+    callbacks.on_data = [this](const ConnectionInfo&, const uint8_t* data, std::size_t size) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      received_.append(reinterpret_cast<const char*>(data), size);
+    };
+    server_ = std::make_unique<RobotServer>(config, callbacks);
+  }
+  uint16_t port() const
+  {
+    return server_->port();
+  }
+  std::string received()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return received_;
+  }
+
+private:
+  std::mutex mutex_;
+  std::string received_;
+  std::unique_ptr<RobotServer> server_;
+};
+
+TEST_F(DriverTest, HeadlessModeSendsTheProgramForTheBoundPortsWhenTheServersStart)
+{
+  SecondaryInterface secondary;
+  DriverConfig config;
+  config.headless_mode = true;
+  config.secondary_interface_port = secondary.port();
+  ASSERT_NO_FATAL_FAILURE(makeDriver(config));
+  DriverSettings settings = loopbackSettings();
+  settings.robot_ip = "127.0.0.1";
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  const std::string reverse_port = std::to_string(driver_->statistics().reverse_port);
+  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().programs_sent_to_robot == 1; }));
+  ASSERT_TRUE(waitUntil([&] { return secondary.received().find("\nend") != std::string::npos; }));
+  EXPECT_EQ(secondary.received().rfind("def ", 0), 0u) << "a complete program";
+  EXPECT_NE(secondary.received().find(reverse_port), std::string::npos);
+}
+
+TEST_F(DriverTest, HeadlessModeRetriesUntilTheSecondaryInterfaceAnswers)
+{
+  uint16_t free_port = 0;
+  {
+    SecondaryInterface probe;  // a port nobody listens on once it is gone
+    free_port = probe.port();
+  }
+  DriverConfig config;
+  config.headless_mode = true;
+  config.secondary_interface_port = free_port;
+  config.secondary_interface_timeout = 200ms;
+  ASSERT_NO_FATAL_FAILURE(makeDriver(config));
+  DriverSettings settings = loopbackSettings();
+  settings.robot_ip = "127.0.0.1";
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().failed_program_sends >= 2; })) << "retried";
+  EXPECT_TRUE(log_.contains("headless mode: cannot send the robot program"));
+  EXPECT_EQ(driver_->statistics().programs_sent_to_robot, 0u);
+}
+
+TEST(DriverConstruction, RefusesAnEmptyProgramAndAStepTimeNoRobotHas)
+{
+  DriverConfig config;
+  EXPECT_THROW(Driver{ config }, std::invalid_argument);
+  config.program_template = "textmsg(\"x\")";
+  config.step_time = 0ms;
+  EXPECT_THROW(Driver{ config }, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace core
+}  // namespace ur_reverse_interface

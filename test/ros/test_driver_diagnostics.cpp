@@ -1,0 +1,105 @@
+// The diagnostics an operator sees, as a pure function of the driver's and the nodelet's figures.
+#include <diagnostic_msgs/DiagnosticStatus.h>
+#include <gtest/gtest.h>
+
+#include <map>
+#include <string>
+
+#include "ur_reverse_interface/ros/driver_diagnostics.h"
+
+namespace ur_reverse_interface
+{
+namespace mapping
+{
+namespace
+{
+std::map<std::string, std::string> valuesOf(const diagnostic_updater::DiagnosticStatusWrapper& status)
+{
+  std::map<std::string, std::string> values;
+  for (const auto& entry : status.values)
+  {
+    EXPECT_EQ(values.count(entry.key), 0u) << "duplicate key " << entry.key;
+    values[entry.key] = entry.value;
+  }
+  return values;
+}
+
+core::DriverStatistics connectedDriver()
+{
+  core::DriverStatistics driver;
+  driver.servers_running = true;
+  driver.reverse_port = 50001;
+  driver.trajectory_port = 50003;
+  driver.script_sender_port = 50002;
+  driver.robot_connected = true;
+  driver.trajectory_connected = true;
+  driver.robot_address = "192.168.56.101";
+  driver.active_mode = core::ControlMode::SERVOJ;
+  driver.streaming_thread.summary = "SCHED_FIFO 80, timer slack 1 ns, memory not locked (lock_memory is off)";
+  driver.reverse.frames_sent = 1000;
+  driver.reverse.failed_writes = 2;
+  driver.streaming.write_failures = 3;
+  driver.reverse.server.refused_connections = 1;
+  driver.trajectory.server.refused_connections = 2;
+  driver.script_sender.refused_connections = 4;
+  driver.trajectory.unknown_results = 5;
+  driver.trajectory.malformed_result_bytes = 6;
+  driver.refused_settings = 1;
+  driver.trajectories_lost = 7;
+  driver.unexpected_trajectory_results = 8;
+  return driver;
+}
+
+TEST(DriverDiagnostics, AConnectedRobotIsOkAndEveryFigureHasItsKey)
+{
+  NodeletStatistics nodelet;
+  nodelet.command_thread = "SCHED_FIFO 79";
+  nodelet.refused_settings = 2;
+  nodelet.rejections[static_cast<std::size_t>(Rejection::NON_FINITE)] = 9;
+  diagnostic_updater::DiagnosticStatusWrapper status;
+  fillDriverDiagnostics(connectedDriver(), nodelet, 500.0, status);
+  EXPECT_EQ(status.level, diagnostic_msgs::DiagnosticStatus::OK);
+  EXPECT_EQ(status.message, "robot program connected");
+  const auto values = valuesOf(status);
+  EXPECT_EQ(values.at("robot address"), "192.168.56.101");
+  EXPECT_EQ(values.at("reverse port"), "50001");
+  EXPECT_EQ(values.at("control mode"), "SERVOJ");
+  EXPECT_EQ(values.at("send rate [Hz]"), "500");
+  EXPECT_EQ(values.at("command thread"), "SCHED_FIFO 79");
+  EXPECT_EQ(values.at("write failures"), "5") << "the interface's and the loop's";
+  EXPECT_EQ(values.at("refused connections"), "7") << "all three servers'";
+  EXPECT_EQ(values.at("malformed trajectory results"), "11");
+  EXPECT_EQ(values.at("refused settings"), "3") << "the nodelet's and the driver's";
+  EXPECT_EQ(values.at("trajectories failed without a robot result"), "7");
+  EXPECT_EQ(values.at("trajectory results while none ran"), "8");
+  EXPECT_EQ(values.at("rejected input: non_finite"), "9");
+  EXPECT_EQ(values.count("rejected input: none"), 0u);
+}
+
+TEST(DriverDiagnostics, NoRobotIsAWarningAndNoServersAnErrorWithTheReason)
+{
+  core::DriverStatistics waiting = connectedDriver();
+  waiting.robot_connected = false;
+  diagnostic_updater::DiagnosticStatusWrapper warn;
+  fillDriverDiagnostics(waiting, NodeletStatistics{}, 0.0, warn);
+  EXPECT_EQ(warn.level, diagnostic_msgs::DiagnosticStatus::WARN);
+  EXPECT_EQ(warn.message, "waiting for the robot program");
+
+  core::DriverStatistics down;
+  down.start_error = "reverse interface: cannot listen on 127.0.0.1:50001: Address already in use";
+  diagnostic_updater::DiagnosticStatusWrapper error;
+  fillDriverDiagnostics(down, NodeletStatistics{}, 0.0, error);
+  EXPECT_EQ(error.level, diagnostic_msgs::DiagnosticStatus::ERROR);
+  EXPECT_EQ(error.message, "servers not running: " + down.start_error);
+}
+
+TEST(DriverDiagnostics, TheSendRateIsZeroForAFirstSnapshotOrNewServers)
+{
+  EXPECT_DOUBLE_EQ(sendRate(100, 600, 1.0), 500.0);
+  EXPECT_DOUBLE_EQ(sendRate(100, 600, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(sendRate(600, 100, 1.0), 0.0) << "new servers count from zero";
+}
+
+}  // namespace
+}  // namespace mapping
+}  // namespace ur_reverse_interface
