@@ -165,6 +165,13 @@ target_compile_options(urscript_sim_bench PRIVATE ${PROJECT_WARNINGS})
 target_compile_definitions(urscript_sim_bench PRIVATE
   ROBOT_PROGRAM_PATH="${CMAKE_CURRENT_SOURCE_DIR}/urscript/external_control.urscript")
 
+# The age of a command when the simulated robot's control step first uses it, for the three new-input designs.
+add_executable(command_age_bench bench/command_age_bench.cpp)
+target_link_libraries(command_age_bench ur_reverse_interface_core ur_reverse_interface_urscript_sim)
+target_compile_options(command_age_bench PRIVATE ${PROJECT_WARNINGS})
+target_compile_definitions(command_age_bench PRIVATE
+  ROBOT_PROGRAM_PATH="${CMAKE_CURRENT_SOURCE_DIR}/urscript/external_control.urscript")
+
 # JointState -> robot-read latency through ROS: a probe in the driver's manager and one in a node of its own.
 add_library(ur_reverse_interface_latency_probe bench/latency_probe.cpp bench/latency_probe_nodelet.cpp)
 target_include_directories(ur_reverse_interface_latency_probe SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})

@@ -134,6 +134,23 @@ void Driver::stopServers()
 
 Status Driver::startServersLocked(const DriverSettings& settings)
 {
+  RobotProgramSettings program = settings.program;
+  program.reverse_port = 1;  // the bound ports are filled in once known
+  program.trajectory_port = 1;
+  program.step_time = config_.step_time;
+  const Status usable = validateRobotProgramSettings(program);
+  if (!usable.ok())
+  {
+    // Not retried: only other settings can help.
+    ++failed_server_starts_;
+    const std::string error = "script sender: the robot program is not usable: " + usable.reason();
+    if (start_error_ != error)
+    {
+      log(LogLevel::ERROR, "cannot start the servers: " + error + "; waiting for settings the program can run with");
+    }
+    start_error_ = error;
+    return Status::failure("cannot start the servers: " + start_error_);
+  }
   auto servers = std::make_unique<Servers>();
   Servers* const raw = servers.get();
   try
@@ -206,7 +223,13 @@ Status Driver::startServersLocked(const DriverSettings& settings)
   }
   catch (const std::exception& error)
   {
+    // A robot may have connected to a server that had started: it is gone with the servers.
+    const bool robot_was_connected = servers->loop && servers->loop->robotConnected();
     servers.reset();
+    if (robot_was_connected && callbacks_.on_robot_program_state)
+    {
+      callbacks_.on_robot_program_state(false);
+    }
     ++failed_server_starts_;
     if (start_error_ != error.what())
     {
@@ -320,18 +343,44 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points)
                              ", trajectory: " + yesNo(trajectory) + ")");
     }
     // Its place first: points whose START never follows would wait in the robot's socket for the next trajectory.
-    const Status reserved = loop.reserveTrajectoryStart();
+    uint64_t reverse_connection = 0;
+    const Status reserved = loop.reserveTrajectoryStart(reverse_connection);
     if (!reserved.ok())
     {
       return reserved;
     }
-    // The points go before START: the robot reads them only after the START frame, which announces their number.
-    if (!servers_->trajectory_interface->writeTrajectoryPoints(points))
+    // The points go to the trajectory connection of the program that holds the reservation, and only there.
+    const uint64_t trajectory_connection = servers_->trajectory_interface->robotConnection().id;
+    if (trajectory_connection == 0 || !loop.trajectoryStartReserved(reverse_connection))
     {
-      loop.releaseTrajectoryStart();
+      loop.releaseTrajectoryStart(reverse_connection);
+      return Status::failure("the robot program reconnected while the trajectory was being sent; nothing was sent");
+    }
+    bool written = false;
+    try
+    {
+      // The points go before START: the robot reads them only after the START frame, which announces their number.
+      written = servers_->trajectory_interface->writeTrajectoryPoints(points, trajectory_connection);
+    }
+    catch (const std::exception& error)
+    {
+      loop.releaseTrajectoryStart(reverse_connection);
+      return Status::failure(std::string("the points could not be encoded: ") + error.what());
+    }
+    if (!written)
+    {
+      loop.releaseTrajectoryStart(reverse_connection);
       return Status::failure("the points could not be sent to the robot (the log says why)");
     }
-    return loop.startReservedTrajectory(static_cast<int32_t>(points.size()));
+    const Status started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
+    if (!started.ok())
+    {
+      // The robot program reconnected during the write: its points must not wait for the next trajectory's START.
+      servers_->trajectory_interface->dropConnection(
+          trajectory_connection, "the START of the trajectory just sent cannot follow its points (the robot program "
+                                 "reconnected meanwhile); its points must not be executed by the next trajectory");
+    }
+    return started;
   });
   if (status.ok())
   {

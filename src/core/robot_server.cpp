@@ -156,6 +156,22 @@ public:
     return SendResult::SENT;
   }
 
+  bool drop(uint64_t connection_id, const std::string& reason)
+  {
+    std::unique_lock<std::mutex> lock(connection_mutex_);
+    if (!connection_ || connection_->info.id != connection_id)
+    {
+      return false;
+    }
+    connection_->drop_reason = reason;
+    connection_->abort_on_close = true;
+    ::shutdown(connection_->socket.native_handle(), SHUT_RDWR);
+    connection_.reset();
+    lock.unlock();
+    log(LogLevel::WARN, "dropping the robot connection: " + reason);
+    return true;
+  }
+
   RobotServerStatistics statistics() const
   {
     RobotServerStatistics statistics;
@@ -464,6 +480,11 @@ ConnectionInfo RobotServer::connection() const
 SendResult RobotServer::send(const uint8_t* data, std::size_t size, std::string* error, uint64_t expected_connection_id)
 {
   return impl_->send(data, size, error, expected_connection_id);
+}
+
+bool RobotServer::drop(uint64_t connection_id, const std::string& reason)
+{
+  return impl_->drop(connection_id, reason);
 }
 
 RobotServerStatistics RobotServer::statistics() const

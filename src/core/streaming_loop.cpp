@@ -36,6 +36,20 @@ std::string formatNumber(double value)
 }
 }  // namespace
 
+const char* toString(NewInputHandling handling)
+{
+  switch (handling)
+  {
+    case NewInputHandling::ON_TICK:
+      return "ON_TICK";
+    case NewInputHandling::WAKE_LOOP_THREAD:
+      return "WAKE_LOOP_THREAD";
+    case NewInputHandling::ON_CALLING_THREAD:
+      return "ON_CALLING_THREAD";
+  }
+  return "UNKNOWN";
+}
+
 Status validateStreamingConfig(const StreamingConfig& config, std::chrono::milliseconds step_time)
 {
   if (!(config.control_rate >= 1.0 && config.control_rate <= 1000.0))
@@ -90,6 +104,7 @@ StreamingLoop::StreamingLoop(StreamingConfig config, std::chrono::milliseconds s
     throw std::invalid_argument("streaming loop: needs a positive step time and a frame writer");
   }
   loop_config_ = config;
+  new_input_handling_ = config.new_input_handling;
 }
 
 StreamingLoop::~StreamingLoop()
@@ -125,6 +140,13 @@ void StreamingLoop::onNewInput(uint64_t sequence)
   {
     return;  // cycle() is the caller's (tests with an injected clock); start() sends the latest input anyway
   }
+  const NewInputHandling handling = new_input_handling_;
+  if (handling == NewInputHandling::ON_TICK)
+  {
+    ++inputs_left_to_loop_;
+    return;  // the next regular cycle sends it
+  }
+  if (handling == NewInputHandling::ON_CALLING_THREAD)
   {
     // Send it from this thread when the schedule allows and the loop thread is not in a cycle itself: one thread
     // hop less between a command and the robot.
@@ -193,6 +215,7 @@ Status StreamingLoop::setConfig(const StreamingConfig& config)
   }
   std::lock_guard<std::mutex> lock(input_mutex_);
   config_ = config;
+  new_input_handling_ = config.new_input_handling;
   return Status::success();
 }
 
@@ -262,7 +285,7 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
 }
 
 Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
-                                  bool uses_reservation)
+                                  std::optional<uint64_t> reserved_on)
 {
   std::string refusal;
   uint64_t sequence = 0;
@@ -272,11 +295,11 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
     {
       refusal = std::string(what) + ": no robot program is connected; nothing is queued";
     }
-    else if (uses_reservation && reserved_starts_ == 0)
+    else if (reserved_on && (reserved_starts_ == 0 || *reserved_on != connection_id_))
     {
       refusal = std::string(what) + ": the robot connection changed since its place was reserved; nothing is queued";
     }
-    else if (!uses_reservation && action_count_ + reserved_starts_ >= actions_.size())
+    else if (!reserved_on && action_count_ + reserved_starts_ >= actions_.size())
     {
       refusal = std::string(what) + ": " + std::to_string(actions_.size()) + " actions are already waiting to be sent";
     }
@@ -287,7 +310,7 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
       action.resulting_mode = resulting_mode;
       action.sequence = sequence = ++sequence_;
       ++action_count_;
-      if (uses_reservation)
+      if (reserved_on)
       {
         --reserved_starts_;
       }
@@ -308,10 +331,10 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
 
 Status StreamingLoop::startTrajectory(int32_t point_count)
 {
-  return queueTrajectoryStart(point_count, false);
+  return queueTrajectoryStart(point_count, std::nullopt);
 }
 
-Status StreamingLoop::reserveTrajectoryStart()
+Status StreamingLoop::reserveTrajectoryStart(uint64_t& connection_id)
 {
   std::string refusal;
   {
@@ -327,31 +350,38 @@ Status StreamingLoop::reserveTrajectoryStart()
     else
     {
       ++reserved_starts_;
+      connection_id = connection_id_;
     }
   }
   return refusal.empty() ? Status::success() : reject(refusal);
 }
 
-Status StreamingLoop::startReservedTrajectory(int32_t point_count)
+bool StreamingLoop::trajectoryStartReserved(uint64_t connection_id) const
 {
-  const Status queued = queueTrajectoryStart(point_count, true);
+  std::lock_guard<std::mutex> lock(input_mutex_);
+  return connected_ && reserved_starts_ > 0 && connection_id == connection_id_;
+}
+
+Status StreamingLoop::startReservedTrajectory(int32_t point_count, uint64_t connection_id)
+{
+  const Status queued = queueTrajectoryStart(point_count, connection_id);
   if (!queued.ok())
   {
-    releaseTrajectoryStart();
+    releaseTrajectoryStart(connection_id);
   }
   return queued;
 }
 
-void StreamingLoop::releaseTrajectoryStart()
+void StreamingLoop::releaseTrajectoryStart(uint64_t connection_id)
 {
   std::lock_guard<std::mutex> lock(input_mutex_);
-  if (reserved_starts_ > 0)
+  if (reserved_starts_ > 0 && connected_ && connection_id == connection_id_)
   {
     --reserved_starts_;
   }
 }
 
-Status StreamingLoop::queueTrajectoryStart(int32_t point_count, bool uses_reservation)
+Status StreamingLoop::queueTrajectoryStart(int32_t point_count, std::optional<uint64_t> reserved_on)
 {
   ReverseFrame frame;
   const Status status =
@@ -365,7 +395,7 @@ Status StreamingLoop::queueTrajectoryStart(int32_t point_count, bool uses_reserv
   {
     return reject("a trajectory needs at least one point");
   }
-  return queueAction(frame, ControlMode::FORWARD, "trajectory start", uses_reservation);
+  return queueAction(frame, ControlMode::FORWARD, "trajectory start", reserved_on);
 }
 
 Status StreamingLoop::cancelTrajectory()

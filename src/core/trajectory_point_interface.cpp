@@ -51,7 +51,7 @@ public:
     server_.reset();
   }
 
-  bool writePoints(const TrajectoryPoint* points, std::size_t count)
+  bool writePoints(const TrajectoryPoint* points, std::size_t count, uint64_t connection_id = 0)
   {
     if (count == 0)
     {
@@ -78,7 +78,7 @@ public:
       }
       encodeFields(fields.data(), fields.size(), bytes.data() + i * TRAJECTORY_POINT_BYTES);
     }
-    const SendResult result = server_->send(bytes.data(), bytes.size());
+    const SendResult result = server_->send(bytes.data(), bytes.size(), nullptr, connection_id);
     if (result == SendResult::SENT)
     {
       points_sent_ += count;
@@ -89,10 +89,15 @@ public:
     {
       not_connected_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
         return "trajectory point interface: cannot send " + std::to_string(count) +
-               " trajectory points: no robot is connected";
+               " trajectory points: no robot is connected (or it reconnected since)";
       });
     }
     return false;
+  }
+
+  bool dropConnection(uint64_t connection_id, const std::string& reason)
+  {
+    return server_->drop(connection_id, reason);
   }
 
   TrajectoryPointInterfaceStatistics statistics() const
@@ -215,6 +220,16 @@ bool TrajectoryPointInterface::writeTrajectoryPoint(const TrajectoryPoint& point
 bool TrajectoryPointInterface::writeTrajectoryPoints(const std::vector<TrajectoryPoint>& points)
 {
   return impl_->writePoints(points.data(), points.size());
+}
+
+bool TrajectoryPointInterface::writeTrajectoryPoints(const std::vector<TrajectoryPoint>& points, uint64_t connection_id)
+{
+  return impl_->writePoints(points.data(), points.size(), connection_id);
+}
+
+bool TrajectoryPointInterface::dropConnection(uint64_t connection_id, const std::string& reason)
+{
+  return impl_->dropConnection(connection_id, reason);
 }
 
 TrajectoryPointInterfaceStatistics TrajectoryPointInterface::statistics() const

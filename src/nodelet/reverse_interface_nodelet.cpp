@@ -42,6 +42,7 @@ ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
   }
   status_timer_.stop();
   driver_.reset();
+  publishBoundPorts();  // the ports are free: bound_ports goes
 }
 
 core::LogHandler ReverseInterfaceNodelet::logHandler()
@@ -108,6 +109,7 @@ void ReverseInterfaceNodelet::onInit()
   reconfigure_server_->setCallback(
       [this](ReverseInterfaceConfig& config, uint32_t level) { onReconfigure(config, level); });
   applyPendingConfig();
+  publishBoundPorts();
 
   // Inputs last: nothing arrives before the servers exist.
   const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
@@ -320,16 +322,34 @@ void ReverseInterfaceNodelet::applyPendingConfig()
 void ReverseInterfaceNodelet::onServersChanged(uint16_t reverse_port, uint16_t trajectory_port,
                                                uint16_t script_sender_port)
 {
-  if (reverse_port == 0)
+  // Called under the driver's lock: the parameter server call (a round trip to the master) waits for the status timer.
+  std::lock_guard<std::mutex> lock(bound_ports_mutex_);
+  bound_ports_ = { reverse_port, trajectory_port, script_sender_port };
+  bound_ports_changed_ = true;
+}
+
+void ReverseInterfaceNodelet::publishBoundPorts()
+{
+  std::array<uint16_t, 3> ports{};
+  {
+    std::lock_guard<std::mutex> lock(bound_ports_mutex_);
+    if (!bound_ports_changed_)
+    {
+      return;
+    }
+    bound_ports_changed_ = false;
+    ports = bound_ports_;
+  }
+  if (ports[0] == 0)
   {
     getPrivateNodeHandle().deleteParam("bound_ports");
     return;
   }
   // One struct in one call: a reader never sees the new reverse port next to the old trajectory port.
   XmlRpc::XmlRpcValue bound_ports;
-  bound_ports["reverse"] = static_cast<int>(reverse_port);
-  bound_ports["trajectory"] = static_cast<int>(trajectory_port);
-  bound_ports["script_sender"] = static_cast<int>(script_sender_port);
+  bound_ports["reverse"] = static_cast<int>(ports[0]);
+  bound_ports["trajectory"] = static_cast<int>(ports[1]);
+  bound_ports["script_sender"] = static_cast<int>(ports[2]);
   getPrivateNodeHandle().setParam("bound_ports", bound_ports);
 }
 
@@ -541,6 +561,7 @@ void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result, 
 void ReverseInterfaceNodelet::onStatusTimer(const ros::WallTimerEvent&)
 {
   applyPendingConfig();
+  publishBoundPorts();
 
   monitor_frames_ = sent_frames_publisher_.getNumSubscribers() > 0;
   MonitoredFrame sent;

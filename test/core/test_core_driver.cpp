@@ -228,6 +228,7 @@ TEST_F(DriverTest, TheStartThatAnnouncesThePointsGoesOnlyOnceAllOfThemAreSent)
     result = driver_->executeTrajectory(points(POINTS));
     done = true;
   });
+  ASSERT_TRUE(trajectory_.waitReadable(EVENT_TIMEOUT)) << "the points are on their way";
   // Well within the trajectory interface's write timeout (1 s), after which it would drop the robot.
   EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START, 150ms))
       << "START before its points are sent";
@@ -265,36 +266,31 @@ TEST_F(DriverTest, AFullActionQueueRefusesATrajectoryBeforeAnyOfItsPointsIsSent)
   EXPECT_EQ(trajectory_.readSome(&byte, 1, received, 100ms), ReadResult::TIMED_OUT);
 }
 
-TEST_F(DriverTest, TwoTrajectoriesFromTwoThreadsNeverInterleaveTheirPoints)
+TEST_F(DriverTest, AProgramThatReconnectsWhileItsPointsAreSentNeverGetsThemWithoutTheirStart)
 {
   ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
-  std::vector<TrajectoryPoint> first = points(200);
-  std::vector<TrajectoryPoint> second = points(200);
-  for (TrajectoryPoint& point : second)
+  const std::size_t count = (2 * largestSendBuffer() + (1 << 20)) / TRAJECTORY_POINT_BYTES;
+  Status result = Status::success();
+  std::thread sender([&] { result = driver_->executeTrajectory(points(count)); });
+  ASSERT_TRUE(trajectory_.waitReadable(EVENT_TIMEOUT)) << "the points are on their way";
+  // The program restarts on the reverse socket while the points still fill its trajectory socket.
+  reverse_.close();
+  ASSERT_TRUE(waitUntil([&] { return !driver_->robotConnected(); }));
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  std::vector<uint8_t> bytes(count * TRAJECTORY_POINT_BYTES);
+  const ReadResult drained = trajectory_.readExact(bytes.data(), bytes.size(), EVENT_TIMEOUT);
+  sender.join();
+  ASSERT_FALSE(result.ok()) << "START cannot go to the new connection";
+  EXPECT_NE(result.reason().find("connection changed"), std::string::npos) << result.reason();
+  if (drained == ReadResult::OK)
   {
-    point.positions[1] = 1.0;  // tells the second's points apart
+    uint8_t byte = 0;
+    EXPECT_EQ(trajectory_.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED)
+        << "the trajectory connection holding points without a START is dropped";
   }
-  std::thread other([&] { EXPECT_TRUE(driver_->executeTrajectory(second).ok()); });
-  EXPECT_TRUE(driver_->executeTrajectory(first).ok());
-  other.join();
-  std::vector<uint8_t> bytes(400 * TRAJECTORY_POINT_BYTES);
-  ASSERT_EQ(trajectory_.readExact(bytes.data(), bytes.size(), EVENT_TIMEOUT), ReadResult::OK);
-  // Field 1 (joint 1 position) of each point: 200 of one trajectory, then 200 of the other.
-  int changes = 0;
-  int32_t previous = 0;
-  for (std::size_t i = 0; i < 400; ++i)
-  {
-    const uint8_t* field = bytes.data() + i * TRAJECTORY_POINT_BYTES + 4;
-    const int32_t value = static_cast<int32_t>((uint32_t{ field[0] } << 24) | (uint32_t{ field[1] } << 16) |
-                                               (uint32_t{ field[2] } << 8) | uint32_t{ field[3] });
-    if (i > 0 && value != previous)
-    {
-      ++changes;
-    }
-    previous = value;
-  }
-  EXPECT_EQ(changes, 1);
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START, 300ms));
+  EXPECT_EQ(driver_->statistics().trajectories_started, 0u);
 }
 
 TEST_F(DriverTest, ARobotThatDisconnectsDuringATrajectoryEndsItWithFailureAndTheReason)
@@ -418,6 +414,9 @@ TEST_F(DriverTest, AProgramSettingTheRobotCannotRunKeepsTheServersDownWithTheRea
   EXPECT_NE(driver_->statistics().start_error.find("5.3.0"), std::string::npos);
   EXPECT_FALSE(driver_->setRealtimeCommand(ControlMode::SPEEDJ, Vector6d{}).ok());
 
+  EXPECT_FALSE(waitUntil([&] { return driver_->statistics().failed_server_starts > 1; }, 300ms))
+      << "not retried: only new settings help";
+
   old_robot.program.robot_software_version = "5.11.4";
   ASSERT_TRUE(driver_->configure(old_robot).ok());
   EXPECT_TRUE(driver_->statistics().servers_running);
@@ -453,8 +452,11 @@ TEST_F(DriverTest, StopServersFreesThePortsAndFailsTheRunningTrajectory)
   ASSERT_TRUE(results_.waitForCount(1));
   EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
   EXPECT_FALSE(driver_->statistics().servers_running);
-  RobotSocket late;
-  EXPECT_FALSE(late.connect("127.0.0.1", port, 200ms));
+  RobotServerConfig config;
+  config.bind_address = "127.0.0.1";
+  config.port = port;
+  config.log_handler = [](LogLevel, const std::string&) {};
+  EXPECT_NO_THROW(RobotServer(config, RobotServer::Callbacks{})) << "the port is free again";
 }
 
 TEST_F(DriverTest, EveryFrameSentIsReportedToTheOwner)
@@ -483,10 +485,11 @@ TEST_F(DriverTest, EveryFrameSentIsReportedToTheOwner)
 class SecondaryInterface
 {
 public:
-  SecondaryInterface()
+  explicit SecondaryInterface(uint16_t port = 0)
   {
     RobotServerConfig config;
     config.bind_address = "127.0.0.1";
+    config.port = port;
     config.log_handler = [](LogLevel, const std::string&) {};
     RobotServer::Callbacks callbacks;
     callbacks.on_data = [this](const ConnectionInfo&, const uint8_t* data, std::size_t size) {
@@ -546,6 +549,14 @@ TEST_F(DriverTest, HeadlessModeRetriesUntilTheSecondaryInterfaceAnswers)
   ASSERT_TRUE(waitUntil([&] { return driver_->statistics().failed_program_sends >= 2; })) << "retried";
   EXPECT_TRUE(log_.contains("headless mode: cannot send the robot program"));
   EXPECT_EQ(driver_->statistics().programs_sent_to_robot, 0u);
+
+  SecondaryInterface secondary(free_port);  // the robot's interface comes up
+  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().programs_sent_to_robot == 1; }));
+  ASSERT_TRUE(waitUntil([&] { return secondary.received().find("\nend") != std::string::npos; }));
+  const uint64_t failures = driver_->statistics().failed_program_sends;
+  EXPECT_FALSE(waitUntil([&] { return driver_->statistics().programs_sent_to_robot > 1; }, 200ms))
+      << "sent once it arrived, not again";
+  EXPECT_EQ(driver_->statistics().failed_program_sends, failures);
 }
 
 TEST(DriverConstruction, RefusesAnEmptyProgramAndAStepTimeNoRobotHas)

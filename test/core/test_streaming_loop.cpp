@@ -321,7 +321,10 @@ TEST_F(StreamingLoopTest, TheActionQueueIsBoundedAndSaysSo)
 TEST_F(StreamingLoopTest, AReservedTrajectoryStartKeepsItsPlaceInAFullQueue)
 {
   connect();
-  ASSERT_TRUE(loop_.reserveTrajectoryStart().ok());
+  uint64_t reserved_on = 0;
+  ASSERT_TRUE(loop_.reserveTrajectoryStart(reserved_on).ok());
+  EXPECT_EQ(reserved_on, CONNECTION);
+  EXPECT_TRUE(loop_.trajectoryStartReserved(CONNECTION));
   int accepted = 0;
   while (loop_.setFreedrive(accepted % 2 == 0).ok())
   {
@@ -329,9 +332,10 @@ TEST_F(StreamingLoopTest, AReservedTrajectoryStartKeepsItsPlaceInAFullQueue)
     ASSERT_LT(accepted, 1000);
   }
   EXPECT_EQ(accepted, 31) << "the reservation holds one of the 32 places";
-  EXPECT_FALSE(loop_.reserveTrajectoryStart().ok()) << "no place left to reserve";
-  ASSERT_TRUE(loop_.startReservedTrajectory(4).ok());
-  EXPECT_FALSE(loop_.startReservedTrajectory(4).ok()) << "a reservation is used once";
+  uint64_t second = 0;
+  EXPECT_FALSE(loop_.reserveTrajectoryStart(second).ok()) << "no place left to reserve";
+  ASSERT_TRUE(loop_.startReservedTrajectory(4, reserved_on).ok());
+  EXPECT_FALSE(loop_.startReservedTrajectory(4, reserved_on).ok()) << "a reservation is used once";
   Frames sent;
   for (int i = 0; i < 32; ++i)
   {
@@ -345,15 +349,20 @@ TEST_F(StreamingLoopTest, AReservedTrajectoryStartKeepsItsPlaceInAFullQueue)
 TEST_F(StreamingLoopTest, AConnectionChangeVoidsAReservationAndAReleasedOneFreesItsPlace)
 {
   connect();
-  ASSERT_TRUE(loop_.reserveTrajectoryStart().ok());
+  uint64_t reserved_on = 0;
+  ASSERT_TRUE(loop_.reserveTrajectoryStart(reserved_on).ok());
   connect(CONNECTION + 1);
-  const Status voided = loop_.startReservedTrajectory(2);
+  EXPECT_FALSE(loop_.trajectoryStartReserved(reserved_on));
+  const Status voided = loop_.startReservedTrajectory(2, reserved_on);
   ASSERT_FALSE(voided.ok());
   EXPECT_NE(voided.reason().find("connection changed"), std::string::npos) << voided.reason();
   EXPECT_EQ(loop_.outstandingTrajectories(), 0);
 
-  ASSERT_TRUE(loop_.reserveTrajectoryStart().ok());
-  loop_.releaseTrajectoryStart();
+  uint64_t current = 0;
+  ASSERT_TRUE(loop_.reserveTrajectoryStart(current).ok());
+  loop_.releaseTrajectoryStart(reserved_on);
+  EXPECT_TRUE(loop_.trajectoryStartReserved(current)) << "a stale release does not take another connection's place";
+  loop_.releaseTrajectoryStart(current);
   int accepted = 0;
   while (loop_.setFreedrive(accepted % 2 == 0).ok())
   {
@@ -362,6 +371,7 @@ TEST_F(StreamingLoopTest, AConnectionChangeVoidsAReservationAndAReleasedOneFrees
   }
   EXPECT_EQ(accepted, 32) << "the released place is free again";
 }
+
 TEST_F(StreamingLoopTest, ActionsAndASetpointFromManyCallersStillGoOneFramePerCycleInOrder)
 {
   connect();

@@ -143,7 +143,8 @@ Status durationToWire(double duration_s, int32_t& wire_microseconds);
 Status encodeTrajectoryPoint(const TrajectoryPoint& point, TrajectoryPointFields& fields);
 
 /**
- * @brief Reads the 21 fields of a trajectory point back into a TrajectoryPoint (for tests and tools that play the robot).
+ * @brief Reads the 21 fields of a trajectory point back into a TrajectoryPoint (for tests and tools that play the
+ * robot).
  * @return failure, leaving @p point unchanged, for an unknown point type or spline type.
  */
 Status decodeTrajectoryPoint(const TrajectoryPointFields& fields, TrajectoryPoint& point);

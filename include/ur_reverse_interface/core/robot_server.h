@@ -134,6 +134,13 @@ public:
   SendResult send(const uint8_t* data, std::size_t size, std::string* error = nullptr,
                   uint64_t expected_connection_id = 0);
 
+  /**
+   * @brief Drops the connection @p connection_id if it is still the current one, discarding whatever it has not
+   *        delivered yet (reset); on_disconnect follows on the internal thread. Any thread.
+   * @return false when that connection is no longer the current one.
+   */
+  bool drop(uint64_t connection_id, const std::string& reason);
+
   /// A snapshot of the counters. Any thread.
   RobotServerStatistics statistics() const;
 

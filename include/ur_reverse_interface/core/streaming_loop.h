@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -25,6 +26,21 @@ namespace ur_reverse_interface
 {
 namespace core
 {
+/// Which thread sends new input (a setpoint, an action) to the robot, and when.
+enum class NewInputHandling
+{
+  /// Only the loop thread sends, at its regular cycles: new input waits for the next tick.
+  ON_TICK,
+  /// New input wakes the loop thread, which sends it at once where the schedule (SendSchedule) allows.
+  WAKE_LOOP_THREAD,
+  /// The thread that gives the input runs the cycle itself where the schedule allows and the loop thread is not in
+  /// a cycle; else as WAKE_LOOP_THREAD.
+  ON_CALLING_THREAD,
+};
+
+/// Name of a NewInputHandling ("ON_TICK", ...).
+const char* toString(NewInputHandling handling);
+
 /// Settings of the streaming loop; may change at runtime (StreamingLoop::setConfig()).
 struct StreamingConfig
 {
@@ -45,6 +61,8 @@ struct StreamingConfig
   /// Off by default: mlockall locks the whole process, every other nodelet of a shared manager included, and makes
   /// their allocations fail under a normal user's memlock limit. An opt-in for a manager that runs the driver alone.
   bool lock_memory = false;
+  /// Who sends new input, and when.
+  NewInputHandling new_input_handling = NewInputHandling::ON_CALLING_THREAD;
 };
 
 /// What the loop thread got of the realtime settings it asked for.
@@ -201,12 +219,15 @@ public:
   /// Reserves a place in the action queue for one START, so that once the caller has sent a trajectory's points its
   /// START cannot be refused for a full queue (points without their START would wait in the robot's socket for the
   /// next trajectory). Fails when no robot is connected or the queue is full. A connection change voids it.
-  Status reserveTrajectoryStart();
-  /// Queues START in a place reserved with reserveTrajectoryStart(); fails (and gives the place back) when the
-  /// connection changed since, or for an invalid @p point_count.
-  Status startReservedTrajectory(int32_t point_count);
-  /// Gives back a reservation that will not be used.
-  void releaseTrajectoryStart();
+  /// @param connection_id set to the robot connection (setRobotConnected()) the place is reserved on.
+  Status reserveTrajectoryStart(uint64_t& connection_id);
+  /// Whether a place reserved on @p connection_id still holds (the robot has not reconnected since).
+  bool trajectoryStartReserved(uint64_t connection_id) const;
+  /// Queues START in a place reserved on @p connection_id; fails (and gives the place back) when the connection
+  /// changed since, or for an invalid @p point_count.
+  Status startReservedTrajectory(int32_t point_count, uint64_t connection_id);
+  /// Gives back a place reserved on @p connection_id that will not be used (nothing when the connection changed).
+  void releaseTrajectoryStart(uint64_t connection_id);
   /// Queues FORWARD CANCEL.
   Status cancelTrajectory();
   /// Reports a result from the trajectory socket; the loop leaves FORWARD when no trajectory is outstanding.
@@ -249,9 +270,10 @@ private:
 
   static constexpr std::size_t ACTION_QUEUE_CAPACITY = 32;
 
+  /// @param reserved_on when set, the action takes a place reserved on that connection.
   Status queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
-                     bool uses_reservation = false);
-  Status queueTrajectoryStart(int32_t point_count, bool uses_reservation);
+                     std::optional<uint64_t> reserved_on = std::nullopt);
+  Status queueTrajectoryStart(int32_t point_count, std::optional<uint64_t> reserved_on);
   Status reject(const std::string& reason);
   bool send(const ReverseFrame& frame, Clock::time_point now);
   void sendKeepaliveIfDue(Clock::time_point now);
@@ -339,6 +361,7 @@ private:
   RealtimeStatus realtime_status_;
 
   std::atomic<bool> running_{ false };
+  std::atomic<NewInputHandling> new_input_handling_{ NewInputHandling::ON_CALLING_THREAD };
   std::thread thread_;
 };
 

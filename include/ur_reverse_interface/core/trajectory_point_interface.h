@@ -107,6 +107,12 @@ public:
    *         false when the send fails or times out. Any thread.
    */
   bool writeTrajectoryPoints(const std::vector<TrajectoryPoint>& points);
+  /// As writeTrajectoryPoints(), but only to the connection @p connection_id (ConnectionInfo::id): false, sending
+  /// nothing, when the robot has reconnected since.
+  bool writeTrajectoryPoints(const std::vector<TrajectoryPoint>& points, uint64_t connection_id);
+  /// Drops the connection @p connection_id if it is still the current one, with whatever it has not delivered (points
+  /// whose START will never come must not wait there for the next trajectory). @return false when it is not.
+  bool dropConnection(uint64_t connection_id, const std::string& reason);
 
   /// A snapshot of the counters. Any thread.
   TrajectoryPointInterfaceStatistics statistics() const;

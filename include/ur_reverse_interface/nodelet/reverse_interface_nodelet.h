@@ -108,6 +108,8 @@ private:
   void onTrajectoryResult(core::TrajectoryResult result, const std::string& reason);
   void onFrameSent(const core::ReverseFrame& frame);
   void onServersChanged(uint16_t reverse_port, uint16_t trajectory_port, uint16_t script_sender_port);
+  /// Sets (or deletes) the bound_ports parameter after a change; on the status timer's thread.
+  void publishBoundPorts();
   bool onResendRobotProgram(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
   void onStatusTimer(const ros::WallTimerEvent& event);
   void updateDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& status);
@@ -128,6 +130,9 @@ private:
   /// Everything that talks to the robot; null when the robot program could not be loaded (no_driver_reason_ says why).
   std::unique_ptr<core::Driver> driver_;
   std::string no_driver_reason_;
+  std::mutex bound_ports_mutex_;  // guards bound_ports_ and bound_ports_changed_
+  std::array<uint16_t, 3> bound_ports_{};
+  bool bound_ports_changed_ = false;
 
   // dynamic_reconfigure: the callback only checks the settings and copies them into pending_config_.
   boost::recursive_mutex reconfigure_mutex_;

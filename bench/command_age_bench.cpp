@@ -1,0 +1,404 @@
+// Benchmark (not a test): how old is a command when the robot's control step first uses it? On the URScript
+// simulator running the served program in real time (its step clock is the robot's), for e-Series (500 Hz) and CB3
+// (125 Hz), a publisher makes SERVOJ commands at random moments (one every 1 to 2 control periods, uniformly) and
+// each command's number rides in its last joint target. The age of a command is the time from its making to the end
+// of the control step whose read first returned it. Measured for:
+//   floor:    the command written straight to the robot's reverse socket by the publisher (no driver);
+//   on tick:  core::Driver, the streaming thread sends only at its regular cycles (NewInputHandling::ON_TICK);
+//   wake:     core::Driver, new input wakes the streaming thread, which sends at once where the schedule allows;
+//   caller:   core::Driver, the publisher's thread runs the cycle itself where it may (ON_CALLING_THREAD).
+// Prints p50/p99/mean of the age and the commands the robot never read (superseded within one step: not an error),
+// then the design rule: the simplest design whose mean age is within a quarter of a step of the best, and that its
+// p99 is at most floor p99 + 100 us (PASS/FAIL; exit status 1 on FAIL).
+// Usage: command_age_bench [--seconds S] (default 10 per e-Series phase, four times that per CB3 phase: as many
+//        commands) [--realtime-priority P] (default 80; 0: normal scheduling)
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/reverse_interface.h"
+#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/script_sender.h"
+#include "ur_reverse_interface/core/trajectory_point_interface.h"
+#include "ur_reverse_interface/urscript_sim/controller.h"
+
+namespace
+{
+using namespace ur_reverse_interface;
+namespace sim = ur_reverse_interface::urscript_sim;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+core::LogHandler quiet()
+{
+  return [](core::LogLevel level, const std::string& message) {
+    if (level >= core::LogLevel::ERROR)
+    {
+      std::fprintf(stderr, "[pc] %s\n", message.c_str());
+    }
+  };
+}
+
+std::string programTemplate()
+{
+  std::string text;
+  if (!core::loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, text).ok())
+  {
+    throw std::runtime_error("cannot read " ROBOT_PROGRAM_PATH);
+  }
+  return text;
+}
+
+/// How a phase gets a command to the robot.
+class CommandPath
+{
+public:
+  virtual ~CommandPath() = default;
+  virtual uint16_t scriptSenderPort() const = 0;
+  virtual bool connected() const = 0;
+  virtual bool send(const core::Vector6d& q) = 0;
+};
+
+/// The floor: bare servers; the publisher writes each frame itself.
+class DirectPath : public CommandPath
+{
+public:
+  explicit DirectPath(int step_ms)
+  {
+    core::ReverseInterfaceConfig reverse_config;
+    reverse_config.port = 0;
+    reverse_config.bind_address = "127.0.0.1";
+    reverse_config.step_time = std::chrono::milliseconds(step_ms);
+    reverse_config.log_handler = quiet();
+    reverse_ = std::make_unique<core::ReverseInterface>(reverse_config);
+    core::TrajectoryPointInterfaceConfig trajectory_config;
+    trajectory_config.port = 0;
+    trajectory_config.bind_address = "127.0.0.1";
+    trajectory_config.log_handler = quiet();
+    trajectory_ = std::make_unique<core::TrajectoryPointInterface>(trajectory_config);
+    core::ScriptSenderConfig sender_config;
+    sender_config.port = 0;
+    sender_config.bind_address = "127.0.0.1";
+    sender_config.log_handler = quiet();
+    core::RobotProgramSettings settings;
+    settings.pc_address = "127.0.0.1";
+    settings.reverse_port = reverse_->port();
+    settings.trajectory_port = trajectory_->port();
+    settings.step_time = std::chrono::milliseconds(step_ms);
+    sender_ = std::make_unique<core::ScriptSender>(sender_config, programTemplate(), settings);
+  }
+  uint16_t scriptSenderPort() const override
+  {
+    return sender_->port();
+  }
+  bool connected() const override
+  {
+    return reverse_->isRobotConnected() && trajectory_->isRobotConnected();
+  }
+  bool send(const core::Vector6d& q) override
+  {
+    return reverse_->write(&q, core::ControlMode::SERVOJ, 20ms);
+  }
+  /// Keeps the program's read satisfied until the measurement starts.
+  void idle()
+  {
+    reverse_->write(nullptr, core::ControlMode::IDLE, 1000ms);
+  }
+
+private:
+  std::unique_ptr<core::ReverseInterface> reverse_;
+  std::unique_ptr<core::TrajectoryPointInterface> trajectory_;
+  std::unique_ptr<core::ScriptSender> sender_;
+};
+
+/// The driver with one of the new-input designs.
+class DriverPath : public CommandPath
+{
+public:
+  DriverPath(int step_ms, core::NewInputHandling handling, int realtime_priority)
+  {
+    core::DriverConfig config;
+    config.step_time = std::chrono::milliseconds(step_ms);
+    config.bind_address = "127.0.0.1";
+    config.program_template = programTemplate();
+    config.log_handler = quiet();
+    driver_ = std::make_unique<core::Driver>(config);
+    core::DriverSettings settings;
+    settings.reverse_port = 0;
+    settings.trajectory_port = 0;
+    settings.script_sender_port = 0;
+    settings.program.pc_address = "127.0.0.1";
+    settings.streaming.control_rate = 1000.0 / step_ms;
+    settings.streaming.robot_receive_timeout = std::max(core::DEFAULT_REALTIME_READ_TIMEOUT, 5 * config.step_time);
+    settings.streaming.realtime_priority = realtime_priority;
+    settings.streaming.new_input_handling = handling;
+    const core::Status started = driver_->configure(settings);
+    if (!started.ok())
+    {
+      throw std::runtime_error(started.reason());
+    }
+  }
+  uint16_t scriptSenderPort() const override
+  {
+    return driver_->statistics().script_sender_port;
+  }
+  bool connected() const override
+  {
+    return driver_->trajectoryConnected();
+  }
+  bool send(const core::Vector6d& q) override
+  {
+    return driver_->setRealtimeCommand(core::ControlMode::SERVOJ, q).ok();
+  }
+  std::string streamingThread() const
+  {
+    return driver_->statistics().streaming_thread.summary;
+  }
+
+private:
+  std::unique_ptr<core::Driver> driver_;
+};
+
+struct Ages
+{
+  std::vector<double> us;  // one per command the robot read
+  uint64_t made = 0;
+  uint64_t never_read = 0;
+  uint64_t refused = 0;
+  std::string end_state;
+
+  double percentile(double p) const
+  {
+    if (us.empty())
+    {
+      return NAN;
+    }
+    std::vector<double> sorted = us;
+    std::sort(sorted.begin(), sorted.end());
+    return sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(p * static_cast<double>(sorted.size())))];
+  }
+  double mean() const
+  {
+    double sum = 0.0;
+    for (double value : us)
+    {
+      sum += value;
+    }
+    return us.empty() ? NAN : sum / static_cast<double>(us.size());
+  }
+};
+
+/// The command number rides in joint 5's target, one micro-radian per command, on top of the start position.
+constexpr double NUMBER_STEP = 1e-6;
+
+Ages measure(CommandPath& path, int step_ms, double seconds, const std::function<void()>& idle = {})
+{
+  const std::size_t capacity = static_cast<std::size_t>(seconds * 1000.0 / step_ms) + 16;
+  std::vector<int64_t> made_ns(capacity, 0);  // by command number, written before the command is given
+  std::vector<std::atomic<bool>> read(capacity);
+  std::mutex ages_mutex;
+  Ages ages;
+  std::atomic<int32_t> base_wire{ 0 };
+  std::atomic<bool> measuring{ false };
+
+  sim::ControllerConfig config;
+  config.step_time = step_ms / 1000.0;
+  sim::ControllerCallbacks callbacks;
+  callbacks.on_socket_read = [&](const std::string& socket, const std::vector<int32_t>& values, uint64_t) {
+    if (!measuring || socket != "reverse_socket" || values.size() != 8 ||
+        values[7] != static_cast<int32_t>(core::ControlMode::SERVOJ))
+    {
+      return;
+    }
+    const int64_t now_ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    const int64_t number = static_cast<int64_t>(values[6]) - base_wire;
+    if (number < 0 || static_cast<std::size_t>(number) >= capacity || read[number].exchange(true))
+    {
+      return;  // a repeat of a command already counted
+    }
+    std::lock_guard<std::mutex> lock(ages_mutex);
+    ages.us.push_back(static_cast<double>(now_ns - made_ns[number]) / 1000.0);
+  };
+  sim::Controller controller(config, callbacks);
+  std::string program;
+  std::string error;
+  if (!sim::requestProgram("127.0.0.1", path.scriptSenderPort(), 5s, 200ms, program, error))
+  {
+    throw std::runtime_error("cannot fetch the program: " + error);
+  }
+  std::vector<sim::Diagnostic> diagnostics;
+  if (!controller.load(program, "served program", diagnostics) || !controller.start())
+  {
+    throw std::runtime_error("the simulator refuses the program");
+  }
+  const auto connected_by = Clock::now() + 5s;
+  while (!path.connected() && Clock::now() < connected_by)
+  {
+    std::this_thread::sleep_for(5ms);
+    if (idle)
+    {
+      idle();
+    }
+  }
+  if (!path.connected())
+  {
+    throw std::runtime_error("the program did not connect: " + controller.status().toString());
+  }
+  for (int i = 0; i < 20 && idle; ++i)
+  {
+    idle();
+    std::this_thread::sleep_for(10ms);
+  }
+
+  const sim::JointVector start = controller.armState().positions;
+  core::Vector6d q{};
+  for (std::size_t i = 0; i < 6; ++i)
+  {
+    q[i] = std::round(start[i] * 1e6) / 1e6;  // exact on the wire
+  }
+  base_wire = static_cast<int32_t>(std::llround(q[5] * 1e6));
+  measuring = true;
+  std::mt19937 random(12345);
+  const auto period = std::chrono::milliseconds(step_ms);
+  std::uniform_int_distribution<int64_t> spacing_ns(std::chrono::nanoseconds(period).count(),
+                                                    2 * std::chrono::nanoseconds(period).count());
+  const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  auto next = Clock::now() + period;
+  std::size_t number = 0;
+  while (next < end && number + 1 < capacity)
+  {
+    std::this_thread::sleep_until(next);
+    core::Vector6d command = q;
+    command[5] = q[5] + NUMBER_STEP * static_cast<double>(number);
+    made_ns[number] = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    if (!path.send(command))
+    {
+      ++ages.refused;
+    }
+    ++number;
+    next += std::chrono::nanoseconds(spacing_ns(random));
+  }
+  for (int i = 0; i < 5; ++i)
+  {
+    std::this_thread::sleep_for(10ms);  // the last commands reach the robot
+    if (idle)
+    {
+      idle();  // the floor has no streaming thread to keep the program's read satisfied
+    }
+  }
+  measuring = false;
+  ages.made = number;
+  {
+    std::lock_guard<std::mutex> lock(ages_mutex);
+    ages.never_read = number - ages.us.size();
+  }
+  ages.end_state = sim::toString(controller.status().state);
+  if (controller.status().state != sim::ProgramState::RUNNING)
+  {
+    for (const std::string& message : controller.messages())
+    {
+      std::fprintf(stderr, "[robot] %s\n", message.c_str());
+    }
+    std::fprintf(stderr, "[robot] %s\n", controller.status().toString().c_str());
+  }
+  controller.stop();
+  return ages;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  double seconds = 10.0;
+  int realtime_priority = 80;
+  for (int i = 1; i < argc; ++i)
+  {
+    if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc)
+    {
+      seconds = std::stod(argv[++i]);
+    }
+    else if (std::strcmp(argv[i], "--realtime-priority") == 0 && i + 1 < argc)
+    {
+      realtime_priority = std::stoi(argv[++i]);
+    }
+    else
+    {
+      std::fprintf(stderr, "usage: command_age_bench [--seconds S] [--realtime-priority P]\n");
+      return 2;
+    }
+  }
+  struct Design
+  {
+    const char* name;
+    core::NewInputHandling handling;
+  };
+  // Simplest first: the rule keeps the first that is good enough.
+  const Design designs[] = { { "on tick", core::NewInputHandling::ON_TICK },
+                             { "wake", core::NewInputHandling::WAKE_LOOP_THREAD },
+                             { "caller", core::NewInputHandling::ON_CALLING_THREAD } };
+  bool all_pass = true;
+  std::printf(
+      "Command age at the robot's first use, on the URScript simulator's step clock (%.0f s per e-Series phase,\n"
+      "%.0f s per CB3 phase; commands at random moments, one every 1 to 2 control periods)\n",
+      seconds, 4 * seconds);
+  for (int step_ms : { 2, 8 })
+  {
+    std::printf("\n%s, %d ms step\n", step_ms == 2 ? "e-Series" : "CB3", step_ms);
+    std::printf("  %-8s %9s %9s %9s %8s %10s %8s  %s\n", "design", "p50 [us]", "p99 [us]", "mean [us]", "made",
+                "never read", "refused", "program");
+    // As many commands per phase for both generations: CB3 phases last four times as long.
+    const double phase_seconds = seconds * step_ms / 2.0;
+    DirectPath direct(step_ms);
+    const Ages floor = measure(direct, step_ms, phase_seconds, [&] { direct.idle(); });
+    std::printf("  %-8s %9.0f %9.0f %9.0f %8lu %10lu %8lu  %s\n", "floor", floor.percentile(0.5),
+                floor.percentile(0.99), floor.mean(), static_cast<unsigned long>(floor.made),
+                static_cast<unsigned long>(floor.never_read), static_cast<unsigned long>(floor.refused),
+                floor.end_state.c_str());
+    std::vector<Ages> results;
+    std::string streaming_thread;
+    for (const Design& design : designs)
+    {
+      DriverPath path(step_ms, design.handling, realtime_priority);
+      results.push_back(measure(path, step_ms, phase_seconds));
+      streaming_thread = path.streamingThread();
+      const Ages& ages = results.back();
+      std::printf("  %-8s %9.0f %9.0f %9.0f %8lu %10lu %8lu  %s\n", design.name, ages.percentile(0.5),
+                  ages.percentile(0.99), ages.mean(), static_cast<unsigned long>(ages.made),
+                  static_cast<unsigned long>(ages.never_read), static_cast<unsigned long>(ages.refused),
+                  ages.end_state.c_str());
+    }
+    std::printf("  streaming thread: %s\n", streaming_thread.c_str());
+    double best_mean = INFINITY;
+    for (const Ages& ages : results)
+    {
+      best_mean = std::min(best_mean, ages.mean());
+    }
+    const double quarter_step_us = 250.0 * step_ms;
+    std::size_t chosen = 0;
+    while (chosen + 1 < results.size() && results[chosen].mean() > best_mean + quarter_step_us)
+    {
+      ++chosen;
+    }
+    const double target = floor.percentile(0.99) + 100.0;
+    const double p99 = results[chosen].percentile(0.99);
+    const bool pass = p99 <= target;
+    all_pass = all_pass && pass;
+    std::printf("  simplest within a quarter step (%.0f us) of the best mean (%.0f us): %s; its p99 %.0f us vs floor "
+                "p99 + 100 us = %.0f us: %s\n",
+                quarter_step_us, best_mean, designs[chosen].name, p99, target, pass ? "PASS" : "FAIL");
+  }
+  return all_pass ? 0 : 1;
+}
