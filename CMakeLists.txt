@@ -56,6 +56,7 @@ add_library(ur_reverse_interface_core
   src/core/logging.cpp
   src/core/protocol.cpp
   src/core/read_timeout.cpp
+  src/core/realtime_thread.cpp
   src/core/request_line_reader.cpp
   src/core/reverse_interface.cpp
   src/core/robot_program.cpp

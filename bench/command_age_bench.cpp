@@ -5,8 +5,9 @@
 // of the control step whose read first returned it. Measured for:
 //   floor:    the command written straight to the robot's reverse socket by the publisher (no driver);
 //   on tick:  core::Driver, the streaming thread sends only at its regular cycles (NewInputHandling::ON_TICK);
-//   wake:     core::Driver, new input wakes the streaming thread, which sends at once where the schedule allows;
-//   caller:   core::Driver, the publisher's thread runs the cycle itself where it may (ON_CALLING_THREAD).
+//   wake:     core::Driver, new input wakes the streaming thread, which sends at once where the schedule allows (the
+//             driver's design; a third, in which the publisher's thread ran the cycle itself, measured no better and
+//             was removed: doc/threading.md has the figures).
 // Prints p50/p99/mean of the age and the commands the robot never read (superseded within one step: not an error),
 // then the design rule: the simplest design whose mean age is within a quarter of a step of the best, and that its
 // p99 is at most floor p99 + 100 us (PASS/FAIL; exit status 1 on FAIL).
@@ -20,6 +21,7 @@
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <iterator>
 #include <memory>
 #include <mutex>
 #include <random>
@@ -76,6 +78,7 @@ class DirectPath : public CommandPath
 {
 public:
   explicit DirectPath(int step_ms)
+    : receive_timeout_(std::max(core::DEFAULT_REALTIME_READ_TIMEOUT, 5 * std::chrono::milliseconds(step_ms)))
   {
     core::ReverseInterfaceConfig reverse_config;
     reverse_config.port = 0;
@@ -109,7 +112,7 @@ public:
   }
   bool send(const core::Vector6d& q) override
   {
-    return reverse_->write(&q, core::ControlMode::SERVOJ, 20ms);
+    return reverse_->write(&q, core::ControlMode::SERVOJ, receive_timeout_);
   }
   /// Keeps the program's read satisfied until the measurement starts.
   void idle()
@@ -118,6 +121,8 @@ public:
   }
 
 private:
+  /// As the driver's: 20 ms on e-Series, five steps on CB3.
+  const std::chrono::milliseconds receive_timeout_;
   std::unique_ptr<core::ReverseInterface> reverse_;
   std::unique_ptr<core::TrajectoryPointInterface> trajectory_;
   std::unique_ptr<core::ScriptSender> sender_;
@@ -179,6 +184,19 @@ struct Ages
   uint64_t refused = 0;
   std::string end_state;
 
+  /// Pools another slice's figures into these; the end state is the worst one seen.
+  void add(const Ages& slice)
+  {
+    us.insert(us.end(), slice.us.begin(), slice.us.end());
+    made += slice.made;
+    never_read += slice.never_read;
+    refused += slice.refused;
+    if (end_state.empty() || end_state == "RUNNING")
+    {
+      end_state = slice.end_state;
+    }
+  }
+
   double percentile(double p) const
   {
     if (us.empty())
@@ -200,10 +218,14 @@ struct Ages
   }
 };
 
+/// Slices per phase (see main()).
+constexpr int ROUNDS = 5;
+
 /// The command number rides in joint 5's target, one micro-radian per command, on top of the start position.
 constexpr double NUMBER_STEP = 1e-6;
 
-Ages measure(CommandPath& path, int step_ms, double seconds, const std::function<void()>& idle = {})
+/// One slice: commands at moments drawn with @p seed (the same for every phase of a round).
+Ages measure(CommandPath& path, int step_ms, double seconds, unsigned seed, const std::function<void()>& idle = {})
 {
   const std::size_t capacity = static_cast<std::size_t>(seconds * 1000.0 / step_ms) + 16;
   std::vector<int64_t> made_ns(capacity, 0);  // by command number, written before the command is given
@@ -271,7 +293,7 @@ Ages measure(CommandPath& path, int step_ms, double seconds, const std::function
   }
   base_wire = static_cast<int32_t>(std::llround(q[5] * 1e6));
   measuring = true;
-  std::mt19937 random(12345);
+  std::mt19937 random(seed);
   const auto period = std::chrono::milliseconds(step_ms);
   std::uniform_int_distribution<int64_t> spacing_ns(std::chrono::nanoseconds(period).count(),
                                                     2 * std::chrono::nanoseconds(period).count());
@@ -347,38 +369,44 @@ int main(int argc, char** argv)
   };
   // Simplest first: the rule keeps the first that is good enough.
   const Design designs[] = { { "on tick", core::NewInputHandling::ON_TICK },
-                             { "wake", core::NewInputHandling::WAKE_LOOP_THREAD },
-                             { "caller", core::NewInputHandling::ON_CALLING_THREAD } };
+                             { "wake", core::NewInputHandling::WAKE_LOOP_THREAD } };
   bool all_pass = true;
   std::printf(
       "Command age at the robot's first use, on the URScript simulator's step clock (%.0f s per e-Series phase,\n"
-      "%.0f s per CB3 phase; commands at random moments, one every 1 to 2 control periods)\n",
-      seconds, 4 * seconds);
+      "%.0f s per CB3 phase, each in %d slices taking turns; commands at random moments, one every 1 to 2\n"
+      "control periods)\n",
+      seconds, 4 * seconds, ROUNDS);
   for (int step_ms : { 2, 8 })
   {
     std::printf("\n%s, %d ms step\n", step_ms == 2 ? "e-Series" : "CB3", step_ms);
     std::printf("  %-8s %9s %9s %9s %8s %10s %8s  %s\n", "design", "p50 [us]", "p99 [us]", "mean [us]", "made",
                 "never read", "refused", "program");
-    // As many commands per phase for both generations: CB3 phases last four times as long.
-    const double phase_seconds = seconds * step_ms / 2.0;
-    DirectPath direct(step_ms);
-    const Ages floor = measure(direct, step_ms, phase_seconds, [&] { direct.idle(); });
-    std::printf("  %-8s %9.0f %9.0f %9.0f %8lu %10lu %8lu  %s\n", "floor", floor.percentile(0.5),
-                floor.percentile(0.99), floor.mean(), static_cast<unsigned long>(floor.made),
-                static_cast<unsigned long>(floor.never_read), static_cast<unsigned long>(floor.refused),
-                floor.end_state.c_str());
-    std::vector<Ages> results;
+    // As many commands per phase for both generations: CB3 phases last four times as long. The phases take turns in
+    // ROUNDS slices, so that a busy moment of the machine falls on all of them alike.
+    const double slice_seconds = seconds * step_ms / 2.0 / ROUNDS;
+    Ages floor;
+    std::vector<Ages> results(std::size(designs));
     std::string streaming_thread;
-    for (const Design& design : designs)
+    for (int round = 0; round < ROUNDS; ++round)
     {
-      DriverPath path(step_ms, design.handling, realtime_priority);
-      results.push_back(measure(path, step_ms, phase_seconds));
-      streaming_thread = path.streamingThread();
-      const Ages& ages = results.back();
-      std::printf("  %-8s %9.0f %9.0f %9.0f %8lu %10lu %8lu  %s\n", design.name, ages.percentile(0.5),
-                  ages.percentile(0.99), ages.mean(), static_cast<unsigned long>(ages.made),
-                  static_cast<unsigned long>(ages.never_read), static_cast<unsigned long>(ages.refused),
-                  ages.end_state.c_str());
+      DirectPath direct(step_ms);
+      floor.add(measure(direct, step_ms, slice_seconds, 1000u + round, [&] { direct.idle(); }));
+      for (std::size_t d = 0; d < std::size(designs); ++d)
+      {
+        DriverPath path(step_ms, designs[d].handling, realtime_priority);
+        results[d].add(measure(path, step_ms, slice_seconds, 1000u + round));
+        streaming_thread = path.streamingThread();
+      }
+    }
+    auto print = [](const char* name, const Ages& ages) {
+      std::printf("  %-8s %9.0f %9.0f %9.0f %8lu %10lu %8lu  %s\n", name, ages.percentile(0.5), ages.percentile(0.99),
+                  ages.mean(), static_cast<unsigned long>(ages.made), static_cast<unsigned long>(ages.never_read),
+                  static_cast<unsigned long>(ages.refused), ages.end_state.c_str());
+    };
+    print("floor", floor);
+    for (std::size_t d = 0; d < std::size(designs); ++d)
+    {
+      print(designs[d].name, results[d]);
     }
     std::printf("  streaming thread: %s\n", streaming_thread.c_str());
     double best_mean = INFINITY;

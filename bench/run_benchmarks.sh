@@ -6,9 +6,11 @@
 #      each beside its floor measured in the same run; it also prints the figures of step 1;
 #   3. bench/urscript_sim_bench: the URScript simulator's step timing and CPU share while it runs the served program
 #      (e-Series and CB3), beside a bare sleep loop's lateness measured in the same run.
+#   4. bench/command_age_bench: the age of a command when the simulated robot's step first uses it, per new-input
+#      design, beside the age of one written straight to the robot's socket (about 4 minutes);
 # Prints the tables and PASS/FAIL per target (exit status 1 when a target fails) and writes
 # bench/results/streaming.json and bench/results/streaming.png.
-# Usage: bash bench/run_benchmarks.sh [SECONDS_PER_STREAMING_RUN]   (default 30; about 17 minutes in all)
+# Usage: bash bench/run_benchmarks.sh [SECONDS_PER_STREAMING_RUN]   (default 30; about 21 minutes in all)
 set -euo pipefail
 repo_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 seconds=${1:-30}
@@ -63,6 +65,10 @@ echo "== URScript simulator in real time =="
 set +e
 "$repo_root/build/devel/lib/ur_reverse_interface/urscript_sim_bench" --seconds "$seconds"
 simulator_status=$?
+echo "== command age at the simulated robot's first use =="
+"$repo_root/build/devel/lib/ur_reverse_interface/command_age_bench"
+age_status=$?
 set -e
 [ "$status" -eq 0 ] && status=$simulator_status
+[ "$status" -eq 0 ] && status=$age_status
 exit $status

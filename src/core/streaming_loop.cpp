@@ -1,13 +1,8 @@
 #include "ur_reverse_interface/core/streaming_loop.h"
 
-#include <pthread.h>
-#include <sched.h>
-#include <sys/mman.h>
-#include <sys/prctl.h>
 #include <time.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -44,8 +39,6 @@ const char* toString(NewInputHandling handling)
       return "ON_TICK";
     case NewInputHandling::WAKE_LOOP_THREAD:
       return "WAKE_LOOP_THREAD";
-    case NewInputHandling::ON_CALLING_THREAD:
-      return "ON_CALLING_THREAD";
   }
   return "UNKNOWN";
 }
@@ -140,33 +133,10 @@ void StreamingLoop::onNewInput(uint64_t sequence)
   {
     return;  // cycle() is the caller's (tests with an injected clock); start() sends the latest input anyway
   }
-  const NewInputHandling handling = new_input_handling_;
-  if (handling == NewInputHandling::ON_TICK)
+  if (new_input_handling_ == NewInputHandling::ON_TICK)
   {
-    ++inputs_left_to_loop_;
     return;  // the next regular cycle sends it
   }
-  if (handling == NewInputHandling::ON_CALLING_THREAD)
-  {
-    // Send it from this thread when the schedule allows and the loop thread is not in a cycle itself: one thread
-    // hop less between a command and the robot.
-    std::unique_lock<PriorityInheritanceMutex> cycle_lock(cycle_mutex_, std::try_to_lock);
-    if (cycle_lock.owns_lock() && running_)
-    {
-      const Clock::time_point now = Clock::now();
-      const std::chrono::nanoseconds period = periodOf(loop_config_.control_rate);
-      if (now >= schedule_.earliestForNewInput(period))
-      {
-        // The loop thread is not told: waking it would cost the robot's reader a CPU now. It wakes at its old
-        // deadline, which is never later than the new one, sees that the schedule moved, and sleeps again.
-        schedule_.ranAt(now, period);
-        cycle(now);
-        ++inputs_sent_at_once_;
-        return;
-      }
-    }
-  }
-  ++inputs_left_to_loop_;
   notifyLoop(sequence);
 }
 
@@ -615,38 +585,13 @@ RealtimeStatus StreamingLoop::realtimeStatus() const
 
 void StreamingLoop::applyRealtimeSettings(const StreamingConfig& config)
 {
-  RealtimeStatus status;
-  std::string summary;
-  if (config.realtime_priority > 0)
+  RealtimeStatus status = core::applyRealtimeSettings(config.realtime_priority, true, config.lock_memory);
+  if (!config.lock_memory)
   {
-    sched_param parameters{};
-    parameters.sched_priority = config.realtime_priority;
-    const int result = pthread_setschedparam(pthread_self(), SCHED_FIFO, &parameters);
-    status.fifo_scheduling = result == 0;
-    status.priority = status.fifo_scheduling ? config.realtime_priority : 0;
-    summary = status.fifo_scheduling
-                  ? "SCHED_FIFO " + std::to_string(status.priority)
-                  : std::string("normal scheduling (SCHED_FIFO refused: ") + std::strerror(result) + ")";
+    status.summary += ", memory not locked (lock_memory is off)";
   }
-  else
-  {
-    summary = "normal scheduling (not asked for SCHED_FIFO)";
-  }
-  status.minimal_timer_slack = prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0;
-  summary += status.minimal_timer_slack ? ", timer slack 1 ns" : ", default timer slack";
-  if (config.lock_memory)
-  {
-    status.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
-    summary +=
-        status.memory_locked ? ", memory locked" : std::string(", memory not locked (") + std::strerror(errno) + ")";
-  }
-  else
-  {
-    summary += ", memory not locked (lock_memory is off)";
-  }
-  status.summary = summary;
   logTo(log_handler_, status.fifo_scheduling ? LogLevel::INFO : LogLevel::WARN,
-        "streaming loop: running with " + summary);
+        "streaming loop: running with " + status.summary);
   std::lock_guard<std::mutex> lock(realtime_mutex_);
   realtime_status_ = status;
 }
@@ -655,46 +600,32 @@ void StreamingLoop::run()
 {
   StreamingConfig config;
   {
-    // Input threads may run cycles from now on: loop_config_ is theirs too, under cycle_mutex_.
-    std::lock_guard<PriorityInheritanceMutex> cycle_lock(cycle_mutex_);
     std::lock_guard<std::mutex> input_lock(input_mutex_);
     loop_config_ = config_;
     config = config_;
-    schedule_ = SendSchedule(Clock::now() + periodOf(config.control_rate));
   }
+  schedule_ = SendSchedule(Clock::now() + periodOf(config.control_rate));
   applyRealtimeSettings(config);
   {
     // Input given while the loop was stopped is in the setpoint already; the first cycle sends it.
     std::lock_guard<std::mutex> lock(wake_mutex_);
     new_input_ = false;
   }
-  // Input the loop thread has to send once the schedule allows (an input thread could not), and since when.
+  // Input that has to wait until the schedule lets it go (the robot had an early frame in this period), and since when.
   bool input_pending = false;
   Clock::time_point input_pending_since;
   while (running_)
   {
-    std::chrono::nanoseconds period{};
-    Clock::time_point scheduled;  // the schedule's next regular cycle when this wait began
-    Clock::time_point deadline;
-    {
-      std::lock_guard<PriorityInheritanceMutex> lock(cycle_mutex_);
-      period = periodOf(loop_config_.control_rate);
-      scheduled = schedule_.nextRegular();
-      deadline = input_pending ? schedule_.earliestForNewInput(period) : scheduled;
-    }
+    const std::chrono::nanoseconds period = periodOf(loop_config_.control_rate);
+    Clock::time_point deadline =
+        std::max(input_pending ? schedule_.earliestForNewInput(period) : schedule_.nextRegular(),
+                 schedule_.thirdCycleNotBefore(period));
     Clock::time_point input_arrived;
     uint64_t input_sequence = 0;
     const Wake wake = waitForDeadlineOrInput(deadline, input_arrived, input_sequence);
     if (wake == Wake::STOPPING)
     {
       break;
-    }
-    std::lock_guard<PriorityInheritanceMutex> lock(cycle_mutex_);
-    if (schedule_.nextRegular() != scheduled)
-    {
-      // An input thread ran a cycle meanwhile: it sent the latest input too, and the deadline moved.
-      input_pending = false;
-      continue;
     }
     if (wake == Wake::NEW_INPUT && input_sequence <= loop_seen_sequence_ && !input_pending)
     {
@@ -707,7 +638,8 @@ void StreamingLoop::run()
         input_pending = true;
         input_pending_since = input_arrived;
       }
-      deadline = std::max(input_pending_since, schedule_.earliestForNewInput(period));
+      deadline = std::max(
+          { input_pending_since, schedule_.earliestForNewInput(period), schedule_.thirdCycleNotBefore(period) });
       if (Clock::now() < deadline)
       {
         continue;  // the robot already got an early frame in this period: wait until the next one may go
@@ -758,8 +690,6 @@ StreamingStatistics StreamingLoop::statistics() const
   statistics.max_lateness_us = max_lateness_us_;
   statistics.deadman_trips = deadman_trips_;
   statistics.rejected_commands = rejected_commands_;
-  statistics.inputs_sent_at_once = inputs_sent_at_once_;
-  statistics.inputs_left_to_loop = inputs_left_to_loop_;
   return statistics;
 }
 

@@ -1,17 +1,15 @@
 #include "ur_reverse_interface/nodelet/reverse_interface_nodelet.h"
 
-#include <pthread.h>
 #include <ros/package.h>
-#include <sched.h>
 #include <std_msgs/Bool.h>
 #include <tf2_eigen/tf2_eigen.h>
 
-#include <cstring>
 #include <pluginlib/class_list_macros.hpp>
 
 #include "ur_reverse_interface/ControlModeState.h"
 #include "ur_reverse_interface/ReverseFrameStamped.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
+#include "ur_reverse_interface/core/realtime_thread.h"
 #include "ur_reverse_interface/core/robot_program.h"
 
 namespace ur_reverse_interface
@@ -158,15 +156,10 @@ bool ReverseInterfaceNodelet::onResendRobotProgram(std_srvs::Trigger::Request&, 
 
 void ReverseInterfaceNodelet::runCommandThread()
 {
-  std::string scheduling = "normal scheduling (realtime_priority is 0)";
-  if (realtime_priority_ > 1)
-  {
-    sched_param parameters{};
-    parameters.sched_priority = realtime_priority_ - 1;
-    const int result = pthread_setschedparam(pthread_self(), SCHED_FIFO, &parameters);
-    scheduling = result == 0 ? "SCHED_FIFO " + std::to_string(parameters.sched_priority)
-                             : std::string("normal scheduling (SCHED_FIFO refused: ") + std::strerror(result) + ")";
-  }
+  // One below the streaming thread; no timer slack to change (it waits on a queue, not on deadlines), no mlockall
+  // (the streaming thread's business).
+  const std::string scheduling =
+      core::applyRealtimeSettings(realtime_priority_ > 1 ? realtime_priority_ - 1 : 0, false, false).summary;
   NODELET_INFO_STREAM("command thread: " << scheduling);
   {
     std::lock_guard<std::mutex> lock(command_thread_mutex_);

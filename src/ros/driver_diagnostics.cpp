@@ -46,8 +46,6 @@ void fillDriverDiagnostics(const core::DriverStatistics& driver, const NodeletSt
   status.add("late cycles", driver.streaming.late_cycles);
   status.add("max cycle lateness [us]", driver.streaming.max_lateness_us);
   status.add("deadman trips", driver.streaming.deadman_trips);
-  status.add("commands sent at once", driver.streaming.inputs_sent_at_once);
-  status.add("commands left to the streaming thread", driver.streaming.inputs_left_to_loop);
   status.add("write failures", driver.reverse.failed_writes + driver.streaming.write_failures);
   status.add("refused commands", driver.streaming.rejected_commands);
   status.add("refused settings", nodelet.refused_settings + driver.refused_settings);

@@ -464,7 +464,8 @@ TEST(SendSchedule, NoMoreThanTwoFramesInAPeriodAndTheControlRateInTheLongRun)
       sends.push_back(schedule.nextRegular());
       schedule.ranAt(schedule.nextRegular(), 2ms);
     }
-    const Clock::time_point at = std::max(input, schedule.earliestForNewInput(2ms));
+    const Clock::time_point at =
+        std::max({ input, schedule.earliestForNewInput(2ms), schedule.thirdCycleNotBefore(2ms) });
     sends.push_back(at);
     schedule.ranAt(at, 2ms);
   }
@@ -474,6 +475,24 @@ TEST(SendSchedule, NoMoreThanTwoFramesInAPeriodAndTheControlRateInTheLongRun)
   }
   const auto elapsed = sends.back() - sends.front();
   EXPECT_LE(static_cast<double>(sends.size() - 1), elapsed / 2ms + 1.0) << "faster than the control rate";
+}
+
+TEST(SendSchedule, ALateRegularCycleAndTwoInputsAfterItAreNotThreeFramesInAPeriod)
+{
+  const Clock::time_point start = Clock::now();
+  SendSchedule schedule(start);
+  EXPECT_EQ(schedule.thirdCycleNotBefore(2ms), Clock::time_point::min()) << "nothing ran yet";
+  // The regular cycle due at start runs 1.5 ms late; input comes at once and may go (its early place is open).
+  schedule.ranAt(start + 1500us, 2ms);
+  EXPECT_LE(schedule.earliestForNewInput(2ms), start + 1600us);
+  schedule.ranAt(start + 1600us, 2ms);
+  // More input at 2.1 ms: the early place of the next period is open from 2 ms, yet a frame then would be the third
+  // within 2 ms of the late one. It waits until 3.5 ms.
+  EXPECT_LE(schedule.earliestForNewInput(2ms), start + 2100us);
+  EXPECT_EQ(schedule.thirdCycleNotBefore(2ms), start + 3500us);
+  const Clock::time_point at =
+      std::max({ start + 2100us, schedule.earliestForNewInput(2ms), schedule.thirdCycleNotBefore(2ms) });
+  EXPECT_EQ(at, start + 3500us);
 }
 
 TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)

@@ -18,24 +18,22 @@
 
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/priority_inheritance_mutex.h"
 #include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/realtime_thread.h"
 #include "ur_reverse_interface/core/status.h"
 
 namespace ur_reverse_interface
 {
 namespace core
 {
-/// Which thread sends new input (a setpoint, an action) to the robot, and when.
+/// When the loop thread sends new input (a setpoint, an action). Only the loop thread ever sends; a third design, in
+/// which the thread that gave the input ran the cycle itself, was measured no better (doc/threading.md) and removed.
 enum class NewInputHandling
 {
-  /// Only the loop thread sends, at its regular cycles: new input waits for the next tick.
+  /// At the regular cycles only: new input waits for the next tick (for comparison in bench/command_age_bench).
   ON_TICK,
   /// New input wakes the loop thread, which sends it at once where the schedule (SendSchedule) allows.
   WAKE_LOOP_THREAD,
-  /// The thread that gives the input runs the cycle itself where the schedule allows and the loop thread is not in
-  /// a cycle; else as WAKE_LOOP_THREAD.
-  ON_CALLING_THREAD,
 };
 
 /// Name of a NewInputHandling ("ON_TICK", ...).
@@ -62,18 +60,7 @@ struct StreamingConfig
   /// their allocations fail under a normal user's memlock limit. An opt-in for a manager that runs the driver alone.
   bool lock_memory = false;
   /// Who sends new input, and when.
-  NewInputHandling new_input_handling = NewInputHandling::ON_CALLING_THREAD;
-};
-
-/// What the loop thread got of the realtime settings it asked for.
-struct RealtimeStatus
-{
-  bool fifo_scheduling = false;
-  int priority = 0;
-  bool minimal_timer_slack = false;
-  bool memory_locked = false;
-  /// Human-readable summary, e.g. "SCHED_FIFO 80, timer slack 1 ns, memory locked".
-  std::string summary = "not started";
+  NewInputHandling new_input_handling = NewInputHandling::WAKE_LOOP_THREAD;
 };
 
 /// The robot_receive_timeout must cover this many control periods: the schedule lets two frames be up to two periods
@@ -101,10 +88,6 @@ struct StreamingStatistics
   uint64_t deadman_trips = 0;
   /// Commands refused (bad value, no robot, full action queue).
   uint64_t rejected_commands = 0;
-  /// New input sent at once from the thread that gave it.
-  uint64_t inputs_sent_at_once = 0;
-  /// New input left to the loop thread: the robot had its frame for the period already, or a cycle was in progress.
-  uint64_t inputs_left_to_loop = 0;
 };
 
 /**
@@ -135,15 +118,25 @@ public:
   {
     return next_regular_ - period;
   }
+  /// The earliest time any cycle may run so that no three run within one period as the clock saw them: a late
+  /// regular cycle followed at once by one for new input would otherwise leave the next regular one as the third.
+  Clock::time_point thirdCycleNotBefore(std::chrono::nanoseconds period) const
+  {
+    return ran_before_last_ == Clock::time_point::min() ? ran_before_last_ : ran_before_last_ + period;
+  }
   /// Records a cycle that ran at @p now. After a stall of more than a period it starts again from @p now rather than
   /// catching up with a burst.
   void ranAt(Clock::time_point now, std::chrono::nanoseconds period)
   {
     next_regular_ = now - next_regular_ > period ? now + period : next_regular_ + period;
+    ran_before_last_ = last_ran_;
+    last_ran_ = now;
   }
 
 private:
   Clock::time_point next_regular_;
+  Clock::time_point last_ran_ = Clock::time_point::min();
+  Clock::time_point ran_before_last_ = Clock::time_point::min();
 };
 
 /**
@@ -155,17 +148,17 @@ private:
  * program is connected; a connection change clears everything, so a reconnected robot never gets a stale command.
  *
  * cycle() does the work of one cycle at a given time, so the loop is testable with an injected clock; start() runs it
- * on an own thread at control_rate with absolute deadlines. New input gets a cycle at once where SendSchedule allows
- * it: on the calling thread when the loop thread is not in a cycle, else on the loop thread. The setpoint path takes
- * a mutex that the loop only ever try-locks, never waits for a cycle in progress, and allocates nothing.
+ * on an own thread at control_rate with absolute deadlines; only that thread sends. New input wakes it and gets a
+ * cycle at once where SendSchedule allows it. The setpoint path takes a mutex that the loop only ever try-locks, so a
+ * normally scheduled input thread never holds up a cycle, and allocates nothing.
  */
 class StreamingLoop
 {
 public:
   using Clock = std::chrono::steady_clock;
   /// Sends one frame to the robot connection @p connection_id (as given to setRobotConnected()); returns false when
-  /// it could not, or when that connection is no longer the current one. Called by one cycle at a time, on
-  /// the loop thread or on a thread that gave new input (see setRealtimeCommand()).
+  /// it could not, or when that connection is no longer the current one. Called on the loop thread (or by the caller of
+  /// cycle() while the loop thread does not run), one cycle at a time.
   using FrameWriter = std::function<bool(const ReverseFrame& frame, uint64_t connection_id)>;
 
   /**
@@ -209,8 +202,7 @@ public:
    * @brief Sets the realtime setpoint (SERVOJ, SPEEDJ, SPEEDL or POSE) the loop streams from the next cycle.
    * @param received when the command arrived; the deadman counts from here.
    * @return failure for another mode, an unrepresentable value or no connected robot. Any thread; no allocation on
-   *         success. While the loop runs and the schedule allows, the frame is written from the calling thread
-   *         (bounded by the writer's own bound), else the loop thread sends it as soon as allowed.
+   *         success; never writes to the robot itself: the loop thread sends it as soon as the schedule allows.
    */
   Status setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received = Clock::now());
 
@@ -326,9 +318,8 @@ private:
   std::atomic<int64_t> max_lateness_us_{ 0 };
   std::atomic<uint64_t> deadman_trips_{ 0 };
   std::atomic<uint64_t> rejected_commands_{ 0 };
-  std::atomic<uint64_t> inputs_sent_at_once_{ 0 };
-  std::atomic<uint64_t> inputs_left_to_loop_{ 0 };
 
+  /// Asks for the loop thread's realtime settings (applyRealtimeSettings()) and records what it got.
   void applyRealtimeSettings(const StreamingConfig& config);
   enum class Wake
   {
@@ -336,17 +327,14 @@ private:
     NEW_INPUT,  ///< input is waiting for a cycle
     STOPPING,
   };
-  /// After new input number @p sequence (any thread, input_mutex_ released): runs a cycle on this thread when the
-  /// schedule allows and the loop thread is not in one, else leaves the input to the loop thread.
+  /// After new input number @p sequence (any thread, input_mutex_ released): wakes the loop thread unless ON_TICK.
   void onNewInput(uint64_t sequence);
   /// Wakes the loop thread for input number @p sequence, which waits for a cycle.
   void notifyLoop(uint64_t sequence);
   /// Sleeps until @p deadline or new input (then its arrival and the newest input number waiting).
   Wake waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived, uint64_t& input_sequence);
 
-  /// Held by whichever thread runs cycle() in threaded mode; guards schedule_ and the loop-side state. The loop thread
-  /// (SCHED_FIFO) may wait for it while a normally scheduled input thread holds it: hence priority inheritance.
-  PriorityInheritanceMutex cycle_mutex_;
+  /// The loop thread's alone, like the loop-side state above.
   SendSchedule schedule_{ Clock::time_point{} };
 
   /// Wake-up of the loop thread; guards new_input_, new_input_at_ and new_input_sequence_.
@@ -361,7 +349,7 @@ private:
   RealtimeStatus realtime_status_;
 
   std::atomic<bool> running_{ false };
-  std::atomic<NewInputHandling> new_input_handling_{ NewInputHandling::ON_CALLING_THREAD };
+  std::atomic<NewInputHandling> new_input_handling_{ NewInputHandling::WAKE_LOOP_THREAD };
   std::thread thread_;
 };
 
