@@ -146,8 +146,8 @@ Status buildTrajectoryControlFrame(TrajectoryControlMessage action, int32_t poin
     return Status::failure("trajectory point count " + std::to_string(point_number) + " is negative");
   }
   frame = makeFrame(read_timeout_ms, ControlMode::FORWARD);
-  frame[1] = static_cast<int32_t>(action);
-  frame[2] = point_number;
+  frame[FRAME_ACTION_INDEX] = static_cast<int32_t>(action);
+  frame[FRAME_POINT_COUNT_INDEX] = point_number;
   return Status::success();
 }
 
@@ -158,7 +158,7 @@ Status buildFreedriveFrame(FreedriveControlMessage action, int32_t read_timeout_
     return Status::failure("unknown freedrive action " + std::to_string(static_cast<int32_t>(action)));
   }
   frame = makeFrame(read_timeout_ms, ControlMode::FREEDRIVE);
-  frame[1] = static_cast<int32_t>(action);
+  frame[FRAME_ACTION_INDEX] = static_cast<int32_t>(action);
   return Status::success();
 }
 
@@ -194,13 +194,14 @@ Status validateReverseFrame(const ReverseFrame& frame, std::chrono::milliseconds
   switch (mode)
   {
     case ControlMode::FORWARD:
-      if (!isKnownAction(static_cast<TrajectoryControlMessage>(frame[1])))
+      if (!isKnownAction(static_cast<TrajectoryControlMessage>(frame[FRAME_ACTION_INDEX])))
       {
-        return Status::failure("unknown trajectory action " + std::to_string(frame[1]));
+        return Status::failure("unknown trajectory action " + std::to_string(frame[FRAME_ACTION_INDEX]));
       }
-      if (frame[2] < 0)
+      if (frame[FRAME_POINT_COUNT_INDEX] < 0)
       {
-        return Status::failure("trajectory point count " + std::to_string(frame[2]) + " is negative");
+        return Status::failure("trajectory point count " + std::to_string(frame[FRAME_POINT_COUNT_INDEX]) +
+                               " is negative");
       }
       if (!fieldsAreZero(frame, 3, 6))
       {
@@ -208,9 +209,9 @@ Status validateReverseFrame(const ReverseFrame& frame, std::chrono::milliseconds
       }
       break;
     case ControlMode::FREEDRIVE:
-      if (!isKnownAction(static_cast<FreedriveControlMessage>(frame[1])))
+      if (!isKnownAction(static_cast<FreedriveControlMessage>(frame[FRAME_ACTION_INDEX])))
       {
-        return Status::failure("unknown freedrive action " + std::to_string(frame[1]));
+        return Status::failure("unknown freedrive action " + std::to_string(frame[FRAME_ACTION_INDEX]));
       }
       if (!fieldsAreZero(frame, 2, 6))
       {
@@ -321,17 +322,17 @@ Status durationToWire(double duration_s, int32_t& wire_microseconds)
 Status encodeTrajectoryPoint(const TrajectoryPoint& point, TrajectoryPointFields& fields)
 {
   TrajectoryPointFields built{};
-  Status status = scaleVectorToWire(point.positions, &built[0], "trajectory point position");
+  Status status = scaleVectorToWire(point.positions, &built[POINT_FIRST_POSITION_INDEX], "trajectory point position");
   if (!status.ok())
   {
     return status;
   }
-  status = durationToWire(point.duration, built[18]);
+  status = durationToWire(point.duration, built[POINT_DURATION_INDEX]);
   if (!status.ok())
   {
     return status;
   }
-  built[20] = static_cast<int32_t>(point.type);
+  built[POINT_TYPE_INDEX] = static_cast<int32_t>(point.type);
 
   switch (point.type)
   {
@@ -344,14 +345,15 @@ Status encodeTrajectoryPoint(const TrajectoryPoint& point, TrajectoryPointFields
       {
         return Status::failure("unknown spline type " + std::to_string(static_cast<int32_t>(point.spline_type)));
       }
-      status = scaleVectorToWire(point.velocities, &built[6], "trajectory point velocity");
+      status = scaleVectorToWire(point.velocities, &built[POINT_FIRST_VELOCITY_INDEX], "trajectory point velocity");
       if (!status.ok())
       {
         return status;
       }
       if (point.spline_type == SplineType::QUINTIC)
       {
-        status = scaleVectorToWire(point.accelerations, &built[12], "trajectory point acceleration");
+        status = scaleVectorToWire(point.accelerations, &built[POINT_FIRST_ACCELERATION_INDEX],
+                                   "trajectory point acceleration");
         if (!status.ok())
         {
           return status;
@@ -361,7 +363,7 @@ Status encodeTrajectoryPoint(const TrajectoryPoint& point, TrajectoryPointFields
       {
         return Status::failure("cubic spline point carries accelerations; use a quintic spline");
       }
-      built[19] = static_cast<int32_t>(point.spline_type);
+      built[POINT_BLEND_OR_SPLINE_TYPE_INDEX] = static_cast<int32_t>(point.spline_type);
       break;
     }
     case TrajectoryPointType::JOINT:
@@ -381,14 +383,14 @@ Status encodeTrajectoryPoint(const TrajectoryPoint& point, TrajectoryPointFields
           return status;
         }
       }
-      status = scaleToWire(point.velocity, built[12], "point velocity");
+      status = scaleToWire(point.velocity, built[POINT_MOVE_VELOCITY_INDEX], "point velocity");
       if (status.ok())
       {
-        status = scaleToWire(point.acceleration, built[13], "point acceleration");
+        status = scaleToWire(point.acceleration, built[POINT_MOVE_ACCELERATION_INDEX], "point acceleration");
       }
       if (status.ok())
       {
-        status = scaleToWire(point.blend_radius, built[19], "blend radius");
+        status = scaleToWire(point.blend_radius, built[POINT_BLEND_OR_SPLINE_TYPE_INDEX], "blend radius");
       }
       if (!status.ok())
       {
@@ -406,19 +408,19 @@ Status encodeTrajectoryPoint(const TrajectoryPoint& point, TrajectoryPointFields
 Status decodeTrajectoryPoint(const TrajectoryPointFields& fields, TrajectoryPoint& point)
 {
   TrajectoryPoint decoded;
-  decoded.type = static_cast<TrajectoryPointType>(fields[20]);
+  decoded.type = static_cast<TrajectoryPointType>(fields[POINT_TYPE_INDEX]);
   for (std::size_t i = 0; i < 6; ++i)
   {
     decoded.positions[i] = scaleFromWire(fields[i]);
   }
-  decoded.duration = scaleFromWire(fields[18]);
+  decoded.duration = scaleFromWire(fields[POINT_DURATION_INDEX]);
   switch (decoded.type)
   {
     case TrajectoryPointType::SPLINE:
-      decoded.spline_type = static_cast<SplineType>(fields[19]);
+      decoded.spline_type = static_cast<SplineType>(fields[POINT_BLEND_OR_SPLINE_TYPE_INDEX]);
       if (decoded.spline_type != SplineType::CUBIC && decoded.spline_type != SplineType::QUINTIC)
       {
-        return Status::failure("unknown spline type " + std::to_string(fields[19]));
+        return Status::failure("unknown spline type " + std::to_string(fields[POINT_BLEND_OR_SPLINE_TYPE_INDEX]));
       }
       if (decoded.spline_type == SplineType::CUBIC && !fieldsAreZero(fields, 12, 17))
       {
@@ -426,8 +428,8 @@ Status decodeTrajectoryPoint(const TrajectoryPointFields& fields, TrajectoryPoin
       }
       for (std::size_t i = 0; i < 6; ++i)
       {
-        decoded.velocities[i] = scaleFromWire(fields[6 + i]);
-        decoded.accelerations[i] = scaleFromWire(fields[12 + i]);
+        decoded.velocities[i] = scaleFromWire(fields[POINT_FIRST_VELOCITY_INDEX + i]);
+        decoded.accelerations[i] = scaleFromWire(fields[POINT_FIRST_ACCELERATION_INDEX + i]);
       }
       break;
     case TrajectoryPointType::JOINT:
@@ -436,12 +438,12 @@ Status decodeTrajectoryPoint(const TrajectoryPointFields& fields, TrajectoryPoin
       {
         return Status::failure(std::string(toString(decoded.type)) + " point has data in fields 6-11 or 14-17");
       }
-      decoded.velocity = scaleFromWire(fields[12]);
-      decoded.acceleration = scaleFromWire(fields[13]);
-      decoded.blend_radius = scaleFromWire(fields[19]);
+      decoded.velocity = scaleFromWire(fields[POINT_MOVE_VELOCITY_INDEX]);
+      decoded.acceleration = scaleFromWire(fields[POINT_MOVE_ACCELERATION_INDEX]);
+      decoded.blend_radius = scaleFromWire(fields[POINT_BLEND_OR_SPLINE_TYPE_INDEX]);
       break;
     default:
-      return Status::failure("unknown trajectory point type " + std::to_string(fields[20]));
+      return Status::failure("unknown trajectory point type " + std::to_string(fields[POINT_TYPE_INDEX]));
   }
   point = decoded;
   return Status::success();

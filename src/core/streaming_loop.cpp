@@ -285,7 +285,7 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
         --reserved_starts_;
       }
       if (frame[FRAME_CONTROL_MODE_INDEX] == static_cast<int32_t>(ControlMode::FORWARD) &&
-          frame[1] == static_cast<int32_t>(TrajectoryControlMessage::START))
+          frame[FRAME_ACTION_INDEX] == static_cast<int32_t>(TrajectoryControlMessage::START))
       {
         ++outstanding_trajectories_;
       }

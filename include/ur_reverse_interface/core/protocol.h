@@ -35,6 +35,25 @@ constexpr std::size_t FRAME_READ_TIMEOUT_INDEX = 0;
 constexpr std::size_t FRAME_FIRST_VALUE_INDEX = 1;
 /// Index of the control-mode field in a reverse frame.
 constexpr std::size_t FRAME_CONTROL_MODE_INDEX = 7;
+/// Index of the action field of a FORWARD or FREEDRIVE frame (TrajectoryControlMessage, FreedriveControlMessage).
+constexpr std::size_t FRAME_ACTION_INDEX = 1;
+/// Index of the point count of a FORWARD START frame.
+constexpr std::size_t FRAME_POINT_COUNT_INDEX = 2;
+
+/// Fields of a trajectory point message: six positions (or a pose) first.
+constexpr std::size_t POINT_FIRST_POSITION_INDEX = 0;
+/// Spline points: six velocities, then six accelerations (quintic).
+constexpr std::size_t POINT_FIRST_VELOCITY_INDEX = 6;
+constexpr std::size_t POINT_FIRST_ACCELERATION_INDEX = 12;
+/// JOINT and CARTESIAN points: the movej/movel velocity and acceleration.
+constexpr std::size_t POINT_MOVE_VELOCITY_INDEX = 12;
+constexpr std::size_t POINT_MOVE_ACCELERATION_INDEX = 13;
+/// Segment duration (all point types).
+constexpr std::size_t POINT_DURATION_INDEX = 18;
+/// Blend radius (JOINT, CARTESIAN) or spline type (SPLINE).
+constexpr std::size_t POINT_BLEND_OR_SPLINE_TYPE_INDEX = 19;
+/// Point type (TrajectoryPointType).
+constexpr std::size_t POINT_TYPE_INDEX = 20;
 
 /// Default TCP ports of the three servers.
 constexpr uint16_t DEFAULT_REVERSE_PORT = 50001;
