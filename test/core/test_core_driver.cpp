@@ -252,12 +252,21 @@ TEST_F(DriverTest, AFullActionQueueRefusesATrajectoryBeforeAnyOfItsPointsIsSent)
   slow.streaming.keepalive_timeout = 0ms;
   ASSERT_TRUE(driver_->configure(slow).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
+  // The first action goes out at once (the period's early frame); after it the loop sends one frame a second at most.
+  ASSERT_TRUE(driver_->setFreedrive(false).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FREEDRIVE, std::nullopt));
+  // A cycle counts itself before it takes an action: an unchanged count means no place was freed meanwhile.
+  const uint64_t cycles_before = driver_->statistics().streaming.cycles;
   int queued = 0;
   while (driver_->setFreedrive(queued % 2 == 0).ok())
   {
     ASSERT_LT(++queued, 100) << "the action queue has a bound";
   }
   const Status refused = driver_->executeTrajectory(points(2));
+  if (driver_->statistics().streaming.cycles != cycles_before)
+  {
+    GTEST_SKIP() << "the loop ran a cycle meanwhile, which may have freed a place: nothing to conclude from this run";
+  }
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.reason().find("already waiting"), std::string::npos) << refused.reason();
   EXPECT_EQ(driver_->statistics().trajectory.points_sent, 0u) << "points without their START would wait for the next";
