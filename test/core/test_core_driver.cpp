@@ -255,24 +255,39 @@ TEST_F(DriverTest, AFullActionQueueRefusesATrajectoryBeforeAnyOfItsPointsIsSent)
   // The first action goes out at once (the period's early frame); after it the loop sends one frame a second at most.
   ASSERT_TRUE(driver_->setFreedrive(false).ok());
   ASSERT_TRUE(readUntil(ControlMode::FREEDRIVE, std::nullopt));
-  // A cycle counts itself before it takes an action: an unchanged count means no place was freed meanwhile.
-  const uint64_t cycles_before = driver_->statistics().streaming.cycles;
-  int queued = 0;
-  while (driver_->setFreedrive(queued % 2 == 0).ok())
+  // A cycle counts itself before it takes an action: an unchanged count means no place was freed meanwhile. A cycle
+  // (one a second) can fall between filling the queue and the trajectory; such an attempt proves nothing and is made
+  // again, a few times at most.
+  bool conclusive = false;
+  for (int attempt = 0; attempt < 5 && !conclusive; ++attempt)
   {
-    ASSERT_LT(++queued, 100) << "the action queue has a bound";
+    const uint64_t points_before = driver_->statistics().trajectory.points_sent;
+    int queued = 0;
+    while (driver_->setFreedrive(queued % 2 == 0).ok())
+    {
+      ASSERT_LT(++queued, 100) << "the action queue has a bound";
+    }
+    const uint64_t cycles_before = driver_->statistics().streaming.cycles;
+    const Status refused = driver_->executeTrajectory(points(2));
+    if (driver_->statistics().streaming.cycles != cycles_before)
+    {
+      std::vector<uint8_t> bytes(2 * TRAJECTORY_POINT_BYTES);  // what a trajectory accepted meanwhile sent
+      std::size_t received = 0;
+      while (trajectory_.readSome(bytes.data(), bytes.size(), received, 100ms) == ReadResult::OK)
+      {
+      }
+      continue;
+    }
+    conclusive = true;
+    ASSERT_FALSE(refused.ok());
+    EXPECT_NE(refused.reason().find("already waiting"), std::string::npos) << refused.reason();
+    EXPECT_EQ(driver_->statistics().trajectory.points_sent, points_before)
+        << "points without their START would wait for the next";
+    std::size_t received = 0;
+    uint8_t byte = 0;
+    EXPECT_EQ(trajectory_.readSome(&byte, 1, received, 100ms), ReadResult::TIMED_OUT);
   }
-  const Status refused = driver_->executeTrajectory(points(2));
-  if (driver_->statistics().streaming.cycles != cycles_before)
-  {
-    GTEST_SKIP() << "the loop ran a cycle meanwhile, which may have freed a place: nothing to conclude from this run";
-  }
-  ASSERT_FALSE(refused.ok());
-  EXPECT_NE(refused.reason().find("already waiting"), std::string::npos) << refused.reason();
-  EXPECT_EQ(driver_->statistics().trajectory.points_sent, 0u) << "points without their START would wait for the next";
-  std::size_t received = 0;
-  uint8_t byte = 0;
-  EXPECT_EQ(trajectory_.readSome(&byte, 1, received, 100ms), ReadResult::TIMED_OUT);
+  EXPECT_TRUE(conclusive) << "a cycle fell into every attempt";
 }
 
 TEST_F(DriverTest, AProgramThatReconnectsWhileItsPointsAreSentNeverGetsThemWithoutTheirStart)
