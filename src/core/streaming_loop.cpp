@@ -31,18 +31,6 @@ std::string formatNumber(double value)
 }
 }  // namespace
 
-const char* toString(NewInputHandling handling)
-{
-  switch (handling)
-  {
-    case NewInputHandling::ON_TICK:
-      return "ON_TICK";
-    case NewInputHandling::WAKE_LOOP_THREAD:
-      return "WAKE_LOOP_THREAD";
-  }
-  return "UNKNOWN";
-}
-
 Status validateStreamingConfig(const StreamingConfig& config, std::chrono::milliseconds step_time)
 {
   if (!(config.control_rate >= 1.0 && config.control_rate <= 1000.0))

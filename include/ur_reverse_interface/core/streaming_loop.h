@@ -36,9 +36,6 @@ enum class NewInputHandling
   WAKE_LOOP_THREAD,
 };
 
-/// Name of a NewInputHandling ("ON_TICK", ...).
-const char* toString(NewInputHandling handling);
-
 /// Settings of the streaming loop; may change at runtime (StreamingLoop::setConfig()).
 struct StreamingConfig
 {
