@@ -44,6 +44,14 @@ find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Boost 1.66 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Eigen3 REQUIRED)
+# The FollowJointTrajectory action is built where control_msgs is found: every ROS Noetic cell has it; Debian packages
+# none, so scripts/build.sh --tests builds the test-only stand-in in test/control_msgs first.
+find_package(control_msgs QUIET)
+if(control_msgs_FOUND)
+  message(STATUS "control_msgs found (${control_msgs_DIR}): building the follow_joint_trajectory action")
+else()
+  message(STATUS "control_msgs not found: the follow_joint_trajectory action is not built")
+endif()
 
 add_message_files(FILES ControlModeState.msg ReverseFrameStamped.msg TrajectoryExecutionResult.msg
                   URScriptProgramState.msg URScriptBuiltinCall.msg RobotStatus.msg)
@@ -88,6 +96,7 @@ add_library(ur_reverse_interface_core
   src/core/software_version.cpp
   src/core/streaming_config.cpp
   src/core/streaming_loop.cpp
+  src/core/trajectory_monitor.cpp
   src/core/trajectory_point_interface.cpp
 )
 target_include_directories(ur_reverse_interface_core PUBLIC
@@ -244,6 +253,7 @@ if(CATKIN_ENABLE_TESTING)
     test_script_sender
     test_stream_readers
     test_streaming_loop
+    test_trajectory_monitor
     test_trajectory_point_interface
   )
   foreach(test_name ${CORE_TESTS})

@@ -1,0 +1,272 @@
+#include "ur_reverse_interface/core/trajectory_monitor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+namespace
+{
+/// Four significant digits: enough to read a tolerance violation by.
+std::string brief(double value)
+{
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.4g", value);
+  return text;
+}
+}  // namespace
+
+const char* toString(TrajectoryVerdict verdict)
+{
+  switch (verdict)
+  {
+    case TrajectoryVerdict::RUNNING:
+      return "RUNNING";
+    case TrajectoryVerdict::SUCCEEDED:
+      return "SUCCEEDED";
+    case TrajectoryVerdict::PATH_TOLERANCE_VIOLATED:
+      return "PATH_TOLERANCE_VIOLATED";
+    case TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED:
+      return "GOAL_TOLERANCE_VIOLATED";
+  }
+  return "UNKNOWN";
+}
+
+TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points, const Vector6d& start,
+                                     TrajectoryTolerances tolerances, std::vector<std::string> joint_names)
+  : tolerances_(tolerances), joint_names_(std::move(joint_names))
+{
+  if (points.empty())
+  {
+    throw std::invalid_argument("a monitored trajectory needs at least one point");
+  }
+  if (joint_names_.size() != 6)
+  {
+    joint_names_.clear();
+    for (std::size_t joint = 0; joint < 6; ++joint)
+    {
+      joint_names_.push_back("joint " + std::to_string(joint));
+    }
+  }
+  // The state the next segment starts from, as the robot program carries it: the point's own values.
+  Vector6d q0 = start, qd0{}, qdd0{};
+  double time = 0.0;
+  for (std::size_t k = 0; k < points.size(); ++k)
+  {
+    const TrajectoryPoint& point = points[k];
+    if (point.type == TrajectoryPointType::CARTESIAN)
+    {
+      throw std::invalid_argument("a monitored trajectory has joint points only; point " + std::to_string(k) +
+                                  " is a Cartesian one");
+    }
+    if (!std::isfinite(point.duration) || point.duration < 0.0)
+    {
+      throw std::invalid_argument("point " + std::to_string(k) + " has the duration " + brief(point.duration) + " s");
+    }
+    const bool last = k + 1 == points.size();
+    const Vector6d& q1 = point.positions;
+    Vector6d qd1{}, qdd1{};
+    Segment segment;
+    segment.start_time = time;
+    segment.duration = point.duration;
+    const double T = point.duration;
+    if (point.type == TrajectoryPointType::SPLINE)
+    {
+      // The last point ends at rest (the robot program does the same).
+      if (!last)
+      {
+        qd1 = point.velocities;
+        qdd1 = point.accelerations;
+      }
+      const bool quintic = point.spline_type == SplineType::QUINTIC;
+      for (std::size_t j = 0; j < 6 && T > 0.0; ++j)
+      {
+        std::array<double, 6> c{ q0[j], qd0[j], 0.0, 0.0, 0.0, 0.0 };
+        const double dq = q1[j] - q0[j];
+        if (quintic)
+        {
+          c[2] = 0.5 * qdd0[j];
+          c[3] = (20.0 * dq - (8.0 * qd1[j] + 12.0 * qd0[j]) * T - (3.0 * qdd0[j] - qdd1[j]) * T * T) /
+                 (2.0 * std::pow(T, 3));
+          c[4] = (-30.0 * dq + (14.0 * qd1[j] + 16.0 * qd0[j]) * T + (3.0 * qdd0[j] - 2.0 * qdd1[j]) * T * T) /
+                 (2.0 * std::pow(T, 4));
+          c[5] = (12.0 * dq - 6.0 * (qd1[j] + qd0[j]) * T - (qdd0[j] - qdd1[j]) * T * T) / (2.0 * std::pow(T, 5));
+        }
+        else
+        {
+          c[2] = (3.0 * dq - (2.0 * qd0[j] + qd1[j]) * T) / (T * T);
+          c[3] = (-2.0 * dq + (qd0[j] + qd1[j]) * T) / std::pow(T, 3);
+        }
+        for (std::size_t order = 0; order < 6; ++order)
+        {
+          segment.coefficients[order][j] = c[order];
+        }
+      }
+    }
+    else
+    {
+      // movej: from rest to rest; planned as a straight line at constant speed.
+      segment.linear = true;
+      for (std::size_t j = 0; j < 6; ++j)
+      {
+        segment.coefficients[0][j] = q0[j];
+        segment.coefficients[1][j] = T > 0.0 ? (q1[j] - q0[j]) / T : 0.0;
+      }
+    }
+    segments_.push_back(segment);
+    time += T;
+    q0 = q1;
+    qd0 = qd1;
+    qdd0 = qdd1;
+  }
+  duration_ = time;
+  end_.time = duration_;
+  end_.positions = q0;
+  desired_ = plannedAt(0.0);
+  // Before the first state the arm is taken to be where the plan starts.
+  actual_ = desired_;
+}
+
+JointSample TrajectoryMonitor::plannedAt(double time) const
+{
+  JointSample sample;
+  sample.time = time;
+  if (time >= duration_)
+  {
+    sample = end_;
+    sample.time = time;
+    return sample;
+  }
+  if (time <= 0.0)
+  {
+    sample.positions = segments_.front().coefficients[0];
+    sample.time = time;
+    return sample;
+  }
+  // The last segment starting at or before time with a length (zero-length ones end where they start).
+  auto next = std::upper_bound(segments_.begin(), segments_.end(), time,
+                               [](double t, const Segment& segment) { return t < segment.start_time; });
+  const Segment* segment = &*(next - 1);
+  while (segment->duration <= 0.0 && segment != &segments_.front())
+  {
+    --segment;
+  }
+  const double t = std::min(time - segment->start_time, segment->duration);
+  const std::array<Vector6d, 6>& c = segment->coefficients;
+  for (std::size_t j = 0; j < 6; ++j)
+  {
+    if (segment->linear)
+    {
+      sample.positions[j] = c[0][j] + c[1][j] * t;
+      sample.velocities[j] = c[1][j];
+      continue;
+    }
+    sample.positions[j] = c[0][j] + t * (c[1][j] + t * (c[2][j] + t * (c[3][j] + t * (c[4][j] + t * c[5][j]))));
+    sample.velocities[j] =
+        c[1][j] + t * (2.0 * c[2][j] + t * (3.0 * c[3][j] + t * (4.0 * c[4][j] + t * 5.0 * c[5][j])));
+    sample.accelerations[j] = 2.0 * c[2][j] + t * (6.0 * c[3][j] + t * (12.0 * c[4][j] + t * 20.0 * c[5][j]));
+  }
+  return sample;
+}
+
+std::string TrajectoryMonitor::firstViolation(const JointTolerances& limits, const JointSample& target,
+                                              const char* which) const
+{
+  for (std::size_t j = 0; j < 6; ++j)
+  {
+    const double position_error = std::abs(actual_.positions[j] - target.positions[j]);
+    if (limits.position[j] > 0.0 && !(position_error <= limits.position[j]))
+    {
+      return jointName(j) + " is " + brief(position_error) + " rad from its " + which + " position (tolerance " +
+             brief(limits.position[j]) + " rad) at " + brief(time_) + " s of the trajectory";
+    }
+    const double velocity_error = std::abs(actual_.velocities[j] - target.velocities[j]);
+    if (limits.velocity[j] > 0.0 && !(velocity_error <= limits.velocity[j]))
+    {
+      return jointName(j) + " moves " + brief(velocity_error) + " rad/s off its " + which + " velocity (tolerance " +
+             brief(limits.velocity[j]) + " rad/s) at " + brief(time_) + " s of the trajectory";
+    }
+  }
+  return "";
+}
+
+TrajectoryVerdict TrajectoryMonitor::checkGoal()
+{
+  if (!has_state_)
+  {
+    reason_ = "no robot state arrived while the trajectory ran: the goal tolerances cannot be checked";
+    return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
+  }
+  std::string violation = firstViolation(tolerances_.goal, end_, "goal");
+  if (violation.empty())
+  {
+    return verdict_ = TrajectoryVerdict::SUCCEEDED;
+  }
+  if (tolerances_.goal_time <= 0.0 || time_ > duration_ + tolerances_.goal_time)
+  {
+    reason_ = "the robot ended the trajectory, but " + violation;
+    return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
+  }
+  return TrajectoryVerdict::RUNNING;
+}
+
+TrajectoryVerdict TrajectoryMonitor::onRobotState(const Vector6d& positions, const Vector6d& velocities,
+                                                  double timestamp, double speed_scaling)
+{
+  if (verdict_ != TrajectoryVerdict::RUNNING)
+  {
+    return verdict_;
+  }
+  if (has_state_)
+  {
+    const double elapsed = timestamp - last_timestamp_;
+    const double scaling = std::isfinite(speed_scaling) ? std::clamp(speed_scaling, 0.0, 1.0) : 0.0;
+    if (std::isfinite(elapsed) && elapsed > 0.0)
+    {
+      time_ += elapsed * scaling;
+    }
+  }
+  has_state_ = true;
+  last_timestamp_ = timestamp;
+  actual_.time = time_;
+  actual_.positions = positions;
+  actual_.velocities = velocities;
+  desired_ = plannedAt(time_);
+  if (robot_finished_)
+  {
+    return checkGoal();
+  }
+  if (time_ <= duration_)
+  {
+    std::string violation = firstViolation(tolerances_.path, desired_, "planned");
+    if (!violation.empty())
+    {
+      reason_ = std::move(violation);
+      return verdict_ = TrajectoryVerdict::PATH_TOLERANCE_VIOLATED;
+    }
+  }
+  if (tolerances_.goal_time > 0.0 && time_ > duration_ + tolerances_.goal_time)
+  {
+    reason_ = "the robot had not ended the trajectory " + brief(tolerances_.goal_time) +
+              " s (goal_time_tolerance) after its planned end of " + brief(duration_) + " s";
+    return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
+  }
+  return TrajectoryVerdict::RUNNING;
+}
+
+TrajectoryVerdict TrajectoryMonitor::onRobotFinished()
+{
+  robot_finished_ = true;
+  if (verdict_ != TrajectoryVerdict::RUNNING)
+  {
+    return verdict_;
+  }
+  return checkGoal();
+}
+
+}  // namespace core
+}  // namespace ur_reverse_interface
