@@ -909,16 +909,31 @@ void Interpreter::waitSteps(ThreadContext& context, uint64_t steps)
   }
 }
 
+double Interpreter::speedFraction() const
+{
+  if (!environment_.speed_fraction)
+  {
+    return 1.0;
+  }
+  const double fraction = environment_.speed_fraction();
+  return std::isfinite(fraction) ? std::max(0.0, std::min(1.0, fraction)) : 1.0;
+}
+
 void Interpreter::moveAlong(ThreadContext& context, const std::function<JointVector(double elapsed)>& sample,
                             double duration, const std::string& source_name, const PoseVector& target_tcp,
                             double blend_radius)
 {
-  const uint64_t steps = std::max<uint64_t>(1, stepsFor(duration));
-  for (uint64_t i = 1; i <= steps; ++i)
+  // The robot's speed scaling runs the motion's own clock slower: each step covers that fraction of a step of the
+  // profile (the same path, at that fraction of its speed), and the call lasts correspondingly longer.
+  const double steps = static_cast<double>(std::max<uint64_t>(1, stepsFor(duration)));
+  double profile_steps = 0.0;
+  while (profile_steps < steps)
   {
+    const double fraction = speedFraction();
+    profile_steps = std::min(steps, profile_steps + fraction);
     MotionCommand command;
     command.kind = MotionCommand::Kind::POSITION;
-    const double elapsed = std::min(duration, static_cast<double>(i) * environment_.step_time);
+    const double elapsed = std::min(duration, profile_steps * environment_.step_time);
     command.joints = sample(elapsed);
     // The profile's own velocity at the end of the step (zero at its end), not the step's average.
     const double h = std::min(PROFILE_DIFFERENTIATION_STEP, elapsed);
@@ -928,7 +943,7 @@ void Interpreter::moveAlong(ThreadContext& context, const std::function<JointVec
       command.has_end_velocities = true;
       for (std::size_t j = 0; j < 6; ++j)
       {
-        command.end_velocities[j] = (command.joints[j] - before[j]) / h;
+        command.end_velocities[j] = (command.joints[j] - before[j]) / h * fraction;
       }
     }
     command.source = source_name;
@@ -1013,9 +1028,19 @@ Value Interpreter::speedj(CallArguments& arguments, ThreadContext& context)
     throw ScriptError("speedj: acceleration must be positive");
   }
   const Value* t = arguments.find(2, "t");
-  const uint64_t steps = t != nullptr ? std::max<uint64_t>(1, stepsFor(t->toNumber("speedj argument 't'"))) : 0;
-  for (uint64_t i = 0; t == nullptr || i < steps; ++i)
+  const double steps =
+      t != nullptr ? static_cast<double>(std::max<uint64_t>(1, stepsFor(t->toNumber("speedj argument 't'")))) : 0.0;
+  const MotionCommand planned = command;
+  // Speed scaling: the same motion slower (speeds times the fraction, accelerations times its square, for longer).
+  for (double profile_steps = 0.0; t == nullptr || profile_steps < steps;)
   {
+    const double fraction = speedFraction();
+    profile_steps += fraction;
+    for (std::size_t j = 0; j < 6; ++j)
+    {
+      command.joints[j] = planned.joints[j] * fraction;
+    }
+    command.acceleration = planned.acceleration * std::max(fraction * fraction, 1e-9);
     environment_.arm->command(command);
     yieldStep(context);
     if (t == nullptr)
@@ -1049,9 +1074,20 @@ Value Interpreter::speedl(CallArguments& arguments, ThreadContext& context)
     throw ScriptError("speedl: accelerations must be positive");
   }
   const Value* t = arguments.find(2, "t");
-  const uint64_t steps = t != nullptr ? std::max<uint64_t>(1, stepsFor(t->toNumber("speedl argument 't'"))) : 0;
-  for (uint64_t i = 0; t == nullptr || i < steps; ++i)
+  const double steps =
+      t != nullptr ? static_cast<double>(std::max<uint64_t>(1, stepsFor(t->toNumber("speedl argument 't'")))) : 0.0;
+  const MotionCommand planned = command;
+  for (double profile_steps = 0.0; t == nullptr || profile_steps < steps;)
   {
+    const double fraction = speedFraction();
+    profile_steps += fraction;
+    for (std::size_t j = 0; j < 6; ++j)
+    {
+      command.twist[j] = planned.twist[j] * fraction;
+    }
+    const double squared = std::max(fraction * fraction, 1e-9);
+    command.acceleration = planned.acceleration * squared;
+    command.rotational_acceleration = planned.rotational_acceleration * squared;
     environment_.arm->command(command);
     yieldStep(context);
     if (t == nullptr)

@@ -75,6 +75,8 @@ struct ScriptEnvironment
   std::function<void(const std::string&, int32_t)> socket_send_int;
   /// Called with every recorded built-in call (name, arguments); the controller adds the step.
   std::function<void(const std::string&, std::vector<Value>)> builtin_call;
+  /// The fraction of planned speed the robot's motion runs at now (the speed slider), 0..1; empty: 1.
+  std::function<double()> speed_fraction;
 };
 
 /// Runs one program.
@@ -130,6 +132,8 @@ private:
   // Built-ins that take time.
   void waitSteps(ThreadContext& context, uint64_t steps);
   uint64_t stepsFor(double seconds) const;
+  /// The robot's speed scaling now (ScriptEnvironment::speed_fraction), clamped to [0, 1].
+  double speedFraction() const;
   void moveAlong(ThreadContext& context, const std::function<JointVector(double elapsed)>& sample, double duration,
                  const std::string& source, const PoseVector& target_tcp = {}, double blend_radius = 0.0);
   /// Checks a movej/movel start (warnings for freedrive and for starting while moving); false when the move is

@@ -312,6 +312,27 @@ TEST(RtdeStream, SpeedSliderAndProtectiveStopShow)
   EXPECT_EQ(recorder.states().back().target_speed_fraction, 0.5);
 }
 
+TEST(RtdeStream, APausedProgramMakesNoProgressSoItsSpeedScalingIsZero)
+{
+  SimulatedRobot robot;
+  Recorder recorder;
+  RtdeClient client(clientConfig(robot.server().port()), recorder.callbacks());
+  std::vector<urscript_sim::Diagnostic> diagnostics;
+  ASSERT_TRUE(robot.controller().load("sleep(30)\n", "test.script", diagnostics));
+  ASSERT_TRUE(robot.controller().start());
+  ASSERT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
+    return !states.empty() && states.back().runtime_state == 2 && states.back().speed_scaling == 1.0;
+  })) << "PLAYING at full speed";
+  robot.controller().pause();
+  ASSERT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
+    return states.back().runtime_state == 4 && states.back().speed_scaling == 0.0;
+  })) << "PAUSED, no progress";
+  robot.controller().resume();
+  EXPECT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
+    return states.back().runtime_state == 2 && states.back().speed_scaling == 1.0;
+  }));
+}
+
 TEST(RtdeStream, AProtectiveStopPausesTheRunningProgramUntilUnlockedAndResumed)
 {
   SimulatedRobot robot;

@@ -476,6 +476,39 @@ TEST(UrscriptMotion, MovejWithATimeTakesThatTimeAndReachesTheTarget)
   EXPECT_EQ(run.controller->stepCount(), 501u);
 }
 
+TEST(UrscriptMotion, TheSpeedSliderRunsTimedMotionsSlowerAlongTheSamePath)
+{
+  // At 50 %: movej with t=1 takes 2 s and ends where it would; servoj covers half its way in a step; speedj moves at
+  // half the speed for twice the time.
+  ManualRun movej("movej([0.5, -1.5708, 1.5708, -1.5708, -1.5708, 0.0], t=1.0)\n");
+  ASSERT_TRUE(movej.loaded);
+  ASSERT_TRUE(movej.controller->setSpeedSlider(0.5));
+  EXPECT_EQ(movej.run().state, ProgramState::FINISHED);
+  EXPECT_NEAR(movej.controller->armState().positions[0], 0.5, 1e-9);
+  EXPECT_EQ(movej.controller->stepCount(), 1001u);
+
+  ManualRun servoj("q = get_actual_joint_positions()\n"
+                   "q[0] = q[0] + 0.004\n"
+                   "servoj(q, t=0.002, lookahead_time=0.03, gain=2000)\n");
+  ASSERT_TRUE(servoj.loaded);
+  const double start = servoj.controller->armState().positions[0];
+  ASSERT_TRUE(servoj.controller->setSpeedSlider(0.5));
+  servoj.run(1);
+  EXPECT_NEAR(servoj.controller->armState().positions[0], start + 0.002, 1e-9) << "half way in a step";
+  EXPECT_EQ(servoj.run().state, ProgramState::FINISHED) << servoj.allMessages();
+  EXPECT_NEAR(servoj.controller->armState().positions[0], start + 0.004, 1e-9);
+
+  ManualRun speedj("speedj([0.2, 0, 0, 0, 0, 0], 10.0, 0.5)\nstopj(10.0)\n");
+  ASSERT_TRUE(speedj.loaded);
+  const double speedj_start = speedj.controller->armState().positions[0];
+  ASSERT_TRUE(speedj.controller->setSpeedSlider(0.5));
+  speedj.run(200);
+  EXPECT_NEAR(speedj.controller->armState().velocities[0], 0.1, 1e-9) << "half the speed";
+  EXPECT_EQ(speedj.run().state, ProgramState::FINISHED);
+  // About the 0.1 rad of full speed for 0.5 s: the same motion, slower.
+  EXPECT_NEAR(speedj.controller->armState().positions[0] - speedj_start, 0.1, 0.005);
+}
+
 TEST(UrscriptMotion, MovejAndMovelEndAtRestSoThatTheNextMoveStartsFromAStandstill)
 {
   // The profile's velocity at its end is zero; the position difference over the last step is not.

@@ -209,8 +209,9 @@ public:
   /// false when none holds.
   bool unlockProtectiveStop();
   bool isProtectiveStopped() const;
-  /// Sets the speed slider (0..1), reported as target_speed_fraction (RTDE). Motion is not slowed (not modelled).
-  /// false for a value outside 0..1.
+  /// Sets the speed slider (0..1), reported as target_speed_fraction (RTDE). It slows the program's timed motions as
+  /// the robot's speed scaling does: servoj, movej, movel and speedj/speedl with a time cover the same path at that
+  /// fraction of their speed and last correspondingly longer. false for a value outside 0..1.
   bool setSpeedSlider(double fraction);
   /// Puts a plane the tool touches into the cell, or takes it away (std::nullopt). Any time.
   void setContactPlane(const std::optional<ContactPlane>& plane);
