@@ -144,11 +144,24 @@ target_include_directories(ur_reverse_interface_ros_mapping SYSTEM PUBLIC ${catk
 target_link_libraries(ur_reverse_interface_ros_mapping PUBLIC ur_reverse_interface_core ${catkin_LIBRARIES})
 add_dependencies(ur_reverse_interface_ros_mapping ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 
+if(control_msgs_FOUND)
+  # The trajectory action's mapping functions (pure, unit-tested) and its server.
+  add_library(ur_reverse_interface_trajectory_action src/ros/follow_joint_trajectory_mapping.cpp
+              src/nodelet/follow_joint_trajectory_server.cpp)
+  target_include_directories(ur_reverse_interface_trajectory_action SYSTEM PUBLIC ${control_msgs_INCLUDE_DIRS})
+  target_link_libraries(ur_reverse_interface_trajectory_action PUBLIC ur_reverse_interface_ros_mapping
+                        ${catkin_LIBRARIES})
+  target_compile_definitions(ur_reverse_interface_trajectory_action PUBLIC UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS)
+  add_dependencies(ur_reverse_interface_trajectory_action ${PROJECT_NAME}_generate_messages_cpp
+                   ${catkin_EXPORTED_TARGETS} ${control_msgs_EXPORTED_TARGETS})
+  set(TRAJECTORY_ACTION_LIBRARY ur_reverse_interface_trajectory_action)
+endif()
+
 add_library(ur_reverse_interface_driver_nodelet src/nodelet/reverse_interface_nodelet.cpp
             src/nodelet/script_command_services.cpp)
 target_include_directories(ur_reverse_interface_driver_nodelet SYSTEM PUBLIC ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(ur_reverse_interface_driver_nodelet PUBLIC ur_reverse_interface_ros_mapping
-                      ${catkin_LIBRARIES})
+                      ${TRAJECTORY_ACTION_LIBRARY} ${catkin_LIBRARIES})
 add_dependencies(ur_reverse_interface_driver_nodelet ${PROJECT_NAME}_gencfg
                  ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 
@@ -281,6 +294,12 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(${test_name} ur_reverse_interface_ros_mapping)
   endforeach()
 
+  if(control_msgs_FOUND)
+    catkin_add_gtest(test_follow_joint_trajectory_mapping test/ros/test_follow_joint_trajectory_mapping.cpp
+                     test/gtest_main.cpp)
+    target_link_libraries(test_follow_joint_trajectory_mapping ur_reverse_interface_trajectory_action)
+  endif()
+
   find_package(rostest REQUIRED)
   # One checker binary per suite, each run whole by its .test file: no test filter for a renamed test to fall out of.
   foreach(suite driver_inputs driver_lifecycle driver_faults manager_stall)
@@ -302,6 +321,16 @@ if(CATKIN_ENABLE_TESTING)
                      ur_reverse_interface_urscript_sim_nodelet)
   endforeach()
 
+  if(control_msgs_FOUND)
+    add_rostest_gtest(test_trajectory_action_ros test/rostest/trajectory_action.test
+                      test/rostest/test_trajectory_action_ros.cpp)
+    target_include_directories(test_trajectory_action_ros SYSTEM PRIVATE ${CATKIN_DEVEL_PREFIX}/include
+                               ${control_msgs_INCLUDE_DIRS})
+    target_link_libraries(test_trajectory_action_ros ur_reverse_interface_ros_mapping ${catkin_LIBRARIES})
+    add_dependencies(test_trajectory_action_ros ${PROJECT_NAME}_generate_messages_cpp urscript_sim_node
+                     ur_reverse_interface_urscript_sim_nodelet ur_reverse_interface_driver_nodelet)
+  endif()
+
   add_test(NAME urscript_command_line_tools
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/urscript_sim/check_cli.sh $<TARGET_FILE:urscript_check>
             $<TARGET_FILE:urscript_run> ${CMAKE_CURRENT_SOURCE_DIR}/test/urscript_sim/corpus
@@ -320,7 +349,7 @@ endif()
 ###########
 install(TARGETS ur_reverse_interface_core ur_reverse_interface_robot_client ur_reverse_interface_ros_mapping
                 ur_reverse_interface_driver_nodelet ur_reverse_interface_urscript_sim_nodelet
-                ur_reverse_interface_urscript_sim
+                ur_reverse_interface_urscript_sim ${TRAJECTORY_ACTION_LIBRARY}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}

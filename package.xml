@@ -31,6 +31,9 @@
   <depend>tf2_eigen</depend>
   <depend>actionlib</depend>
   <depend>actionlib_msgs</depend>
+  <!-- Optional at build time: the follow_joint_trajectory action is built where control_msgs is found (every ROS
+       Noetic cell has it; on Debian, the test-only stand-in in test/control_msgs). -->
+  <depend>control_msgs</depend>
 
   <test_depend>bond</test_depend>
   <test_depend>diagnostic_msgs</test_depend>

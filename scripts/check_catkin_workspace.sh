@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the package as one among others in a fresh catkin workspace (catkin_make, then catkin_make install), then
-# loads the driver nodelet from the install space and waits until its servers are up. Exits non-zero on any failure.
+# loads the driver nodelet from the install space and waits until its servers and its trajectory action are up.
+# Exits non-zero on any failure.
 # Expects the dependencies to be installed (scripts/install_deps.sh). About a full build's time.
 set -euo pipefail
 repo_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -23,6 +24,12 @@ trap cleanup EXIT
 mkdir -p "$workspace/src/cell_neighbour"
 tar -C "$repo_root" --exclude=./build --exclude='./build-*' --exclude=./.git -cf - . |
   (mkdir "$workspace/src/ur_reverse_interface" && tar -C "$workspace/src/ur_reverse_interface" -xf -)
+# Where control_msgs is not installed (Debian), the test-only stand-in joins the workspace, as control_msgs would in
+# a cell's: catkin builds it first and the driver finds it, so the trajectory action is built and installed too.
+if [ ! -f /opt/ros/noetic/share/control_msgs/cmake/control_msgsConfig.cmake ] &&
+  [ ! -f /usr/share/control_msgs/cmake/control_msgsConfig.cmake ]; then
+  cp -r "$repo_root/test/control_msgs" "$workspace/src/control_msgs"
+fi
 cat >"$workspace/src/cell_neighbour/package.xml" <<'EOF'
 <?xml version="1.0"?>
 <package format="2">
@@ -76,7 +83,12 @@ rosrun nodelet nodelet standalone ur_reverse_interface/ReverseInterfaceNodelet _
 driver_pid=$!
 for _ in $(seq 100); do
   if port_served=$(rosparam get /driver/bound_ports/script_sender 2>/dev/null) && [ "$port_served" -gt 0 ]; then
-    echo "check_catkin_workspace: OK, the nodelet from the install space serves the robot program on port $port_served"
+    if ! rostopic list 2>/dev/null | grep -qx /driver/follow_joint_trajectory/goal; then
+      sleep 0.2
+      continue
+    fi
+    echo "check_catkin_workspace: OK, the nodelet from the install space serves the robot program on port" \
+      "$port_served and offers follow_joint_trajectory"
     exit 0
   fi
   sleep 0.2

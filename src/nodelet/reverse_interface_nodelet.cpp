@@ -45,6 +45,12 @@ ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
   {
     script_command_services_->shutdown();
   }
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  if (trajectory_action_)
+  {
+    trajectory_action_->shutdown();
+  }
+#endif
   status_timer_.stop();
   driver_.reset();
   publishBoundPorts();  // the ports are free: bound_ports goes
@@ -83,8 +89,18 @@ core::DriverCallbacks ReverseInterfaceNodelet::driverCallbacks()
   callbacks.on_tool_contact_result = [this](core::ToolContactResult result, const std::string& reason) {
     script_command_services_->onToolContactResult(result, reason);
   };
-  callbacks.on_robot_state = [this](const core::rtde::RobotState& state) { publishRobotState(state); };
-  callbacks.on_robot_state_stream = [this](bool streaming, const std::string&) { onRobotStateStream(streaming); };
+  callbacks.on_robot_state = [this](const core::rtde::RobotState& state) {
+    publishRobotState(state);
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+    trajectory_action_->onRobotState(state);
+#endif
+  };
+  callbacks.on_robot_state_stream = [this](bool streaming, const std::string&) {
+    onRobotStateStream(streaming);
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+    trajectory_action_->onRobotStateStream(streaming);
+#endif
+  };
   return callbacks;
 }
 
@@ -119,6 +135,23 @@ void ReverseInterfaceNodelet::onInit()
       [this](Rejection rejection, const std::string& input, const std::string& message) {
         reject(rejection, input, message);
       });
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  FollowJointTrajectoryServer::Settings action_settings;
+  action_settings.joint_names = joint_names_;
+  action_settings.max_points = max_trajectory_points_;
+  action_settings.defaults = FollowJointTrajectoryServer::defaultTolerances(nh, joint_names_);
+  action_settings.feedback_rate = nh.param<double>("action_monitor_rate", 20.0);
+  trajectory_action_ = std::make_unique<FollowJointTrajectoryServer>(
+      action_settings,
+      [this](const std::vector<core::TrajectoryPoint>& points, uint64_t owner) {
+        return startTrajectory(points, owner);
+      },
+      [this](uint64_t owner) { return cancelTrajectoryOf(owner); },
+      [this](Rejection rejection, const std::string& input, const std::string& message) {
+        reject(rejection, input, message);
+      },
+      logHandler());
+#endif
   if (no_driver_reason_.empty())
   {
     driver_ = std::make_unique<core::Driver>(driver_config_, driverCallbacks());
@@ -162,6 +195,9 @@ void ReverseInterfaceNodelet::onInit()
   resend_program_service_ =
       nh.advertiseService("resend_robot_program", &ReverseInterfaceNodelet::onResendRobotProgram, this);
   script_command_services_->start(nh, driver_.get(), no_driver_reason_);
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  trajectory_action_->start(nh, driver_.get(), no_driver_reason_);
+#endif
 
   status_timer_ = nh.createWallTimer(ros::WallDuration(0.05), &ReverseInterfaceNodelet::onStatusTimer, this);
 }
@@ -571,14 +607,48 @@ void ReverseInterfaceNodelet::onJointTrajectory(const trajectory_msgs::JointTraj
     reject(Rejection::NO_ROBOT, "a joint_trajectory", no_driver_reason_);
     return;
   }
-  const core::Status started = driver_->executeTrajectory(points);
+  const core::Status started = startTrajectory(points, 0);
   if (!started.ok())
   {
     reject(driver_->trajectoryConnected() ? Rejection::COMMAND_REFUSED : Rejection::NO_ROBOT, "a joint_trajectory",
            started.reason());
     return;
   }
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  trajectory_action_->onTopicTrajectoryStarted();
+#endif
   NODELET_INFO_STREAM("executing a trajectory of " << points.size() << " points");
+}
+
+core::Status ReverseInterfaceNodelet::startTrajectory(const std::vector<core::TrajectoryPoint>& points, uint64_t owner)
+{
+  std::lock_guard<std::mutex> one_start_at_a_time(trajectory_start_mutex_);
+  {
+    // Recorded first: the robot may answer before executeTrajectory() returns.
+    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
+    trajectory_owners_.push_back(owner);
+  }
+  const core::Status started = driver_->executeTrajectory(points);
+  if (!started.ok())
+  {
+    // Not started: no result comes for it. Ours is the newest entry (one start at a time).
+    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
+    trajectory_owners_.pop_back();
+  }
+  return started;
+}
+
+core::Status ReverseInterfaceNodelet::cancelTrajectoryOf(uint64_t owner)
+{
+  std::lock_guard<std::mutex> no_start_meanwhile(trajectory_start_mutex_);
+  {
+    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
+    if (trajectory_owners_.empty() || trajectory_owners_.back() != owner)
+    {
+      return core::Status::success();  // it ended, or a newer trajectory replaced it: nothing of its to cancel
+    }
+  }
+  return driver_ ? driver_->cancelTrajectory() : core::Status::failure(no_driver_reason_);
 }
 
 template <typename Response>
@@ -628,6 +698,23 @@ void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result, 
   message.name = core::toString(result);
   message.reason = reason.empty() ? std::string("reported by the robot program") : reason;
   trajectory_result_publisher_.publish(message);
+
+  // The driver reports one result per started trajectory, in the order they started.
+  uint64_t owner = 0;
+  {
+    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
+    if (!trajectory_owners_.empty())
+    {
+      owner = trajectory_owners_.front();
+      trajectory_owners_.pop_front();
+    }
+  }
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  if (owner != 0)
+  {
+    trajectory_action_->onTrajectoryResult(owner, result, reason);
+  }
+#endif
 }
 
 void ReverseInterfaceNodelet::onStatusTimer(const ros::WallTimerEvent&)
@@ -690,6 +777,9 @@ void ReverseInterfaceNodelet::updateDiagnostics(diagnostic_updater::DiagnosticSt
   {
     nodelet.rejections[i] = rejections_[i];
   }
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  nodelet.trajectory_action = trajectory_action_->statistics();
+#endif
   const ros::WallTime now = ros::WallTime::now();
   const double send_rate = last_diagnostics_.isZero()
                                ? 0.0

@@ -148,6 +148,14 @@ void fillDriverDiagnostics(const core::DriverStatistics& driver, const NodeletSt
   status.add("safety stopped", driver.safety_stopped);
   status.add("safety stops", driver.safety_stops);
   status.add("trajectories ended by a safety stop", driver.trajectories_ended_by_safety_stop);
+  const TrajectoryActionStatistics& action = nodelet.trajectory_action;
+  status.add("follow_joint_trajectory",
+             action.available ? (action.goal_active ? "a goal runs" : "idle") : "not built (no control_msgs)");
+  status.add("follow_joint_trajectory goals accepted", action.accepted);
+  status.add("follow_joint_trajectory goals rejected", action.rejected);
+  status.add("follow_joint_trajectory goals succeeded", action.succeeded);
+  status.add("follow_joint_trajectory goals aborted", action.aborted);
+  status.add("follow_joint_trajectory goals canceled", action.canceled);
   for (std::size_t i = 1; i < REJECTION_COUNT; ++i)
   {
     status.add(std::string("rejected input: ") + toString(static_cast<Rejection>(i)), nodelet.rejections[i]);

@@ -213,6 +213,31 @@ TEST(DriverDiagnostics, TheRobotStateShowsAndASafetyStopIsAnError)
   EXPECT_EQ(valuesOf(off)["robot state (RTDE)"], "off: robot_ip is empty");
 }
 
+TEST(DriverDiagnostics, TheTrajectoryActionsGoalsAreCounted)
+{
+  NodeletStatistics nodelet;
+  diagnostic_updater::DiagnosticStatusWrapper without;
+  fillDriverDiagnostics(connectedDriver(), nodelet, 500.0, without);
+  EXPECT_EQ(valuesOf(without).at("follow_joint_trajectory"), "not built (no control_msgs)");
+
+  nodelet.trajectory_action.available = true;
+  nodelet.trajectory_action.goal_active = true;
+  nodelet.trajectory_action.accepted = 7;
+  nodelet.trajectory_action.rejected = 3;
+  nodelet.trajectory_action.succeeded = 4;
+  nodelet.trajectory_action.aborted = 2;
+  nodelet.trajectory_action.canceled = 1;
+  diagnostic_updater::DiagnosticStatusWrapper status;
+  fillDriverDiagnostics(connectedDriver(), nodelet, 500.0, status);
+  const auto values = valuesOf(status);
+  EXPECT_EQ(values.at("follow_joint_trajectory"), "a goal runs");
+  EXPECT_EQ(values.at("follow_joint_trajectory goals accepted"), "7");
+  EXPECT_EQ(values.at("follow_joint_trajectory goals rejected"), "3");
+  EXPECT_EQ(values.at("follow_joint_trajectory goals succeeded"), "4");
+  EXPECT_EQ(values.at("follow_joint_trajectory goals aborted"), "2");
+  EXPECT_EQ(values.at("follow_joint_trajectory goals canceled"), "1");
+}
+
 TEST(DriverDiagnostics, TheSendRateIsZeroForAFirstSnapshotOrNewServers)
 {
   EXPECT_DOUBLE_EQ(sendRate(100, 600, 1.0), 500.0);

@@ -23,6 +23,7 @@
 #include <array>
 #include <atomic>
 #include <boost/thread/recursive_mutex.hpp>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -36,6 +37,9 @@
 #include "ur_reverse_interface/core/spsc_ring.h"
 #include "ur_reverse_interface/core/streaming_loop.h"
 #include "ur_reverse_interface/nodelet/script_command_services.h"
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+#include "ur_reverse_interface/nodelet/follow_joint_trajectory_server.h"
+#endif
 #include "ur_reverse_interface/ros/command_mapping.h"
 #include "ur_reverse_interface/ros/driver_diagnostics.h"
 #include "ur_reverse_interface/ros/inline_callback_queue.h"
@@ -110,6 +114,12 @@ private:
   void onRobotProgramState(bool running);
   /// Publishes a trajectory_result; @p reason empty: as the robot reported it.
   void onTrajectoryResult(core::TrajectoryResult result, const std::string& reason);
+  /// Starts @p points on the robot for @p owner (0: the joint_trajectory topic, else a goal of the trajectory action)
+  /// and records the owner, so that the robot's result (one per started trajectory, in order) reaches it.
+  core::Status startTrajectory(const std::vector<core::TrajectoryPoint>& points, uint64_t owner);
+  /// Cancels @p owner's trajectory on the robot while it is the newest one started; success without a cancel when a
+  /// newer one replaced it or it ended.
+  core::Status cancelTrajectoryOf(uint64_t owner);
   void onFrameSent(const core::ReverseFrame& frame);
   void onServersChanged(const core::ServerPorts& ports);
   /// On the RTDE client's thread: joint_states, the TCP transform, speed_scaling_factor, robot_status on change.
@@ -140,6 +150,14 @@ private:
   std::string no_driver_reason_;
   /// Made before the driver (whose tool contact results it takes) and shut down before the driver goes.
   std::unique_ptr<ScriptCommandServices> script_command_services_;
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  std::unique_ptr<FollowJointTrajectoryServer> trajectory_action_;
+#endif
+  /// One trajectory start at a time, so that the owners are recorded in the order the robot gets the trajectories.
+  std::mutex trajectory_start_mutex_;
+  /// The owners of the started trajectories whose results are due, oldest first.
+  std::mutex trajectory_owners_mutex_;
+  std::deque<uint64_t> trajectory_owners_;
   std::mutex bound_ports_mutex_;  // guards bound_ports_ and bound_ports_changed_
   core::ServerPorts bound_ports_;
   bool bound_ports_changed_ = false;

@@ -19,6 +19,19 @@ namespace ur_reverse_interface
 namespace mapping
 {
 /// What the ROS shell counts itself, beside the core's DriverStatistics.
+/// The follow_joint_trajectory action's goals (FollowJointTrajectoryServer), for diagnostics.
+struct TrajectoryActionStatistics
+{
+  /// Built (control_msgs found) and offered.
+  bool available = false;
+  uint64_t accepted = 0;
+  uint64_t rejected = 0;
+  uint64_t succeeded = 0;
+  uint64_t aborted = 0;
+  uint64_t canceled = 0;
+  bool goal_active = false;
+};
+
 struct NodeletStatistics
 {
   /// Scheduling of the thread that runs the realtime command callbacks.
@@ -31,6 +44,7 @@ struct NodeletStatistics
   bool robot_state_without_robot_ip = false;
   /// Refused inputs by reason (index: Rejection).
   std::array<uint64_t, REJECTION_COUNT> rejections{};
+  TrajectoryActionStatistics trajectory_action;
 };
 
 /**

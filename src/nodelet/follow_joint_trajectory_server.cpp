@@ -1,0 +1,456 @@
+#include "ur_reverse_interface/nodelet/follow_joint_trajectory_server.h"
+
+#include <actionlib_msgs/GoalStatus.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "ur_reverse_interface/ros/robot_state_mapping.h"
+
+namespace ur_reverse_interface
+{
+namespace
+{
+using Result = control_msgs::FollowJointTrajectoryResult;
+using actionlib_msgs::GoalStatus;
+constexpr const char* INPUT = "a follow_joint_trajectory goal";
+
+Result resultOf(int32_t error_code, const std::string& message)
+{
+  Result result;
+  result.error_code = error_code;
+  result.error_string = message;
+  return result;
+}
+}  // namespace
+
+FollowJointTrajectoryServer::FollowJointTrajectoryServer(Settings settings, TrajectoryStarter starter,
+                                                         TrajectoryCanceler canceler, RejectionCounter reject,
+                                                         core::LogHandler log)
+  : settings_(std::move(settings)),
+    starter_(std::move(starter)),
+    canceler_(std::move(canceler)),
+    reject_(std::move(reject)),
+    log_(std::move(log))
+{
+}
+
+void FollowJointTrajectoryServer::cancelOnRobot(uint64_t id)
+{
+  const core::Status canceled = canceler_(id);
+  if (!canceled.ok())
+  {
+    // The robot can no longer report: the driver ends the trajectory with FAILURE.
+    log(core::LogLevel::WARN, "follow_joint_trajectory: the cancel could not be sent: " + canceled.reason());
+  }
+}
+
+FollowJointTrajectoryServer::~FollowJointTrajectoryServer()
+{
+  shutdown();
+}
+
+core::TrajectoryTolerances FollowJointTrajectoryServer::defaultTolerances(const ros::NodeHandle& nh,
+                                                                          const std::vector<std::string>& joint_names)
+{
+  core::TrajectoryTolerances tolerances;
+  tolerances.goal_time = std::max(0.0, nh.param<double>("constraints/goal_time", 0.0));
+  const double stopped_velocity = std::max(0.0, nh.param<double>("constraints/stopped_velocity_tolerance", 0.01));
+  for (std::size_t joint = 0; joint < 6 && joint < joint_names.size(); ++joint)
+  {
+    const std::string prefix = "constraints/" + joint_names[joint] + "/";
+    tolerances.path.position[joint] = std::max(0.0, nh.param<double>(prefix + "trajectory", 0.0));
+    tolerances.goal.position[joint] = std::max(0.0, nh.param<double>(prefix + "goal", 0.0));
+    tolerances.goal.velocity[joint] = stopped_velocity;
+  }
+  return tolerances;
+}
+
+void FollowJointTrajectoryServer::start(ros::NodeHandle& nh, core::Driver* driver, const std::string& no_driver_reason)
+{
+  driver_ = driver;
+  no_driver_reason_ = no_driver_reason;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    running_ = true;
+  }
+  thread_ = std::thread([this] { run(); });
+  action_server_ = std::make_unique<ActionServer>(
+      nh, "follow_joint_trajectory", [this](GoalHandle goal) { onGoal(goal); },
+      [this](GoalHandle goal) { onCancel(goal); }, false);
+  action_server_->start();
+}
+
+void FollowJointTrajectoryServer::shutdown()
+{
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+    {
+      return;
+    }
+    running_ = false;
+    if (active_)
+    {
+      endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, "the driver shut down");
+    }
+    woken_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable())
+  {
+    thread_.join();
+  }
+  action_server_.reset();
+}
+
+void FollowJointTrajectoryServer::log(core::LogLevel level, const std::string& message) const
+{
+  if (log_)
+  {
+    log_(level, message);
+  }
+}
+
+void FollowJointTrajectoryServer::rejectGoal(GoalHandle& handle, int32_t error_code, mapping::Rejection rejection,
+                                             const std::string& message)
+{
+  handle.setRejected(resultOf(error_code, message), message);
+  reject_(rejection, INPUT, message);
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++statistics_.rejected;
+}
+
+void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
+{
+  if (!driver_)
+  {
+    rejectGoal(handle, Result::INVALID_GOAL, mapping::Rejection::NO_ROBOT, no_driver_reason_);
+    return;
+  }
+  mapping::MappedGoal mapped;
+  const mapping::GoalMapping mapping = mapping::mapFollowJointTrajectoryGoal(
+      *handle.getGoal(), settings_.joint_names, settings_.max_points, settings_.defaults, ros::Time::now(), mapped);
+  if (!mapping.ok())
+  {
+    rejectGoal(handle, mapping.error_code, mapping.result.rejection, mapping.result.message);
+    return;
+  }
+  const std::optional<core::rtde::RobotState> state = driver_->robotState();
+  if (!state)
+  {
+    rejectGoal(handle, Result::INVALID_GOAL, mapping::Rejection::NO_ROBOT,
+               "the robot's state is not read (robot_state off, robot_ip empty, or its RTDE stream is down); the "
+               "action checks its tolerances against it");
+    return;
+  }
+  if (mapped.acceleration_tolerances_ignored)
+  {
+    log(core::LogLevel::WARN, "follow_joint_trajectory: the goal's acceleration tolerances are not checked (the robot "
+                              "reports no joint accelerations); its position and velocity tolerances are");
+  }
+  uint64_t id = 0;
+  const std::vector<core::TrajectoryPoint> points = mapped.points;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!running_)
+    {
+      handle.setRejected(resultOf(Result::INVALID_GOAL, "the driver shut down"), "the driver shut down");
+      return;
+    }
+    id = next_id_++;
+    core::TrajectoryMonitor monitor(mapped.points, state->target_q, mapped.tolerances, settings_.joint_names);
+    Goal goal(handle, id, std::move(monitor), std::move(mapped.points), mapped.start);
+    if (!mapped.start.isZero())
+    {
+      // It starts at its stamp, on this server's thread; the running goal ends now, on the robot too.
+      uint64_t replaced = 0;
+      if (active_)
+      {
+        replaced = active_->started ? active_->id : 0;
+        endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
+      }
+      handle.setAccepted("starts at its header.stamp");
+      ++statistics_.accepted;
+      active_.emplace(std::move(goal));
+      woken_ = true;
+      wake_.notify_all();
+      lock.unlock();
+      if (replaced != 0)
+      {
+        cancelOnRobot(replaced);
+      }
+      return;
+    }
+    starting_.emplace(std::move(goal));
+  }
+  // Without the lock: the robot may answer (on a driver thread) before the start returns; it finds starting_.
+  const core::Status started = starter_(points, id);
+  std::unique_lock<std::mutex> lock(mutex_);
+  Goal goal = std::move(*starting_);
+  starting_.reset();
+  if (!started.ok())
+  {
+    lock.unlock();
+    rejectGoal(goal.handle, Result::INVALID_GOAL,
+               driver_->trajectoryConnected() ? mapping::Rejection::COMMAND_REFUSED : mapping::Rejection::NO_ROBOT,
+               started.reason());
+    return;
+  }
+  if (active_)
+  {
+    // The robot replaced its trajectory by this one.
+    endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
+  }
+  goal.started = true;
+  goal.handle.setAccepted("executing on the robot");
+  ++statistics_.accepted;
+  log(core::LogLevel::INFO, "follow_joint_trajectory: executing a goal of " + std::to_string(goal.points.size()) +
+                                " points, " + std::to_string(goal.monitor.duration()) + " s");
+  active_.emplace(std::move(goal));
+  woken_ = true;
+  wake_.notify_all();
+}
+
+void FollowJointTrajectoryServer::onCancel(GoalHandle handle)
+{
+  uint64_t id = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!active_ || !(active_->handle == handle))
+    {
+      return;  // ended meanwhile: actionlib keeps its final state
+    }
+    active_->cancel_requested = true;
+    if (!active_->started)
+    {
+      endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "canceled before it started");
+      return;
+    }
+    id = active_->id;
+  }
+  // The goal ends CANCELED with the robot's answer (or with the driver's FAILURE for a robot that cannot answer).
+  cancelOnRobot(id);
+}
+
+void FollowJointTrajectoryServer::onTrajectoryResult(uint64_t owner, core::TrajectoryResult result,
+                                                     const std::string& reason)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  Goal* goal = active_ && active_->id == owner       ? &*active_
+               : starting_ && starting_->id == owner ? &*starting_
+                                                     : nullptr;
+  if (!goal)
+  {
+    return;  // its goal ended already (replaced, canceled, or a tolerance ended it)
+  }
+  goal->robot_result = RobotResult{ result, reason };
+  woken_ = true;
+  wake_.notify_all();
+}
+
+void FollowJointTrajectoryServer::onTopicTrajectoryStarted()
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (active_)
+  {
+    endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED,
+              "replaced on the robot by a trajectory from the joint_trajectory topic");
+  }
+}
+
+void FollowJointTrajectoryServer::onRobotState(const core::rtde::RobotState& state)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  robot_state_streaming_ = true;
+  if (!active_ || !active_->started || active_->monitor.verdict() != core::TrajectoryVerdict::RUNNING)
+  {
+    return;
+  }
+  const bool scaled = state.has(core::rtde::OutputVariable::SPEED_SCALING) &&
+                      state.has(core::rtde::OutputVariable::TARGET_SPEED_FRACTION);
+  const core::TrajectoryVerdict verdict = active_->monitor.onRobotState(
+      state.actual_q, state.actual_qd, state.timestamp, scaled ? mapping::speedScalingFactorOf(state) : 1.0);
+  active_->fresh_state = true;
+  if (verdict != core::TrajectoryVerdict::RUNNING)
+  {
+    woken_ = true;
+    wake_.notify_all();
+  }
+}
+
+void FollowJointTrajectoryServer::onRobotStateStream(bool streaming)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  robot_state_streaming_ = streaming;
+}
+
+mapping::TrajectoryActionStatistics FollowJointTrajectoryServer::statistics() const
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  mapping::TrajectoryActionStatistics statistics = statistics_;
+  statistics.available = true;
+  statistics.goal_active = active_.has_value();
+  return statistics;
+}
+
+void FollowJointTrajectoryServer::endActive(uint8_t status, int32_t error_code, const std::string& message)
+{
+  const Result result = resultOf(error_code, message);
+  switch (status)
+  {
+    case GoalStatus::SUCCEEDED:
+      active_->handle.setSucceeded(result, message);
+      ++statistics_.succeeded;
+      log(core::LogLevel::INFO, "follow_joint_trajectory: goal succeeded: " + message);
+      break;
+    case GoalStatus::PREEMPTED:
+      active_->handle.setCanceled(result, message);
+      ++statistics_.canceled;
+      log(core::LogLevel::INFO, "follow_joint_trajectory: goal canceled: " + message);
+      break;
+    default:
+      active_->handle.setAborted(result, message);
+      ++statistics_.aborted;
+      log(core::LogLevel::ERROR, "follow_joint_trajectory: goal aborted: " + message);
+      break;
+  }
+  active_.reset();
+}
+
+uint64_t FollowJointTrajectoryServer::settleActiveGoal()
+{
+  Goal& goal = *active_;
+  if (goal.robot_result)
+  {
+    const RobotResult ended = *goal.robot_result;
+    goal.robot_result.reset();
+    if (ended.result == core::TrajectoryResult::SUCCESS)
+    {
+      if (!robot_state_streaming_)
+      {
+        endActive(GoalStatus::ABORTED, Result::GOAL_TOLERANCE_VIOLATED,
+                  "the robot ended the trajectory, but its state is not read now (RTDE stream down): the goal "
+                  "tolerances cannot be checked");
+        return 0;
+      }
+      goal.monitor.onRobotFinished();
+    }
+    else if (goal.cancel_requested)
+    {
+      endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "canceled on the robot");
+      return 0;
+    }
+    else if (ended.result == core::TrajectoryResult::CANCELED)
+    {
+      endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED,
+                "the robot canceled the trajectory: another request to the driver ended it (cancel_trajectory, stop, "
+                "a streamed command or freedrive)");
+      return 0;
+    }
+    else if (ended.reason.empty())
+    {
+      endActive(GoalStatus::ABORTED, Result::INVALID_GOAL,
+                "the robot program reported FAILURE for the trajectory (its log says why)");
+      return 0;
+    }
+    else
+    {
+      endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, ended.reason);
+      return 0;
+    }
+  }
+  switch (goal.monitor.verdict())
+  {
+    case core::TrajectoryVerdict::RUNNING:
+      return 0;
+    case core::TrajectoryVerdict::SUCCEEDED:
+      endActive(GoalStatus::SUCCEEDED, Result::SUCCESSFUL, "the robot ended the trajectory within the goal tolerances");
+      return 0;
+    case core::TrajectoryVerdict::PATH_TOLERANCE_VIOLATED: {
+      const std::string reason = goal.monitor.reason();
+      const uint64_t id = goal.id;
+      endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, reason + "; the trajectory was canceled");
+      return id;
+    }
+    case core::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED: {
+      const uint64_t id = goal.monitor.robotFinished() ? 0 : goal.id;
+      const std::string reason = goal.monitor.reason();
+      endActive(GoalStatus::ABORTED, Result::GOAL_TOLERANCE_VIOLATED,
+                id != 0 ? reason + "; the trajectory was canceled" : reason);
+      return id;
+    }
+  }
+  return 0;
+}
+
+void FollowJointTrajectoryServer::startDelayedGoal(std::unique_lock<std::mutex>& lock)
+{
+  const uint64_t id = active_->id;
+  const std::vector<core::TrajectoryPoint> points = active_->points;
+  lock.unlock();
+  const core::Status started = starter_(points, id);
+  lock.lock();
+  if (!active_ || active_->id != id)
+  {
+    return;  // canceled or replaced meanwhile; a trajectory that started anyway is the robot's result to report
+  }
+  if (!started.ok())
+  {
+    endActive(GoalStatus::ABORTED, Result::INVALID_GOAL, "the trajectory could not start: " + started.reason());
+    return;
+  }
+  active_->started = true;
+}
+
+void FollowJointTrajectoryServer::run()
+{
+  const auto feedback_period = std::chrono::duration<double>(1.0 / std::max(1.0, settings_.feedback_rate));
+  auto next_feedback = std::chrono::steady_clock::now();
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (running_)
+  {
+    auto wait_until = next_feedback;
+    if (active_ && !active_->started)
+    {
+      const double until_start = (active_->start - ros::Time::now()).toSec();
+      wait_until = std::min(wait_until, std::chrono::steady_clock::now() +
+                                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                std::chrono::duration<double>(std::max(0.0, until_start))));
+    }
+    wake_.wait_until(lock, wait_until, [this] { return woken_; });
+    woken_ = false;
+    if (!running_ || !active_)
+    {
+      continue;
+    }
+    if (!active_->started)
+    {
+      if (ros::Time::now() >= active_->start)
+      {
+        startDelayedGoal(lock);
+      }
+      continue;
+    }
+    const uint64_t to_cancel = settleActiveGoal();
+    if (to_cancel != 0)
+    {
+      lock.unlock();
+      cancelOnRobot(to_cancel);
+      lock.lock();
+      continue;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (active_ && now >= next_feedback)
+    {
+      next_feedback = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(feedback_period);
+      if (active_->fresh_state)
+      {
+        active_->fresh_state = false;
+        active_->handle.publishFeedback(mapping::feedbackOf(active_->monitor, settings_.joint_names, ros::Time::now()));
+      }
+    }
+  }
+}
+
+}  // namespace ur_reverse_interface
