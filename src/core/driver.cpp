@@ -345,6 +345,8 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
   }
   ++counters_.safety_stops;
   int abandoned = 0;
+  // Decided and delivered in one go: results reach the owner in the order the loop assigned them.
+  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
   if (servers_)
   {
     servers_->loop->holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
@@ -428,6 +430,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     reverse_config.log_handler = config_.log_handler;
     servers->reverse_interface =
         std::make_unique<ReverseInterface>(reverse_config, [this, raw](bool running, const ConnectionInfo& connection) {
+          std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
           const int lost = raw->loop->setRobotConnected(running, connection.id);
           if (callbacks_.on_robot_program_state)
           {
@@ -446,6 +449,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     trajectory_config.log_handler = config_.log_handler;
     servers->trajectory_interface =
         std::make_unique<TrajectoryPointInterface>(trajectory_config, [this, raw](TrajectoryResult result) {
+          std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
           const StreamingLoop::ResultOwner owner = raw->loop->onTrajectoryResult(result);
           if (owner == StreamingLoop::ResultOwner::RUNNING)
           {

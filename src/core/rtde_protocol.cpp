@@ -376,6 +376,17 @@ bool inSafetyStop(const RobotState& state)
   return state.has(OutputVariable::SAFETY_MODE) && !safetyModeAllowsMotion(state.safety_mode);
 }
 
+double speedScalingFactor(const RobotState& state)
+{
+  if (state.has(OutputVariable::RUNTIME_STATE) && state.runtime_state != static_cast<uint32_t>(RuntimeState::PLAYING))
+  {
+    return 0.0;
+  }
+  const double limiter = state.has(OutputVariable::SPEED_SCALING) ? state.speed_scaling : 1.0;
+  const double slider = state.has(OutputVariable::TARGET_SPEED_FRACTION) ? state.target_speed_fraction : 1.0;
+  return limiter * slider;
+}
+
 std::string runtimeStateName(uint32_t value)
 {
   static const char* const NAMES[] = { "STOPPING", "STOPPED", "PLAYING", "PAUSING", "PAUSED", "RESUMING" };

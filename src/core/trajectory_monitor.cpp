@@ -83,6 +83,16 @@ TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points,
         qdd1 = point.accelerations;
       }
       const bool quintic = point.spline_type == SplineType::QUINTIC;
+      if (T <= 0.0)
+      {
+        // Zero length (a first point at time 0, where the arm is): the point itself.
+        for (std::size_t j = 0; j < 6; ++j)
+        {
+          segment.coefficients[0][j] = q1[j];
+          segment.coefficients[1][j] = qd1[j];
+          segment.coefficients[2][j] = 0.5 * qdd1[j];
+        }
+      }
       for (std::size_t j = 0; j < 6 && T > 0.0; ++j)
       {
         std::array<double, 6> c{ q0[j], qd0[j], 0.0, 0.0, 0.0, 0.0 };
@@ -109,8 +119,9 @@ TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points,
     }
     else
     {
-      // movej: from rest to rest; planned as a straight line at constant speed.
-      segment.linear = true;
+      // movej: from rest to rest on the robot's own speed profile, which this plan does not model: a straight line
+      // at constant speed for the feedback, and no path check.
+      segment.movej = true;
       for (std::size_t j = 0; j < 6; ++j)
       {
         segment.coefficients[0][j] = q0[j];
@@ -126,9 +137,18 @@ TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points,
   duration_ = time;
   end_.time = duration_;
   end_.positions = q0;
+  start_.positions = start;
   desired_ = plannedAt(0.0);
   // Before the first state the arm is taken to be where the plan starts.
   actual_ = desired_;
+}
+
+const TrajectoryMonitor::Segment* TrajectoryMonitor::segmentAt(double time) const
+{
+  // The last segment starting at or before time; a zero-length one is never it while a later one starts there too.
+  auto next = std::upper_bound(segments_.begin(), segments_.end(), time,
+                               [](double t, const Segment& segment) { return t < segment.start_time; });
+  return next == segments_.begin() ? &segments_.front() : &*(next - 1);
 }
 
 JointSample TrajectoryMonitor::plannedAt(double time) const
@@ -143,23 +163,16 @@ JointSample TrajectoryMonitor::plannedAt(double time) const
   }
   if (time <= 0.0)
   {
-    sample.positions = segments_.front().coefficients[0];
+    sample = start_;
     sample.time = time;
     return sample;
   }
-  // The last segment starting at or before time with a length (zero-length ones end where they start).
-  auto next = std::upper_bound(segments_.begin(), segments_.end(), time,
-                               [](double t, const Segment& segment) { return t < segment.start_time; });
-  const Segment* segment = &*(next - 1);
-  while (segment->duration <= 0.0 && segment != &segments_.front())
-  {
-    --segment;
-  }
+  const Segment* segment = segmentAt(time);
   const double t = std::min(time - segment->start_time, segment->duration);
   const std::array<Vector6d, 6>& c = segment->coefficients;
   for (std::size_t j = 0; j < 6; ++j)
   {
-    if (segment->linear)
+    if (segment->movej)
     {
       sample.positions[j] = c[0][j] + c[1][j] * t;
       sample.velocities[j] = c[1][j];
@@ -206,9 +219,21 @@ TrajectoryVerdict TrajectoryMonitor::checkGoal()
   {
     return verdict_ = TrajectoryVerdict::SUCCEEDED;
   }
-  if (tolerances_.goal_time <= 0.0 || time_ > duration_ + tolerances_.goal_time)
+  const bool goal_time_over = tolerances_.goal_time > 0.0 && time_ > duration_ + tolerances_.goal_time;
+  if (goal_time_over)
+  {
+    reason_ = violation + ", " + brief(tolerances_.goal_time) + " s (goal_time_tolerance) after the planned end";
+    return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
+  }
+  if (robot_finished_ && tolerances_.goal_time <= 0.0)
   {
     reason_ = "the robot ended the trajectory, but " + violation;
+    return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
+  }
+  if (!robot_finished_ && time_ > duration_ + std::max(0.0, tolerances_.goal_time) + ROBOT_END_BACKSTOP_SECONDS)
+  {
+    reason_ = "the robot had not ended the trajectory " + brief(ROBOT_END_BACKSTOP_SECONDS) +
+              " s (trajectory time) after its planned end, and " + violation;
     return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
   }
   return TrajectoryVerdict::RUNNING;
@@ -236,11 +261,12 @@ TrajectoryVerdict TrajectoryMonitor::onRobotState(const Vector6d& positions, con
   actual_.positions = positions;
   actual_.velocities = velocities;
   desired_ = plannedAt(time_);
-  if (robot_finished_)
+  if (robot_finished_ || time_ >= duration_)
   {
+    // As joint_trajectory_controller: from the planned end on, within the goal tolerances is success.
     return checkGoal();
   }
-  if (time_ <= duration_)
+  if (!segmentAt(time_)->movej)
   {
     std::string violation = firstViolation(tolerances_.path, desired_, "planned");
     if (!violation.empty())
@@ -248,12 +274,6 @@ TrajectoryVerdict TrajectoryMonitor::onRobotState(const Vector6d& positions, con
       reason_ = std::move(violation);
       return verdict_ = TrajectoryVerdict::PATH_TOLERANCE_VIOLATED;
     }
-  }
-  if (tolerances_.goal_time > 0.0 && time_ > duration_ + tolerances_.goal_time)
-  {
-    reason_ = "the robot had not ended the trajectory " + brief(tolerances_.goal_time) +
-              " s (goal_time_tolerance) after its planned end of " + brief(duration_) + " s";
-    return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
   }
   return TrajectoryVerdict::RUNNING;
 }

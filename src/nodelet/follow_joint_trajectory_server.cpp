@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 
 #include "ur_reverse_interface/ros/robot_state_mapping.h"
 
@@ -14,6 +16,27 @@ namespace
 using Result = control_msgs::FollowJointTrajectoryResult;
 using actionlib_msgs::GoalStatus;
 constexpr const char* INPUT = "a follow_joint_trajectory goal";
+
+/// Joint speeds below this are at rest (rad/s).
+constexpr double REST_SPEED = 1e-3;
+/// How far (norm, rad) a first point at time 0 may be from the robot's target positions: the robot program's own rule.
+constexpr double FIRST_POINT_TOLERANCE = 0.001;
+
+/// Where the robot program starts a trajectory: its target joint positions (the actual ones without them).
+core::Vector6d startOf(const core::rtde::RobotState& state)
+{
+  return state.has(core::rtde::OutputVariable::TARGET_Q) ? state.target_q : state.actual_q;
+}
+
+bool atRest(const core::rtde::RobotState& state)
+{
+  if (!state.has(core::rtde::OutputVariable::TARGET_QD))
+  {
+    return true;
+  }
+  return std::all_of(state.target_qd.begin(), state.target_qd.end(),
+                     [](double speed) { return std::abs(speed) < REST_SPEED; });
+}
 
 Result resultOf(int32_t error_code, const std::string& message)
 {
@@ -144,13 +167,35 @@ void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
                "action checks its tolerances against it");
     return;
   }
+  const core::TrajectoryPoint& first = mapped.points.front();
+  if (first.type == core::TrajectoryPointType::SPLINE && first.duration <= 0.0)
+  {
+    // The robot program runs a zero-length first segment only from where the arm is (within 1 mrad).
+    const core::Vector6d here = startOf(*state);
+    double squared = 0.0;
+    for (std::size_t joint = 0; joint < 6; ++joint)
+    {
+      squared += (first.positions[joint] - here[joint]) * (first.positions[joint] - here[joint]);
+    }
+    if (std::sqrt(squared) >= FIRST_POINT_TOLERANCE)
+    {
+      char distance[32];
+      std::snprintf(distance, sizeof(distance), "%.4g", std::sqrt(squared));
+      rejectGoal(handle, Result::INVALID_GOAL, mapping::Rejection::OUT_OF_RANGE,
+                 std::string("the first point (time_from_start 0) is ") + distance +
+                     " rad from where the robot is; a trajectory starts where the arm is (within 0.001 rad)");
+      return;
+    }
+  }
   if (mapped.acceleration_tolerances_ignored)
   {
     log(core::LogLevel::WARN, "follow_joint_trajectory: the goal's acceleration tolerances are not checked (the robot "
                               "reports no joint accelerations); its position and velocity tolerances are");
   }
-  uint64_t id = 0;
   const std::vector<core::TrajectoryPoint> points = mapped.points;
+  const bool delayed = !mapped.start.isZero();
+  uint64_t id = 0;
+  uint64_t replaced = 0;
   {
     std::unique_lock<std::mutex> lock(mutex_);
     if (!running_)
@@ -159,30 +204,38 @@ void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
       return;
     }
     id = next_id_++;
-    core::TrajectoryMonitor monitor(mapped.points, state->target_q, mapped.tolerances, settings_.joint_names);
-    Goal goal(handle, id, std::move(monitor), std::move(mapped.points), mapped.start);
-    if (!mapped.start.isZero())
+    Goal goal(handle, id, std::move(mapped));
+    if (active_ && (delayed || !active_->started))
     {
-      // It starts at its stamp, on this server's thread; the running goal ends now, on the robot too.
-      uint64_t replaced = 0;
-      if (active_)
-      {
-        replaced = active_->started ? active_->id : 0;
-        endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
-      }
+      // A delayed goal ends the running one now (on the robot too); a goal not started yet is ended at once.
+      replaced = active_->started ? active_->id : 0;
+      endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
+    }
+    else if (active_)
+    {
+      active_->superseded = true;
+    }
+    if (delayed)
+    {
+      // It starts at its stamp, on this server's thread.
       handle.setAccepted("starts at its header.stamp");
       ++statistics_.accepted;
       active_.emplace(std::move(goal));
       woken_ = true;
       wake_.notify_all();
-      lock.unlock();
-      if (replaced != 0)
-      {
-        cancelOnRobot(replaced);
-      }
-      return;
     }
-    starting_.emplace(std::move(goal));
+    else
+    {
+      starting_.emplace(std::move(goal));
+    }
+  }
+  if (replaced != 0)
+  {
+    cancelOnRobot(replaced);
+  }
+  if (delayed)
+  {
+    return;
   }
   // Without the lock: the robot may answer (on a driver thread) before the start returns; it finds starting_.
   const core::Status started = starter_(points, id);
@@ -191,10 +244,23 @@ void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
   starting_.reset();
   if (!started.ok())
   {
+    if (active_)
+    {
+      active_->superseded = false;
+    }
     lock.unlock();
     rejectGoal(goal.handle, Result::INVALID_GOAL,
                driver_->trajectoryConnected() ? mapping::Rejection::COMMAND_REFUSED : mapping::Rejection::NO_ROBOT,
                started.reason());
+    return;
+  }
+  goal.started = true;
+  goal.handle.setAccepted("executing on the robot");
+  ++statistics_.accepted;
+  if (!running_)
+  {
+    active_.emplace(std::move(goal));
+    endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, "the driver shut down");
     return;
   }
   if (active_)
@@ -202,11 +268,8 @@ void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
     // The robot replaced its trajectory by this one.
     endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
   }
-  goal.started = true;
-  goal.handle.setAccepted("executing on the robot");
-  ++statistics_.accepted;
-  log(core::LogLevel::INFO, "follow_joint_trajectory: executing a goal of " + std::to_string(goal.points.size()) +
-                                " points, " + std::to_string(goal.monitor.duration()) + " s");
+  log(core::LogLevel::INFO,
+      "follow_joint_trajectory: executing a goal of " + std::to_string(goal.points.size()) + " points");
   active_.emplace(std::move(goal));
   woken_ = true;
   wake_.notify_all();
@@ -224,6 +287,7 @@ void FollowJointTrajectoryServer::onCancel(GoalHandle handle)
     active_->cancel_requested = true;
     if (!active_->started)
     {
+      // A start being sent meanwhile finds the goal gone and cancels what it started.
       endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "canceled before it started");
       return;
     }
@@ -259,19 +323,36 @@ void FollowJointTrajectoryServer::onTopicTrajectoryStarted()
   }
 }
 
+void FollowJointTrajectoryServer::startMonitor(Goal& goal, const core::rtde::RobotState& state) const
+{
+  goal.monitor.emplace(goal.points, startOf(state), goal.tolerances, settings_.joint_names);
+}
+
 void FollowJointTrajectoryServer::onRobotState(const core::rtde::RobotState& state)
 {
   std::lock_guard<std::mutex> lock(mutex_);
   robot_state_streaming_ = true;
-  if (!active_ || !active_->started || active_->monitor.verdict() != core::TrajectoryVerdict::RUNNING)
+  if (!active_ || !active_->started)
   {
     return;
   }
-  const bool scaled = state.has(core::rtde::OutputVariable::SPEED_SCALING) &&
-                      state.has(core::rtde::OutputVariable::TARGET_SPEED_FRACTION);
-  const core::TrajectoryVerdict verdict = active_->monitor.onRobotState(
-      state.actual_q, state.actual_qd, state.timestamp, scaled ? mapping::speedScalingFactorOf(state) : 1.0);
-  active_->fresh_state = true;
+  Goal& goal = *active_;
+  goal.latest_state = state;
+  if (!goal.monitor)
+  {
+    if (!atRest(state))
+    {
+      return;  // the robot still stops the trajectory this one replaced; it starts this one from rest
+    }
+    startMonitor(goal, state);
+  }
+  if (goal.monitor->verdict() != core::TrajectoryVerdict::RUNNING)
+  {
+    return;
+  }
+  const core::TrajectoryVerdict verdict = goal.monitor->onRobotState(state.actual_q, state.actual_qd, state.timestamp,
+                                                                     core::rtde::speedScalingFactor(state));
+  goal.fresh_state = true;
   if (verdict != core::TrajectoryVerdict::RUNNING)
   {
     woken_ = true;
@@ -283,6 +364,8 @@ void FollowJointTrajectoryServer::onRobotStateStream(bool streaming)
 {
   std::lock_guard<std::mutex> lock(mutex_);
   robot_state_streaming_ = streaming;
+  woken_ = true;
+  wake_.notify_all();
 }
 
 mapping::TrajectoryActionStatistics FollowJointTrajectoryServer::statistics() const
@@ -334,7 +417,26 @@ uint64_t FollowJointTrajectoryServer::settleActiveGoal()
                   "tolerances cannot be checked");
         return 0;
       }
-      goal.monitor.onRobotFinished();
+      if (!goal.monitor && goal.latest_state)
+      {
+        // Ended before a state at rest came (a very short trajectory): judged on the latest state.
+        startMonitor(goal, *goal.latest_state);
+        goal.monitor->onRobotState(goal.latest_state->actual_q, goal.latest_state->actual_qd,
+                                   goal.latest_state->timestamp, 0.0);
+      }
+      if (!goal.monitor)
+      {
+        endActive(GoalStatus::ABORTED, Result::GOAL_TOLERANCE_VIOLATED,
+                  "the robot ended the trajectory before any of its states arrived: the goal tolerances cannot be "
+                  "checked");
+        return 0;
+      }
+      goal.monitor->onRobotFinished();
+    }
+    else if (ended.result == core::TrajectoryResult::CANCELED && goal.superseded)
+    {
+      endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
+      return 0;
     }
     else if (goal.cancel_requested)
     {
@@ -360,22 +462,32 @@ uint64_t FollowJointTrajectoryServer::settleActiveGoal()
       return 0;
     }
   }
-  switch (goal.monitor.verdict())
+  if (!goal.monitor)
+  {
+    return 0;
+  }
+  switch (goal.monitor->verdict())
   {
     case core::TrajectoryVerdict::RUNNING:
+      if (!robot_state_streaming_ && goal.monitor->robotFinished())
+      {
+        endActive(GoalStatus::ABORTED, Result::GOAL_TOLERANCE_VIOLATED,
+                  "the robot's state stopped (RTDE stream down) while the joints were not yet within the goal "
+                  "tolerances");
+      }
       return 0;
     case core::TrajectoryVerdict::SUCCEEDED:
-      endActive(GoalStatus::SUCCEEDED, Result::SUCCESSFUL, "the robot ended the trajectory within the goal tolerances");
+      endActive(GoalStatus::SUCCEEDED, Result::SUCCESSFUL, "the joints are within the goal tolerances");
       return 0;
     case core::TrajectoryVerdict::PATH_TOLERANCE_VIOLATED: {
-      const std::string reason = goal.monitor.reason();
+      const std::string reason = goal.monitor->reason();
       const uint64_t id = goal.id;
       endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, reason + "; the trajectory was canceled");
       return id;
     }
     case core::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED: {
-      const uint64_t id = goal.monitor.robotFinished() ? 0 : goal.id;
-      const std::string reason = goal.monitor.reason();
+      const uint64_t id = goal.monitor->robotFinished() ? 0 : goal.id;
+      const std::string reason = goal.monitor->reason();
       endActive(GoalStatus::ABORTED, Result::GOAL_TOLERANCE_VIOLATED,
                 id != 0 ? reason + "; the trajectory was canceled" : reason);
       return id;
@@ -388,13 +500,22 @@ void FollowJointTrajectoryServer::startDelayedGoal(std::unique_lock<std::mutex>&
 {
   const uint64_t id = active_->id;
   const std::vector<core::TrajectoryPoint> points = active_->points;
+  active_->starting = true;
   lock.unlock();
   const core::Status started = starter_(points, id);
   lock.lock();
   if (!active_ || active_->id != id)
   {
-    return;  // canceled or replaced meanwhile; a trajectory that started anyway is the robot's result to report
+    // Canceled or replaced meanwhile: what started must not run for nobody.
+    if (started.ok())
+    {
+      lock.unlock();
+      cancelOnRobot(id);
+      lock.lock();
+    }
+    return;
   }
+  active_->starting = false;
   if (!started.ok())
   {
     endActive(GoalStatus::ABORTED, Result::INVALID_GOAL, "the trajectory could not start: " + started.reason());
@@ -426,7 +547,7 @@ void FollowJointTrajectoryServer::run()
     }
     if (!active_->started)
     {
-      if (ros::Time::now() >= active_->start)
+      if (!active_->starting && ros::Time::now() >= active_->start)
       {
         startDelayedGoal(lock);
       }
@@ -444,10 +565,11 @@ void FollowJointTrajectoryServer::run()
     if (active_ && now >= next_feedback)
     {
       next_feedback = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(feedback_period);
-      if (active_->fresh_state)
+      if (active_->fresh_state && active_->monitor)
       {
         active_->fresh_state = false;
-        active_->handle.publishFeedback(mapping::feedbackOf(active_->monitor, settings_.joint_names, ros::Time::now()));
+        active_->handle.publishFeedback(
+            mapping::feedbackOf(*active_->monitor, settings_.joint_names, ros::Time::now()));
       }
     }
   }

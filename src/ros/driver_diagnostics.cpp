@@ -141,7 +141,7 @@ void fillDriverDiagnostics(const core::DriverStatistics& driver, const NodeletSt
     status.add("robot mode", core::rtde::robotModeName(state.robot_mode));
     status.add("safety mode", core::rtde::safetyModeName(state.safety_mode));
     status.add("program state (runtime)", core::rtde::runtimeStateName(state.runtime_state));
-    status.add("speed scaling", state.speed_scaling * state.target_speed_fraction);
+    status.add("speed scaling", core::rtde::speedScalingFactor(state));
   }
   status.add("streaming paced by the robot", driver.robot_paced);
   status.add("cycles moved onto robot steps", driver.streaming.robot_steps);

@@ -43,7 +43,7 @@ geometry_msgs::TransformStamped tcpTransformOf(const core::rtde::RobotState& sta
 
 double speedScalingFactorOf(const core::rtde::RobotState& state)
 {
-  return state.speed_scaling * state.target_speed_fraction;
+  return core::rtde::speedScalingFactor(state);
 }
 
 RobotStatus robotStatusOf(const core::rtde::RobotState& state, bool safety_stopped, bool streaming,

@@ -252,6 +252,8 @@ struct Interpreter::ThreadContext
   int line = 0;
   std::vector<std::unordered_map<std::string, Value>> frames;
   Value return_value;
+  /// What the thread's last timed motion left unused of its last control step (speed scaling), for the next one.
+  double motion_credit = 0.0;
 };
 
 /// A call's evaluated arguments, looked up by position or by the parameter's name.
@@ -919,6 +921,19 @@ double Interpreter::speedFraction() const
   return std::isfinite(fraction) ? std::max(0.0, std::min(1.0, fraction)) : 1.0;
 }
 
+double Interpreter::advanceMotion(ThreadContext& context, double& profile_steps, double steps)
+{
+  const double fraction = speedFraction();
+  profile_steps += fraction + context.motion_credit;
+  context.motion_credit = 0.0;
+  if (profile_steps > steps)
+  {
+    context.motion_credit = std::min(1.0, profile_steps - steps);
+    profile_steps = steps;
+  }
+  return fraction;
+}
+
 void Interpreter::moveAlong(ThreadContext& context, const std::function<JointVector(double elapsed)>& sample,
                             double duration, const std::string& source_name, const PoseVector& target_tcp,
                             double blend_radius)
@@ -929,8 +944,7 @@ void Interpreter::moveAlong(ThreadContext& context, const std::function<JointVec
   double profile_steps = 0.0;
   while (profile_steps < steps)
   {
-    const double fraction = speedFraction();
-    profile_steps = std::min(steps, profile_steps + fraction);
+    const double fraction = advanceMotion(context, profile_steps, steps);
     MotionCommand command;
     command.kind = MotionCommand::Kind::POSITION;
     const double elapsed = std::min(duration, profile_steps * environment_.step_time);
@@ -1034,8 +1048,7 @@ Value Interpreter::speedj(CallArguments& arguments, ThreadContext& context)
   // Speed scaling: the same motion slower (speeds times the fraction, accelerations times its square, for longer).
   for (double profile_steps = 0.0; t == nullptr || profile_steps < steps;)
   {
-    const double fraction = speedFraction();
-    profile_steps += fraction;
+    const double fraction = t != nullptr ? advanceMotion(context, profile_steps, steps) : speedFraction();
     for (std::size_t j = 0; j < 6; ++j)
     {
       command.joints[j] = planned.joints[j] * fraction;
@@ -1079,8 +1092,7 @@ Value Interpreter::speedl(CallArguments& arguments, ThreadContext& context)
   const MotionCommand planned = command;
   for (double profile_steps = 0.0; t == nullptr || profile_steps < steps;)
   {
-    const double fraction = speedFraction();
-    profile_steps += fraction;
+    const double fraction = t != nullptr ? advanceMotion(context, profile_steps, steps) : speedFraction();
     for (std::size_t j = 0; j < 6; ++j)
     {
       command.twist[j] = planned.twist[j] * fraction;

@@ -134,6 +134,10 @@ private:
   uint64_t stepsFor(double seconds) const;
   /// The robot's speed scaling now (ScriptEnvironment::speed_fraction), clamped to [0, 1].
   double speedFraction() const;
+  /// One control step of a timed motion of @p steps (in profile steps): @p profile_steps grows by the speed fraction
+  /// plus what the thread's previous motion left of its last step (so back-to-back servoj calls average the fraction).
+  /// @return the fraction.
+  double advanceMotion(ThreadContext& context, double& profile_steps, double steps);
   void moveAlong(ThreadContext& context, const std::function<JointVector(double elapsed)>& sample, double duration,
                  const std::string& source, const PoseVector& target_tcp = {}, double blend_radius = 0.0);
   /// Checks a movej/movel start (warnings for freedrive and for starting while moving); false when the move is

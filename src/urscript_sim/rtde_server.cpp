@@ -169,12 +169,8 @@ const Output OUTPUTS[] = {
   { "safety_status", "INT32", 50400, 31000,
     [](Writer& w, const RobotSnapshot& s) { w.i32(s.protective_stop ? 3 : 1); } },
   // The trajectory limiter's own scaling, which the slider does not include: 1 (no limiter is modelled), 0 while
-  // stopped and while the program is paused (the robot's motion then makes no progress; UR's ROS driver documents a
-  // paused program as speed scaling 0).
-  { "speed_scaling", "DOUBLE", 0, 0,
-    [](Writer& w, const RobotSnapshot& s) {
-      w.f64(s.protective_stop || s.program == ProgramState::PAUSED ? 0.0 : 1.0);
-    } },
+  // stopped. A paused program does not change it (the runtime state says so).
+  { "speed_scaling", "DOUBLE", 0, 0, [](Writer& w, const RobotSnapshot& s) { w.f64(s.protective_stop ? 0.0 : 1.0); } },
   { "target_speed_fraction", "DOUBLE", 0, 0, [](Writer& w, const RobotSnapshot& s) { w.f64(s.speed_slider); } },
   { "runtime_state", "UINT32", 0, 0, [](Writer& w, const RobotSnapshot& s) { w.u32(runtimeState(s.program)); } },
   { "robot_status_bits", "UINT32", 0, 0,

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -207,19 +208,83 @@ TEST(TrajectoryMonitor, ToleranceZeroIsNotChecked)
   EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED);
 }
 
-TEST(TrajectoryMonitor, SucceedsWhenTheRobotEndsItWithinTheGoalTolerances)
+TEST(TrajectoryMonitor, SucceedsAtThePlannedEndWithinTheGoalTolerances)
 {
   uri::TrajectoryTolerances tolerances;
   tolerances.goal.position = all(0.01);
   tolerances.goal.velocity = all(0.01);
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
-  // On the plan to its end: still RUNNING until the robot says it has ended the trajectory.
-  EXPECT_EQ(run(monitor, robot_time, 1.2, 1.0, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 1.0); }),
+  // On the plan: RUNNING up to its end, SUCCEEDED from there (as joint_trajectory_controller), before the robot's own
+  // end (it still settles at the last point).
+  EXPECT_EQ(run(monitor, robot_time, 1.0, 1.0, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 1.0); }),
             uri::TrajectoryVerdict::RUNNING);
+  EXPECT_EQ(run(monitor, robot_time, 0.1, 1.0, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 1.0); }),
+            uri::TrajectoryVerdict::SUCCEEDED);
   EXPECT_FALSE(monitor.robotFinished());
-  EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED);
   EXPECT_TRUE(monitor.reason().empty());
+  EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED) << "the verdict stays";
+}
+
+TEST(TrajectoryMonitor, AFirstPointAtTimeZeroIsWhereThePlanStarts)
+{
+  // MoveIt's trajectories begin with the current state at time 0: a zero-length segment.
+  const uri::Vector6d start{ 0.1, 0.2, 0.3, 0.4, 0.5, 0.6 };
+  uri::Vector6d end = start;
+  end[0] += 0.5;
+  const std::vector<uri::TrajectoryPoint> points{ uri::TrajectoryPoint::quinticSpline(start, {}, {}, 0.0),
+                                                  uri::TrajectoryPoint::quinticSpline(end, {}, {}, 1.0) };
+  uri::TrajectoryTolerances tolerances;
+  tolerances.path.position = all(0.01);
+  uri::TrajectoryMonitor monitor(points, start, tolerances, NAMES);
+  EXPECT_DOUBLE_EQ(monitor.duration(), 1.0);
+  EXPECT_EQ(monitor.plannedAt(0.0).positions, start);
+  EXPECT_NEAR(monitor.plannedAt(0.5).positions[0], 0.35, 1e-12);
+  double robot_time = 0.0;
+  EXPECT_EQ(run(monitor, robot_time, 0.9, 0.0,
+                [&](const uri::TrajectoryMonitor&) {
+                  uri::JointSample waiting;
+                  waiting.positions = start;
+                  return waiting;
+                }),
+            uri::TrajectoryVerdict::RUNNING)
+      << "a robot that has not started yet (speed scaling 0) is where the plan starts";
+  EXPECT_EQ(run(monitor, robot_time, 1.1, 1.0, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 1.0); }),
+            uri::TrajectoryVerdict::SUCCEEDED)
+      << monitor.reason();
+}
+
+TEST(TrajectoryMonitor, MovejSegmentsFollowTheRobotsProfileSoTheirPathIsNotChecked)
+{
+  uri::TrajectoryTolerances tolerances;
+  tolerances.path.position = all(0.001);
+  tolerances.path.velocity = all(0.001);
+  tolerances.goal.position = all(0.001);
+  uri::TrajectoryMonitor monitor({ uri::TrajectoryPoint::joint(all(1.0), 1.0) }, {}, tolerances, NAMES);
+  double robot_time = 0.0;
+  // The robot accelerates, cruises and brakes: far from the straight line in the middle.
+  EXPECT_EQ(run(monitor, robot_time, 1.0, 1.0,
+                [](const uri::TrajectoryMonitor& m) {
+                  uri::JointSample trapezoid;
+                  const double s = std::min(1.0, m.trajectoryTime() + STEP);
+                  trapezoid.positions = all(s < 0.5 ? 2 * s * s : 1 - 2 * (1 - s) * (1 - s));
+                  return trapezoid;
+                }),
+            uri::TrajectoryVerdict::RUNNING);
+  EXPECT_EQ(monitor.onRobotState(all(1.0), {}, robot_time, 1.0), uri::TrajectoryVerdict::SUCCEEDED);
+}
+
+TEST(TrajectoryMonitor, ARobotThatNeverEndsTheTrajectoryIsGivenUpOnAfterTheBackstop)
+{
+  uri::TrajectoryTolerances tolerances;
+  tolerances.goal.position = all(0.01);
+  uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
+  double robot_time = 0.0;
+  const auto stuck = [](const uri::TrajectoryMonitor&) { return uri::JointSample{}; };
+  EXPECT_EQ(run(monitor, robot_time, 1.0 + uri::ROBOT_END_BACKSTOP_SECONDS - 0.01, 1.0, stuck),
+            uri::TrajectoryVerdict::RUNNING);
+  EXPECT_EQ(run(monitor, robot_time, 0.1, 1.0, stuck), uri::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED);
+  EXPECT_NE(monitor.reason().find("had not ended the trajectory 5 s"), std::string::npos) << monitor.reason();
 }
 
 TEST(TrajectoryMonitor, GoalToleranceViolatedAtOnceWithoutGoalTime)
@@ -269,18 +334,26 @@ TEST(TrajectoryMonitor, GoalTimeLetsTheJointsSettle)
   EXPECT_LT(stays_short.trajectoryTime(), 1.5 + 2 * STEP);
 }
 
-TEST(TrajectoryMonitor, ARobotThatHasNotEndedByTheGoalTimeViolatesIt)
+TEST(TrajectoryMonitor, JointsOutsideTheGoalToleranceByTheGoalTimeViolateIt)
 {
   uri::TrajectoryTolerances tolerances;
+  tolerances.goal.position = all(0.01);
   tolerances.goal_time = 0.2;
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
-  // Slowed to 50 %: the planned end plus the goal time is 2.4 s of the robot's time away.
-  EXPECT_EQ(run(monitor, robot_time, 2.3, 0.5, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 0.5); }),
-            uri::TrajectoryVerdict::RUNNING);
-  EXPECT_EQ(run(monitor, robot_time, 0.2, 0.5, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 0.5); }),
-            uri::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED);
-  EXPECT_NE(monitor.reason().find("had not ended the trajectory 0.2 s (goal_time_tolerance)"), std::string::npos)
+  // Slowed to 50 % and lagging 0.1 rad behind at the end: the planned end plus the goal time is 2.4 s of the robot's
+  // time away.
+  const auto lagging = [](const uri::TrajectoryMonitor& m) {
+    uri::JointSample sample = onPlan(m, 0.5);
+    for (double& position : sample.positions)
+    {
+      position = std::min(position, 0.9);
+    }
+    return sample;
+  };
+  EXPECT_EQ(run(monitor, robot_time, 2.3, 0.5, lagging), uri::TrajectoryVerdict::RUNNING);
+  EXPECT_EQ(run(monitor, robot_time, 0.2, 0.5, lagging), uri::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED);
+  EXPECT_NE(monitor.reason().find("0.2 s (goal_time_tolerance) after the planned end"), std::string::npos)
       << monitor.reason();
 }
 

@@ -166,6 +166,7 @@ TEST(DriverDiagnostics, TheRobotStateShowsAndASafetyStopIsAnError)
   driver.robot_state.malformed_packages = 2;
   driver.robot_state.variables_left_out = 1;
   core::rtde::RobotState state;
+  state.present = (1u << core::rtde::OUTPUT_VARIABLE_COUNT) - 1;  // every variable, as a default recipe's state
   state.robot_mode = 7;
   state.safety_mode = 1;
   state.runtime_state = 2;

@@ -142,6 +142,35 @@ TEST_F(TrajectoryActionTest, AGoalSucceedsWithFeedbackFromTheRobotsState)
   EXPECT_TRUE(mid_motion) << "feedback while the joint moves";
 }
 
+TEST_F(TrajectoryActionTest, AMoveItTrajectoryStartingAtTimeZeroWhereTheArmIsSucceeds)
+{
+  // MoveIt's first point is the current state at time 0, the rest with velocities and accelerations.
+  FollowJointTrajectoryGoal goal;
+  goal.trajectory.joint_names = mapping::defaultJointNames();
+  trajectory_msgs::JointTrajectoryPoint point;
+  point.positions = robot_under_test->positions();
+  point.velocities.assign(6, 0.0);
+  point.accelerations.assign(6, 0.0);
+  point.time_from_start = ros::Duration(0.0);
+  goal.trajectory.points.push_back(point);
+  for (int k = 1; k <= 4; ++k)
+  {
+    point.positions[2] += 0.05;
+    point.velocities[2] = k < 4 ? 0.1 : 0.0;
+    point.time_from_start = ros::Duration(0.4 * k);
+    goal.trajectory.points.push_back(point);
+  }
+  control_msgs::JointTolerance tolerance;
+  tolerance.name = mapping::defaultJointNames()[2];
+  tolerance.position = 0.01;
+  goal.path_tolerance.push_back(tolerance);
+  EXPECT_EQ(sendAndWait(*client, goal), State::SUCCEEDED) << client->getState().getText();
+
+  // Its first point away from the arm: refused, nothing runs.
+  goal.trajectory.points[0].positions[0] += 0.1;
+  expectRejected(goal, FollowJointTrajectoryResult::INVALID_GOAL, "from where the robot is");
+}
+
 TEST_F(TrajectoryActionTest, GoalsNamingOtherJointsAreRejectedWithInvalidJoints)
 {
   FollowJointTrajectoryGoal goal = moveBy(0, 0.1, 1.0);
@@ -185,11 +214,15 @@ TEST_F(TrajectoryActionTest, AGoalStampedInThePastIsRejectedWithOldHeaderTimesta
 TEST_F(TrajectoryActionTest, AGoalStampedAheadStartsThen)
 {
   FollowJointTrajectoryGoal goal = moveBy(1, -0.1, 0.5);
-  const ros::Time start = ros::Time::now() + ros::Duration(1.5);
+  const ros::Time start = ros::Time::now() + ros::Duration(2.0);
   goal.trajectory.header.stamp = start;
   client->sendGoal(goal);
   EXPECT_TRUE(waitFor([&] { return client->getState() == State::ACTIVE; }, ros::WallDuration(1.0)));
-  EXPECT_FALSE(waitFor([&] { return moving(1); }, ros::WallDuration(1.0))) << "not before its stamp";
+  const double before_stamp = (start - ros::Time::now()).toSec() - 0.2;
+  if (before_stamp > 0.0)
+  {
+    EXPECT_FALSE(waitFor([&] { return moving(1); }, ros::WallDuration(before_stamp))) << "not before its stamp";
+  }
   ASSERT_TRUE(client->waitForResult(ros::Duration(10.0)));
   EXPECT_EQ(client->getState(), State::SUCCEEDED) << client->getState().getText();
   EXPECT_GE(ros::Time::now(), start + ros::Duration(0.5));

@@ -312,7 +312,7 @@ TEST(RtdeStream, SpeedSliderAndProtectiveStopShow)
   EXPECT_EQ(recorder.states().back().target_speed_fraction, 0.5);
 }
 
-TEST(RtdeStream, APausedProgramMakesNoProgressSoItsSpeedScalingIsZero)
+TEST(RtdeStream, APausedProgramShowsInTheRuntimeStateNotInTheSpeedScaling)
 {
   SimulatedRobot robot;
   Recorder recorder;
@@ -322,15 +322,17 @@ TEST(RtdeStream, APausedProgramMakesNoProgressSoItsSpeedScalingIsZero)
   ASSERT_TRUE(robot.controller().start());
   ASSERT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
     return !states.empty() && states.back().runtime_state == 2 && states.back().speed_scaling == 1.0;
-  })) << "PLAYING at full speed";
+  })) << "PLAYING";
   robot.controller().pause();
   ASSERT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
-    return states.back().runtime_state == 4 && states.back().speed_scaling == 0.0;
-  })) << "PAUSED, no progress";
+    return states.back().runtime_state == 4;
+  })) << "PAUSED";
+  EXPECT_EQ(recorder.states().back().speed_scaling, 1.0) << "the limiter's value, as a controller reports it";
+  EXPECT_EQ(core::rtde::speedScalingFactor(recorder.states().back()), 0.0) << "no progress while paused";
   robot.controller().resume();
-  EXPECT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
-    return states.back().runtime_state == 2 && states.back().speed_scaling == 1.0;
-  }));
+  EXPECT_TRUE(
+      recorder.waitFor([](const auto& states, const auto&, const auto&) { return states.back().runtime_state == 2; }));
+  EXPECT_EQ(core::rtde::speedScalingFactor(recorder.states().back()), 1.0);
 }
 
 TEST(RtdeStream, AProtectiveStopPausesTheRunningProgramUntilUnlockedAndResumed)

@@ -498,6 +498,21 @@ TEST(UrscriptMotion, TheSpeedSliderRunsTimedMotionsSlowerAlongTheSamePath)
   EXPECT_EQ(servoj.run().state, ProgramState::FINISHED) << servoj.allMessages();
   EXPECT_NEAR(servoj.controller->armState().positions[0], start + 0.004, 1e-9);
 
+  // Back-to-back servoj calls of a step each average the slider whatever its value (here 0.7: 100 calls, ~143 steps).
+  ManualRun stream("q = get_actual_joint_positions()\n"
+                   "i = 0\n"
+                   "while i < 100:\n"
+                   "  q[0] = q[0] + 0.001\n"
+                   "  servoj(q, t=0.002, lookahead_time=0.03, gain=2000)\n"
+                   "  i = i + 1\n"
+                   "end\n");
+  ASSERT_TRUE(stream.loaded);
+  const double stream_start = stream.controller->armState().positions[0];
+  ASSERT_TRUE(stream.controller->setSpeedSlider(0.7));
+  EXPECT_EQ(stream.run().state, ProgramState::FINISHED);
+  EXPECT_NEAR(stream.controller->armState().positions[0], stream_start + 0.1, 1e-9);
+  EXPECT_NEAR(static_cast<double>(stream.controller->stepCount()), 100 / 0.7, 3.0);
+
   ManualRun speedj("speedj([0.2, 0, 0, 0, 0, 0], 10.0, 0.5)\nstopj(10.0)\n");
   ASSERT_TRUE(speedj.loaded);
   const double speedj_start = speedj.controller->armState().positions[0];

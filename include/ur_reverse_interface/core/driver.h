@@ -388,6 +388,10 @@ private:
   std::string robot_state_ip_;
   /// Serializes safety changes (the RTDE thread, and disabling the robot state).
   std::mutex safety_mutex_;
+  /// Held from the loop's decision whose trajectory a result is (or how many are lost) to its on_trajectory_result
+  /// calls, on the I/O threads and the RTDE client's: the owner gets the results in the order of their trajectories.
+  /// Taken after servers_mutex_ and safety_mutex_; never while the servers are torn down.
+  std::mutex trajectory_results_mutex_;
   std::atomic<bool> safety_stopped_{ false };
   std::atomic<bool> pace_streaming_{ true };
   /// The RTDE thread's: the timestamp of the state before, s (-1: none yet).

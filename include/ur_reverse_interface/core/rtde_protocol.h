@@ -243,6 +243,14 @@ struct RobotState
 /// Whether @p state says the robot's safety system stopped it: it holds a safety mode, neither NORMAL nor REDUCED.
 bool inSafetyStop(const RobotState& state);
 
+/**
+ * @brief The fraction of programmed speed the robot's motion runs at: speed_scaling (the controller's own limiting)
+ *        times target_speed_fraction (the speed slider) while the program plays; 0 while it does not (paused, pausing,
+ *        resuming, stopped: the controller's speed_scaling does not drop for that, its motion still makes no
+ *        progress). A variable the state lacks counts as 1 (the runtime state: as playing).
+ */
+double speedScalingFactor(const RobotState& state);
+
 /// The controller's software version, as RTDE_GET_URCONTROL_VERSION answers it.
 struct ControllerVersion
 {

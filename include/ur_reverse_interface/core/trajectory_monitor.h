@@ -32,8 +32,8 @@ struct TrajectoryTolerances
   JointTolerances path;
   /// Once the robot ended the trajectory: positions against the last point, velocities against rest.
   JointTolerances goal;
-  /// How much trajectory time after the planned end the robot may take to end the trajectory within the goal
-  /// tolerances; 0: no limit (the robot's end decides, checked once then).
+  /// How much trajectory time after the planned end the joints may take to get within the goal tolerances; 0: until
+  /// the robot ends the trajectory (checked once then).
   double goal_time = 0.0;
 };
 
@@ -46,16 +46,22 @@ struct JointSample
   Vector6d accelerations{};
 };
 
+/// Trajectory time after the planned end (plus the goal time) by which a robot that has not reported the end, with the
+/// joints outside the goal tolerances, is given up on.
+constexpr double ROBOT_END_BACKSTOP_SECONDS = 5.0;
+
 /// Where a monitored trajectory stands.
 enum class TrajectoryVerdict
 {
-  /// Still running, or ended by the robot and waiting (within the goal time) to be within the goal tolerances.
+  /// Still running, or past its planned end and waiting (within the goal time) for the joints to be within the goal
+  /// tolerances.
   RUNNING,
-  /// The robot ended it and the joints are within the goal tolerances.
+  /// Past its planned end (or ended by the robot) with the joints within the goal tolerances.
   SUCCEEDED,
-  /// A joint left its path tolerance while the trajectory ran.
+  /// A joint left its path tolerance while a spline segment ran.
   PATH_TOLERANCE_VIOLATED,
-  /// The joints were not within the goal tolerances, or the robot had not ended the trajectory, by the goal time.
+  /// The joints were not within the goal tolerances by the goal time (without one: when the robot ended the
+  /// trajectory), or the robot had not ended it by the backstop.
   GOAL_TOLERANCE_VIOLATED,
 };
 const char* toString(TrajectoryVerdict verdict);
@@ -65,10 +71,13 @@ const char* toString(TrajectoryVerdict verdict);
  *        reported state.
  *
  * The plan is what the robot program executes: spline segments as cubic or quintic polynomials from the end state of
- * the segment before (the first from @p start at rest), a last point with a velocity ended at rest, movej points as
- * straight lines in joint space at constant speed. The trajectory time starts at the first robot state and advances by
- * the robot's elapsed time times its speed scaling, so a robot slowed by its speed slider or a safety reduction is
- * measured against a plan slowed alike. Once a verdict other than RUNNING is given it stays.
+ * the segment before (the first from @p start at rest), a zero-length segment as its point, a last point with a
+ * velocity ended at rest. movej points follow the robot's own speed profile: the plan has a straight line at constant
+ * speed there (for feedback) and checks no path tolerance on them. The trajectory time starts at the first robot state
+ * and advances by the robot's elapsed time times its speed scaling, so a robot slowed by its speed slider or a safety
+ * reduction, or paused, is measured against a plan slowed or paused alike. As joint_trajectory_controller, from the
+ * planned end on the trajectory succeeds once the joints are within the goal tolerances. Once a verdict other than
+ * RUNNING is given it stays.
  */
 class TrajectoryMonitor
 {
@@ -139,7 +148,8 @@ private:
   {
     double start_time = 0.0;
     double duration = 0.0;
-    bool linear = false;
+    /// A movej point: the robot's own profile; no path check.
+    bool movej = false;
     /// Polynomial coefficients per joint: q(t) = c[0] + c[1] t + ... + c[5] t^5, t from the segment's start.
     std::array<Vector6d, 6> coefficients{};
   };
@@ -151,8 +161,10 @@ private:
   /// reason; empty when all are within.
   std::string firstViolation(const JointTolerances& limits, const JointSample& target, const char* which) const;
   TrajectoryVerdict checkGoal();
+  const Segment* segmentAt(double time) const;
 
   std::vector<Segment> segments_;
+  JointSample start_;
   JointSample end_;
   double duration_ = 0.0;
   TrajectoryTolerances tolerances_;

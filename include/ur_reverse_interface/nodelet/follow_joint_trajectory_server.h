@@ -101,23 +101,30 @@ private:
   };
   struct Goal
   {
-    Goal(GoalHandle goal_handle, uint64_t goal_id, core::TrajectoryMonitor goal_monitor,
-         std::vector<core::TrajectoryPoint> goal_points, ros::Time start_time)
+    Goal(GoalHandle goal_handle, uint64_t goal_id, mapping::MappedGoal mapped)
       : handle(goal_handle),
         id(goal_id),
-        monitor(std::move(goal_monitor)),
-        points(std::move(goal_points)),
-        start(start_time)
+        points(std::move(mapped.points)),
+        tolerances(mapped.tolerances),
+        start(mapped.start)
     {
     }
     GoalHandle handle;
     uint64_t id = 0;
-    core::TrajectoryMonitor monitor;
     std::vector<core::TrajectoryPoint> points;
+    core::TrajectoryTolerances tolerances;
     /// Not started yet: it waits for this time (its header.stamp).
     ros::Time start;
+    /// Its START went to the robot.
     bool started = false;
+    /// Its delayed start is being sent (without the lock).
+    bool starting = false;
+    /// A newer goal's start is being sent: the robot cancels this one's trajectory for it.
+    bool superseded = false;
     bool cancel_requested = false;
+    /// From the first robot state at rest after the start (a replaced trajectory is first stopped by the robot).
+    std::optional<core::TrajectoryMonitor> monitor;
+    std::optional<core::rtde::RobotState> latest_state;
     std::optional<RobotResult> robot_result;
     /// States since the last feedback.
     bool fresh_state = false;
@@ -133,6 +140,8 @@ private:
   void cancelOnRobot(uint64_t id);
   /// Starts the active goal when its time came; releases @p lock meanwhile.
   void startDelayedGoal(std::unique_lock<std::mutex>& lock);
+  /// Starts @p goal's monitor from @p state; lock held.
+  void startMonitor(Goal& goal, const core::rtde::RobotState& state) const;
   void rejectGoal(GoalHandle& handle, int32_t error_code, mapping::Rejection rejection, const std::string& message);
   /// Ends the active goal; lock held.
   void endActive(uint8_t status, int32_t error_code, const std::string& message);
