@@ -447,8 +447,9 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     trajectory_config.bind_address = config_.bind_address;
     trajectory_config.robot_ip = settings.robot_ip;
     trajectory_config.log_handler = config_.log_handler;
-    servers->trajectory_interface =
-        std::make_unique<TrajectoryPointInterface>(trajectory_config, [this, raw](TrajectoryResult result) {
+    servers->trajectory_interface = std::make_unique<TrajectoryPointInterface>(
+        trajectory_config,
+        [this, raw](TrajectoryResult result) {
           std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
           const StreamingLoop::ResultOwner owner = raw->loop->onTrajectoryResult(result);
           if (owner == StreamingLoop::ResultOwner::RUNNING)
@@ -471,6 +472,20 @@ Status Driver::startServersLocked(const DriverSettings& settings)
             return std::string("the robot reported a trajectory result (") + toString(result) +
                    ") while none was running; ignored";
           });
+        },
+        [this, raw](bool connected) {
+          if (connected)
+          {
+            return;
+          }
+          // No result can come on a closed trajectory socket: what runs is ended here, and a CANCEL goes to the
+          // robot program in case its reverse socket is still open.
+          std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+          const int lost = raw->loop->abandonTrajectories();
+          if (lost > 0)
+          {
+            trajectoriesLost(lost, LOST_ON_DISCONNECT);
+          }
         });
 
     ScriptCommandInterfaceConfig command_config;
