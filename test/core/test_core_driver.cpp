@@ -375,6 +375,22 @@ TEST_F(DriverTest, ARobotThatDisconnectsDuringATrajectoryEndsItWithFailureAndThe
   EXPECT_EQ(program_states_.events(), (std::vector<bool>{ true, false }));
 }
 
+TEST_F(DriverTest, ATrajectorySocketThatClosesDuringATrajectoryEndsItAndCancelsItOnTheRobot)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  // Only the trajectory socket goes: no result can come on it.
+  trajectory_.close();
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
+  EXPECT_NE(results_.events()[0].reason.find("disconnected"), std::string::npos) << results_.events()[0].reason;
+  EXPECT_EQ(driver_->statistics().trajectories_lost, 1u);
+  EXPECT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL))
+      << "the program, still on its reverse socket, is told to stop it";
+}
+
 TEST_F(DriverTest, TheRobotsResultIsPassedOnAndAResultWhileNoneRunsIsOnlyCounted)
 {
   ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
