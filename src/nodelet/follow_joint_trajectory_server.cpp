@@ -7,8 +7,6 @@
 #include <cmath>
 #include <cstdio>
 
-#include "ur_reverse_interface/ros/robot_state_mapping.h"
-
 namespace ur_reverse_interface
 {
 namespace
@@ -63,7 +61,7 @@ void FollowJointTrajectoryServer::cancelOnRobot(uint64_t id)
   const core::Status canceled = canceler_(id);
   if (!canceled.ok())
   {
-    // The robot can no longer report: the driver ends the trajectory with FAILURE.
+    // A robot that can no longer report: the driver ends the trajectory with FAILURE (or the monitor's backstop).
     log(core::LogLevel::WARN, "follow_joint_trajectory: the cancel could not be sent: " + canceled.reason());
   }
 }
@@ -74,16 +72,30 @@ FollowJointTrajectoryServer::~FollowJointTrajectoryServer()
 }
 
 core::TrajectoryTolerances FollowJointTrajectoryServer::defaultTolerances(const ros::NodeHandle& nh,
-                                                                          const std::vector<std::string>& joint_names)
+                                                                          const std::vector<std::string>& joint_names,
+                                                                          const core::LogHandler& log)
 {
+  const auto read = [&](const std::string& name, double fallback) {
+    const double value = nh.param<double>(name, fallback);
+    if (std::isfinite(value) && value >= 0.0)
+    {
+      return value;
+    }
+    if (log)
+    {
+      log(core::LogLevel::ERROR, "follow_joint_trajectory: parameter " + name + " is " + std::to_string(value) +
+                                     "; it is >= 0 (0: not checked). Using " + std::to_string(fallback));
+    }
+    return fallback;
+  };
   core::TrajectoryTolerances tolerances;
-  tolerances.goal_time = std::max(0.0, nh.param<double>("constraints/goal_time", 0.0));
-  const double stopped_velocity = std::max(0.0, nh.param<double>("constraints/stopped_velocity_tolerance", 0.01));
+  tolerances.goal_time = read("constraints/goal_time", 0.0);
+  const double stopped_velocity = read("constraints/stopped_velocity_tolerance", 0.01);
   for (std::size_t joint = 0; joint < 6 && joint < joint_names.size(); ++joint)
   {
     const std::string prefix = "constraints/" + joint_names[joint] + "/";
-    tolerances.path.position[joint] = std::max(0.0, nh.param<double>(prefix + "trajectory", 0.0));
-    tolerances.goal.position[joint] = std::max(0.0, nh.param<double>(prefix + "goal", 0.0));
+    tolerances.path.position[joint] = read(prefix + "trajectory", 0.0);
+    tolerances.goal.position[joint] = read(prefix + "goal", 0.0);
     tolerances.goal.velocity[joint] = stopped_velocity;
   }
   return tolerances;

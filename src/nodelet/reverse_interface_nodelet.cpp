@@ -139,7 +139,7 @@ void ReverseInterfaceNodelet::onInit()
   FollowJointTrajectoryServer::Settings action_settings;
   action_settings.joint_names = joint_names_;
   action_settings.max_points = max_trajectory_points_;
-  action_settings.defaults = FollowJointTrajectoryServer::defaultTolerances(nh, joint_names_);
+  action_settings.defaults = FollowJointTrajectoryServer::defaultTolerances(nh, joint_names_, logHandler());
   action_settings.feedback_rate = nh.param<double>("action_monitor_rate", 20.0);
   trajectory_action_ = std::make_unique<FollowJointTrajectoryServer>(
       action_settings,

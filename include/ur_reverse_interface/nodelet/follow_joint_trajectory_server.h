@@ -72,9 +72,11 @@ public:
   FollowJointTrajectoryServer(const FollowJointTrajectoryServer&) = delete;
   FollowJointTrajectoryServer& operator=(const FollowJointTrajectoryServer&) = delete;
 
-  /// Reads the default tolerances from @p nh's constraints/... parameters (as joint_trajectory_controller does).
+  /// Reads the default tolerances from @p nh's constraints/... parameters (as joint_trajectory_controller does); a
+  /// negative or non-finite one is logged through @p log and its default used.
   static core::TrajectoryTolerances defaultTolerances(const ros::NodeHandle& nh,
-                                                      const std::vector<std::string>& joint_names);
+                                                      const std::vector<std::string>& joint_names,
+                                                      const core::LogHandler& log);
 
   /// Advertises the action in @p nh's namespace. @p driver null: goals are rejected with @p no_driver_reason.
   void start(ros::NodeHandle& nh, core::Driver* driver, const std::string& no_driver_reason);
