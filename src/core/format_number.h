@@ -8,11 +8,11 @@ namespace ur_reverse_interface
 {
 namespace core
 {
-/// @p value with up to ten significant digits and no trailing zeros.
-inline std::string formatNumber(double value)
+/// @p value with up to @p significant_digits significant digits and no trailing zeros.
+inline std::string formatNumber(double value, int significant_digits = 10)
 {
-  char text[32];
-  std::snprintf(text, sizeof(text), "%.10g", value);
+  char text[48];
+  std::snprintf(text, sizeof(text), "%.*g", significant_digits, value);
   return text;
 }
 

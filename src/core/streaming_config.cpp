@@ -1,9 +1,10 @@
 #include "ur_reverse_interface/core/streaming_config.h"
 
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
+
+#include "format_number.h"
 
 namespace ur_reverse_interface
 {
@@ -12,11 +13,9 @@ namespace core
 namespace
 {
 /// A number as people write it: "500", "0.5", "2.5".
-std::string formatNumber(double value)
+std::string asWritten(double value)
 {
-  char text[32];
-  std::snprintf(text, sizeof(text), "%g", value);
-  return text;
+  return formatNumber(value, 6);
 }
 }  // namespace
 
@@ -45,10 +44,10 @@ Status validateStreamingConfig(const StreamingConfig& config, std::chrono::milli
     const double robot_rate = 1000.0 / static_cast<double>(step_time.count());
     if (config.control_rate > robot_rate * (1.0 + 1e-9))
     {
-      return Status::failure("control_rate " + formatNumber(config.control_rate) +
+      return Status::failure("control_rate " + asWritten(config.control_rate) +
                              " Hz is faster than the robot reads (one frame per " + std::to_string(step_time.count()) +
-                             " ms step, " + formatNumber(robot_rate) +
-                             " Hz): frames would only queue at the robot; use at most " + formatNumber(robot_rate) +
+                             " ms step, " + asWritten(robot_rate) +
+                             " Hz): frames would only queue at the robot; use at most " + asWritten(robot_rate) +
                              " Hz or set the robot generation");
     }
   }
@@ -57,11 +56,11 @@ Status validateStreamingConfig(const StreamingConfig& config, std::chrono::milli
   if (config.robot_receive_timeout.count() > 0 && static_cast<double>(config.robot_receive_timeout.count()) < needed_ms)
   {
     return Status::failure("robot_receive_timeout_ms " + std::to_string(config.robot_receive_timeout.count()) +
-                           " is not well above the control period (" + formatNumber(period_ms) + " ms at " +
-                           formatNumber(config.control_rate) +
+                           " is not well above the control period (" + asWritten(period_ms) + " ms at " +
+                           asWritten(config.control_rate) +
                            " Hz): frames can be two periods apart, the robot would time out between them and halt; "
                            "use at least " +
-                           formatNumber(std::ceil(needed_ms)) + " ms or a higher control_rate");
+                           asWritten(std::ceil(needed_ms)) + " ms or a higher control_rate");
   }
   return Status::success();
 }

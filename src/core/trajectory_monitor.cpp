@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
+
+#include "format_number.h"
 
 namespace ur_reverse_interface
 {
@@ -14,9 +15,7 @@ namespace
 /// Four significant digits: enough to read a tolerance violation by.
 std::string brief(double value)
 {
-  char text[32];
-  std::snprintf(text, sizeof(text), "%.4g", value);
-  return text;
+  return formatNumber(value, 4);
 }
 }  // namespace
 

@@ -1029,6 +1029,35 @@ Value Interpreter::servoj(CallArguments& arguments, ThreadContext& context)
   return Value();
 }
 
+void Interpreter::runSpeedCommand(ThreadContext& context, const MotionCommand& planned, const Value* t,
+                                  const char* name, const std::function<bool(const MotionCommand&)>& reached)
+{
+  const double steps = t != nullptr ? static_cast<double>(std::max<uint64_t>(
+                                          1, stepsFor(t->toNumber((std::string(name) + " argument 't'").c_str()))))
+                                    : 0.0;
+  // Speed scaling: the same motion slower (speeds times the fraction, accelerations times its square, for longer).
+  for (double profile_steps = 0.0; t == nullptr || profile_steps < steps;)
+  {
+    const double fraction = t != nullptr ? advanceMotion(context, profile_steps, steps) : speedFraction();
+    const double squared = std::max(fraction * fraction, 1e-9);
+    MotionCommand command = planned;
+    for (std::size_t j = 0; j < 6; ++j)
+    {
+      command.joints[j] = planned.joints[j] * fraction;
+      command.twist[j] = planned.twist[j] * fraction;
+    }
+    command.acceleration = planned.acceleration * squared;
+    command.rotational_acceleration = planned.rotational_acceleration * squared;
+    environment_.arm->command(command);
+    yieldStep(context);
+    // The manual: without t the call returns once the target speed is reached.
+    if (t == nullptr && reached(command))
+    {
+      break;
+    }
+  }
+}
+
 Value Interpreter::speedj(CallArguments& arguments, ThreadContext& context)
 {
   last_move_blended_ = false;
@@ -1041,35 +1070,16 @@ Value Interpreter::speedj(CallArguments& arguments, ThreadContext& context)
   {
     throw ScriptError("speedj: acceleration must be positive");
   }
-  const Value* t = arguments.find(2, "t");
-  const double steps =
-      t != nullptr ? static_cast<double>(std::max<uint64_t>(1, stepsFor(t->toNumber("speedj argument 't'")))) : 0.0;
-  const MotionCommand planned = command;
-  // Speed scaling: the same motion slower (speeds times the fraction, accelerations times its square, for longer).
-  for (double profile_steps = 0.0; t == nullptr || profile_steps < steps;)
-  {
-    const double fraction = t != nullptr ? advanceMotion(context, profile_steps, steps) : speedFraction();
+  runSpeedCommand(context, command, arguments.find(2, "t"), "speedj", [this](const MotionCommand& scaled) {
     for (std::size_t j = 0; j < 6; ++j)
     {
-      command.joints[j] = planned.joints[j] * fraction;
-    }
-    command.acceleration = planned.acceleration * std::max(fraction * fraction, 1e-9);
-    environment_.arm->command(command);
-    yieldStep(context);
-    if (t == nullptr)
-    {
-      // Without t the call returns once the target speed is reached.
-      bool reached = true;
-      for (std::size_t j = 0; j < 6; ++j)
+      if (!(std::fabs(environment_.arm->state().velocities[j] - scaled.joints[j]) < REST_SPEED))
       {
-        reached = reached && std::fabs(environment_.arm->state().velocities[j] - command.joints[j]) < REST_SPEED;
-      }
-      if (reached)
-      {
-        break;
+        return false;
       }
     }
-  }
+    return true;
+  });
   return Value();
 }
 
@@ -1086,37 +1096,17 @@ Value Interpreter::speedl(CallArguments& arguments, ThreadContext& context)
   {
     throw ScriptError("speedl: accelerations must be positive");
   }
-  const Value* t = arguments.find(2, "t");
-  const double steps =
-      t != nullptr ? static_cast<double>(std::max<uint64_t>(1, stepsFor(t->toNumber("speedl argument 't'")))) : 0.0;
-  const MotionCommand planned = command;
-  for (double profile_steps = 0.0; t == nullptr || profile_steps < steps;)
-  {
-    const double fraction = t != nullptr ? advanceMotion(context, profile_steps, steps) : speedFraction();
+  runSpeedCommand(context, command, arguments.find(2, "t"), "speedl", [this](const MotionCommand& scaled) {
+    const PoseVector twist = environment_.arm->state().tcp_twist;
     for (std::size_t j = 0; j < 6; ++j)
     {
-      command.twist[j] = planned.twist[j] * fraction;
-    }
-    const double squared = std::max(fraction * fraction, 1e-9);
-    command.acceleration = planned.acceleration * squared;
-    command.rotational_acceleration = planned.rotational_acceleration * squared;
-    environment_.arm->command(command);
-    yieldStep(context);
-    if (t == nullptr)
-    {
-      // The manual: without t the call returns once the target speed is reached.
-      const PoseVector twist = environment_.arm->state().tcp_twist;
-      bool reached = true;
-      for (std::size_t j = 0; j < 6; ++j)
+      if (!(std::fabs(twist[j] - scaled.twist[j]) < 1e-9))
       {
-        reached = reached && std::fabs(twist[j] - command.twist[j]) < 1e-9;
-      }
-      if (reached)
-      {
-        break;
+        return false;
       }
     }
-  }
+    return true;
+  });
   return Value();
 }
 

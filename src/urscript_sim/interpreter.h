@@ -138,6 +138,10 @@ private:
   /// plus what the thread's previous motion left of its last step (so back-to-back servoj calls average the fraction).
   /// @return the fraction.
   double advanceMotion(ThreadContext& context, double& profile_steps, double steps);
+  /// speedj and speedl: @p planned each step, scaled by the speed fraction (speeds times it, accelerations times its
+  /// square); for the motion time @p t, or without one until @p reached says the scaled target speed is reached.
+  void runSpeedCommand(ThreadContext& context, const MotionCommand& planned, const Value* t, const char* name,
+                       const std::function<bool(const MotionCommand&)>& reached);
   void moveAlong(ThreadContext& context, const std::function<JointVector(double elapsed)>& sample, double duration,
                  const std::string& source, const PoseVector& target_tcp = {}, double blend_radius = 0.0);
   /// Checks a movej/movel start (warnings for freedrive and for starting while moving); false when the move is

@@ -17,11 +17,13 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
 
 #include "node_pid.h"
+#include "ur_reverse_interface/RobotStatus.h"
 #include "ur_reverse_interface/URScriptProgramState.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
@@ -276,6 +278,22 @@ struct RobotUnderTest
   ros::Subscriber joints_subscriber;
   ros::Subscriber state_subscriber;
   ros::Publisher commands;
+};
+
+/// A driver reading its simulated robot's state: each test starts with the program connected and the RTDE stream up.
+class RobotStateCellTest : public CellTest
+{
+protected:
+  void SetUp() override
+  {
+    robot_under_test = std::make_unique<RobotUnderTest>(driver_, robot_);
+    ASSERT_TRUE(waitFor([&] { return robot_under_test->state->running.load(); }, ros::WallDuration(30.0)))
+        << "the robot program never connected";
+    ASSERT_TRUE(waitFor([&] { return status.count() > 0 && status.latest().streaming; }))
+        << "no robot_status with a streaming RTDE";
+  }
+  std::unique_ptr<RobotUnderTest> robot_under_test;
+  MessageRecorder<RobotStatus> status{ "/driver/robot_status" };
 };
 
 /// The main() of a rostest checker: gtest and ROS set up, callbacks on two background threads, every test run.

@@ -22,20 +22,7 @@ using namespace ur_reverse_interface::rostest_helpers;
 
 namespace
 {
-class RobotStateTest : public CellTest
-{
-protected:
-  void SetUp() override
-  {
-    robot_under_test = std::make_unique<RobotUnderTest>(driver_, robot_);
-    ASSERT_TRUE(waitFor([&] { return robot_under_test->state->running.load(); }, ros::WallDuration(30.0)))
-        << "the robot program never connected";
-    ASSERT_TRUE(waitFor([&] { return status.count() > 0 && status.latest().streaming; }))
-        << "no robot_status with a streaming RTDE";
-  }
-  std::unique_ptr<RobotUnderTest> robot_under_test;
-  MessageRecorder<RobotStatus> status{ "/driver/robot_status" };
-};
+using RobotStateTest = RobotStateCellTest;
 
 /// The key of a joint vector at the wire's resolution (1e-6 rad).
 std::vector<int64_t> keyOf(const std::vector<double>& values)

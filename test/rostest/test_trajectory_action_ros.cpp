@@ -25,16 +25,16 @@ using State = actionlib::SimpleClientGoalState;
 
 namespace
 {
-class TrajectoryActionTest : public CellTest
+class TrajectoryActionTest : public RobotStateCellTest
 {
 protected:
   void SetUp() override
   {
-    robot_under_test = std::make_unique<RobotUnderTest>(driver_, robot_);
-    ASSERT_TRUE(waitFor([&] { return robot_under_test->state->running.load(); }, ros::WallDuration(30.0)))
-        << "the robot program never connected";
-    ASSERT_TRUE(waitFor([&] { return status.count() > 0 && status.latest().streaming; }))
-        << "no robot_status with a streaming RTDE";
+    RobotStateCellTest::SetUp();
+    if (HasFatalFailure())
+    {
+      return;
+    }
     client = std::make_unique<Client>(driver_ + "/follow_joint_trajectory", false);
     ASSERT_TRUE(client->waitForServer(ros::Duration(10.0))) << "no follow_joint_trajectory action server";
     ASSERT_TRUE(waitFor([&] { return robot_under_test->positions().size() == 6; }));
@@ -96,8 +96,6 @@ protected:
     EXPECT_NE(client->getResult()->error_string.find(words), std::string::npos) << client->getResult()->error_string;
   }
 
-  std::unique_ptr<RobotUnderTest> robot_under_test;
-  MessageRecorder<RobotStatus> status{ "/driver/robot_status" };
   std::unique_ptr<Client> client;
 };
 }  // namespace
