@@ -481,7 +481,8 @@ Status Driver::startServersLocked(const DriverSettings& settings)
           // No result can come on a closed trajectory socket: what runs is ended here, and a CANCEL goes to the
           // robot program in case its reverse socket is still open.
           std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-          const int lost = raw->loop->abandonTrajectories();
+          // Usually the whole program goes (this socket first or the reverse one): one reason for both.
+          const int lost = raw->loop->abandonTrajectories(false);
           if (lost > 0)
           {
             trajectoriesLost(lost, LOST_ON_DISCONNECT);

@@ -378,7 +378,8 @@ bool inSafetyStop(const RobotState& state)
 
 double speedScalingFactor(const RobotState& state)
 {
-  if (state.has(OutputVariable::RUNTIME_STATE) && state.runtime_state != static_cast<uint32_t>(RuntimeState::PLAYING))
+  if (state.has(OutputVariable::RUNTIME_STATE) && (state.runtime_state == static_cast<uint32_t>(RuntimeState::PAUSED) ||
+                                                   state.runtime_state == static_cast<uint32_t>(RuntimeState::STOPPED)))
   {
     return 0.0;
   }

@@ -213,18 +213,21 @@ TrajectoryVerdict TrajectoryMonitor::checkGoal()
     reason_ = "no robot state arrived while the trajectory ran: the goal tolerances cannot be checked";
     return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
   }
-  std::string violation = firstViolation(tolerances_.goal, end_, "goal");
-  if (violation.empty())
+  const std::string violation = firstViolation(tolerances_.goal, end_, "goal");
+  // Before the robot's own end, only goal positions checked for every joint tell an arm at the goal from one that
+  // has not left yet.
+  const bool positions_checked = std::all_of(tolerances_.goal.position.begin(), tolerances_.goal.position.end(),
+                                             [](double tolerance) { return tolerance > 0.0; });
+  if (violation.empty() && (robot_finished_ || positions_checked))
   {
     return verdict_ = TrajectoryVerdict::SUCCEEDED;
   }
-  const bool goal_time_over = tolerances_.goal_time > 0.0 && time_ > duration_ + tolerances_.goal_time;
-  if (goal_time_over)
+  if (!violation.empty() && tolerances_.goal_time > 0.0 && time_ > duration_ + tolerances_.goal_time)
   {
     reason_ = violation + ", " + brief(tolerances_.goal_time) + " s (goal_time_tolerance) after the planned end";
     return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
   }
-  if (robot_finished_ && tolerances_.goal_time <= 0.0)
+  if (!violation.empty() && robot_finished_ && tolerances_.goal_time <= 0.0)
   {
     reason_ = "the robot ended the trajectory, but " + violation;
     return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
@@ -232,7 +235,7 @@ TrajectoryVerdict TrajectoryMonitor::checkGoal()
   if (!robot_finished_ && time_ > duration_ + std::max(0.0, tolerances_.goal_time) + ROBOT_END_BACKSTOP_SECONDS)
   {
     reason_ = "the robot had not ended the trajectory " + brief(ROBOT_END_BACKSTOP_SECONDS) +
-              " s (trajectory time) after its planned end, and " + violation;
+              " s (trajectory time) after its planned end" + (violation.empty() ? "" : ", and " + violation);
     return verdict_ = TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED;
   }
   return TrajectoryVerdict::RUNNING;

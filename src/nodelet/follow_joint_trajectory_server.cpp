@@ -19,6 +19,8 @@ constexpr const char* INPUT = "a follow_joint_trajectory goal";
 constexpr double REST_SPEED = 1e-3;
 /// How far (norm, rad) a first point at time 0 may be from the robot's target positions: the robot program's own rule.
 constexpr double FIRST_POINT_TOLERANCE = 0.001;
+/// A target this far (rad) from the plan's start has left it (the wire carries µrad).
+constexpr double MOVED_POSITION = 1e-6;
 
 /// Where the robot program starts a trajectory: its target joint positions (the actual ones without them).
 core::Vector6d startOf(const core::rtde::RobotState& state)
@@ -34,6 +36,37 @@ bool atRest(const core::rtde::RobotState& state)
   }
   return std::all_of(state.target_qd.begin(), state.target_qd.end(),
                      [](double speed) { return std::abs(speed) < REST_SPEED; });
+}
+
+/// The robot's target has left @p start: its trajectory runs.
+bool leftStart(const core::rtde::RobotState& state, const core::Vector6d& start)
+{
+  const core::Vector6d here = startOf(state);
+  for (std::size_t joint = 0; joint < 6; ++joint)
+  {
+    if (std::abs(here[joint] - start[joint]) > MOVED_POSITION)
+    {
+      return true;
+    }
+  }
+  return !atRest(state);
+}
+
+/// The variables a goal is followed by; a recipe without one (an older controller) cannot run the action.
+std::string missingVariables(const core::rtde::RobotState& state)
+{
+  using core::rtde::OutputVariable;
+  std::string missing;
+  for (OutputVariable variable : { OutputVariable::TIMESTAMP, OutputVariable::TARGET_Q, OutputVariable::TARGET_QD,
+                                   OutputVariable::ACTUAL_Q, OutputVariable::ACTUAL_QD, OutputVariable::SPEED_SCALING,
+                                   OutputVariable::TARGET_SPEED_FRACTION, OutputVariable::RUNTIME_STATE })
+  {
+    if (!state.has(variable))
+    {
+      missing += std::string(missing.empty() ? "" : ", ") + core::rtde::describe(variable).name;
+    }
+  }
+  return missing;
 }
 
 Result resultOf(int32_t error_code, const std::string& message)
@@ -118,6 +151,7 @@ void FollowJointTrajectoryServer::start(ros::NodeHandle& nh, core::Driver* drive
 
 void FollowJointTrajectoryServer::shutdown()
 {
+  uint64_t running_on_robot = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!running_)
@@ -127,11 +161,16 @@ void FollowJointTrajectoryServer::shutdown()
     running_ = false;
     if (active_)
     {
+      running_on_robot = active_->started ? active_->id : 0;
       endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, "the driver shut down");
     }
     woken_ = true;
   }
   wake_.notify_all();
+  if (running_on_robot != 0)
+  {
+    cancelOnRobot(running_on_robot);
+  }
   if (thread_.joinable())
   {
     thread_.join();
@@ -179,10 +218,20 @@ void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
                "action checks its tolerances against it");
     return;
   }
-  const core::TrajectoryPoint& first = mapped.points.front();
-  if (first.type == core::TrajectoryPointType::SPLINE && first.duration <= 0.0)
+  const std::string missing = missingVariables(*state);
+  if (!missing.empty())
   {
-    // The robot program runs a zero-length first segment only from where the arm is (within 1 mrad).
+    rejectGoal(handle, Result::INVALID_GOAL, mapping::Rejection::NO_ROBOT,
+               "the robot's state lacks " + missing +
+                   " (its controller does not offer them); the action follows the "
+                   "trajectory by them");
+    return;
+  }
+  const core::TrajectoryPoint& first = mapped.points.front();
+  if (first.duration <= 0.0)
+  {
+    // The robot program runs a zero-length first spline segment only from where the arm is (within 1 mrad); a movej
+    // to a time-0 point elsewhere would move at the robot's default speed, which no plan has.
     const core::Vector6d here = startOf(*state);
     double squared = 0.0;
     for (std::size_t joint = 0; joint < 6; ++joint)
@@ -273,6 +322,8 @@ void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
   {
     active_.emplace(std::move(goal));
     endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, "the driver shut down");
+    lock.unlock();
+    cancelOnRobot(id);
     return;
   }
   if (active_)
@@ -340,21 +391,18 @@ void FollowJointTrajectoryServer::startMonitor(Goal& goal, const core::rtde::Rob
   goal.monitor.emplace(goal.points, startOf(state), goal.tolerances, settings_.joint_names);
 }
 
-void FollowJointTrajectoryServer::onRobotState(const core::rtde::RobotState& state)
+void FollowJointTrajectoryServer::followState(Goal& goal, const core::rtde::RobotState& state)
 {
-  std::lock_guard<std::mutex> lock(mutex_);
-  robot_state_streaming_ = true;
-  if (!active_ || !active_->started)
-  {
-    return;
-  }
-  Goal& goal = *active_;
   goal.latest_state = state;
+  if (goal.superseded)
+  {
+    return;  // the robot stops it for the newer goal: it is judged no more
+  }
   if (!goal.monitor)
   {
     if (!atRest(state))
     {
-      return;  // the robot still stops the trajectory this one replaced; it starts this one from rest
+      return;  // the robot still stops the trajectory this one replaces; it starts this one from rest
     }
     startMonitor(goal, state);
   }
@@ -362,13 +410,34 @@ void FollowJointTrajectoryServer::onRobotState(const core::rtde::RobotState& sta
   {
     return;
   }
-  const core::TrajectoryVerdict verdict = goal.monitor->onRobotState(state.actual_q, state.actual_qd, state.timestamp,
-                                                                     core::rtde::speedScalingFactor(state));
+  if (!goal.robot_moving)
+  {
+    // The plan waits at its start until the robot leaves it: the robot reads START at its next step, reads away the
+    // points an ended trajectory left, then starts.
+    goal.robot_moving = leftStart(state, goal.monitor->plannedAt(0.0).positions);
+  }
+  const core::TrajectoryVerdict verdict =
+      goal.monitor->onRobotState(state.actual_q, state.actual_qd, state.timestamp,
+                                 goal.robot_moving ? core::rtde::speedScalingFactor(state) : 0.0);
   goal.fresh_state = true;
   if (verdict != core::TrajectoryVerdict::RUNNING)
   {
     woken_ = true;
     wake_.notify_all();
+  }
+}
+
+void FollowJointTrajectoryServer::onRobotState(const core::rtde::RobotState& state)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  robot_state_streaming_ = true;
+  if (active_ && (active_->started || active_->starting))
+  {
+    followState(*active_, state);
+  }
+  if (starting_)
+  {
+    followState(*starting_, state);
   }
 }
 

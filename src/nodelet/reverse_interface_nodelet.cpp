@@ -614,9 +614,6 @@ void ReverseInterfaceNodelet::onJointTrajectory(const trajectory_msgs::JointTraj
            started.reason());
     return;
   }
-#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
-  trajectory_action_->onTopicTrajectoryStarted();
-#endif
   NODELET_INFO_STREAM("executing a trajectory of " << points.size() << " points");
 }
 
@@ -628,13 +625,33 @@ core::Status ReverseInterfaceNodelet::startTrajectory(const std::vector<core::Tr
     std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
     trajectory_owners_.push_back(owner);
   }
-  const core::Status started = driver_->executeTrajectory(points);
-  if (!started.ok())
-  {
+  const auto forget = [this] {
     // Not started: no result comes for it. Ours is the newest entry (one start at a time).
     std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
     trajectory_owners_.pop_back();
+  };
+  core::Status started = core::Status::success();
+  try
+  {
+    started = driver_->executeTrajectory(points);
   }
+  catch (...)
+  {
+    forget();
+    throw;
+  }
+  if (!started.ok())
+  {
+    forget();
+    return started;
+  }
+#ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
+  if (owner == 0)
+  {
+    // Still under the start lock: no goal can start between this trajectory and the goal's end.
+    trajectory_action_->onTopicTrajectoryStarted();
+  }
+#endif
   return started;
 }
 

@@ -389,6 +389,14 @@ TEST_F(DriverTest, ATrajectorySocketThatClosesDuringATrajectoryEndsItAndCancelsI
   EXPECT_EQ(driver_->statistics().trajectories_lost, 1u);
   EXPECT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL))
       << "the program, still on its reverse socket, is told to stop it";
+
+  // The socket back: the next trajectory's result is its own, not swallowed for the one ended above.
+  ASSERT_NO_FATAL_FAILURE(connectTrajectory());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::SUCCESS));
+  ASSERT_TRUE(results_.waitForCount(2));
+  EXPECT_EQ(results_.events()[1].result, TrajectoryResult::SUCCESS);
 }
 
 TEST_F(DriverTest, TheRobotsResultIsPassedOnAndAResultWhileNoneRunsIsOnlyCounted)

@@ -226,6 +226,23 @@ TEST(TrajectoryMonitor, SucceedsAtThePlannedEndWithinTheGoalTolerances)
   EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED) << "the verdict stays";
 }
 
+TEST(TrajectoryMonitor, WithoutGoalPositionsForEveryJointOnlyTheRobotsEndIsSuccess)
+{
+  // An arm at rest where it started passes a velocity-only goal check: the robot's end decides.
+  uri::TrajectoryTolerances tolerances;
+  tolerances.goal.velocity = all(0.01);
+  tolerances.goal.position = with(0, 0.01);
+  uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
+  double robot_time = 0.0;
+  const auto not_left = [](const uri::TrajectoryMonitor&) {
+    uri::JointSample at_start;
+    at_start.positions = with(0, 1.0);  // only the checked joint is at its goal
+    return at_start;
+  };
+  EXPECT_EQ(run(monitor, robot_time, 2.0, 1.0, not_left), uri::TrajectoryVerdict::RUNNING);
+  EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED);
+}
+
 TEST(TrajectoryMonitor, AFirstPointAtTimeZeroIsWhereThePlanStarts)
 {
   // MoveIt's trajectories begin with the current state at time 0: a zero-length segment.
@@ -250,8 +267,9 @@ TEST(TrajectoryMonitor, AFirstPointAtTimeZeroIsWhereThePlanStarts)
             uri::TrajectoryVerdict::RUNNING)
       << "a robot that has not started yet (speed scaling 0) is where the plan starts";
   EXPECT_EQ(run(monitor, robot_time, 1.1, 1.0, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 1.0); }),
-            uri::TrajectoryVerdict::SUCCEEDED)
+            uri::TrajectoryVerdict::RUNNING)
       << monitor.reason();
+  EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED);
 }
 
 TEST(TrajectoryMonitor, MovejSegmentsFollowTheRobotsProfileSoTheirPathIsNotChecked)

@@ -67,12 +67,17 @@ TEST(RobotStateMapping, TheSpeedScalingFactorIsTheLimiterTimesTheSliderWhileTheP
   EXPECT_EQ(mapping::speedScalingFactorOf(state), 0.5);
   state.speed_scaling = 0.8;
   EXPECT_DOUBLE_EQ(mapping::speedScalingFactorOf(state), 0.4);
-  // Paused (or pausing, resuming, stopped): no progress, whatever the controller's speed_scaling says.
-  for (auto runtime : { core::rtde::RuntimeState::PAUSED, core::rtde::RuntimeState::PAUSING,
-                        core::rtde::RuntimeState::RESUMING, core::rtde::RuntimeState::STOPPED })
+  // Paused or stopped: no progress, whatever the controller's speed_scaling says.
+  for (auto runtime : { core::rtde::RuntimeState::PAUSED, core::rtde::RuntimeState::STOPPED })
   {
     state.runtime_state = static_cast<uint32_t>(runtime);
     EXPECT_EQ(mapping::speedScalingFactorOf(state), 0.0) << state.runtime_state;
+  }
+  // Pausing and resuming: the arm still moves along its path, at the controller's scaling.
+  for (auto runtime : { core::rtde::RuntimeState::PAUSING, core::rtde::RuntimeState::RESUMING })
+  {
+    state.runtime_state = static_cast<uint32_t>(runtime);
+    EXPECT_DOUBLE_EQ(mapping::speedScalingFactorOf(state), 0.4) << state.runtime_state;
   }
   // Variables the recipe lacks count as 1.
   state.present = 1u << static_cast<unsigned>(core::rtde::OutputVariable::TARGET_SPEED_FRACTION);

@@ -245,9 +245,9 @@ bool inSafetyStop(const RobotState& state);
 
 /**
  * @brief The fraction of programmed speed the robot's motion runs at: speed_scaling (the controller's own limiting)
- *        times target_speed_fraction (the speed slider) while the program plays; 0 while it does not (paused, pausing,
- *        resuming, stopped: the controller's speed_scaling does not drop for that, its motion still makes no
- *        progress). A variable the state lacks counts as 1 (the runtime state: as playing).
+ *        times target_speed_fraction (the speed slider); 0 while the program is PAUSED or STOPPED (the controller's
+ *        speed_scaling does not drop for that, yet its motion makes no progress; while PAUSING and RESUMING the arm
+ *        still moves along its path). A variable the state lacks counts as 1 (the runtime state: as playing).
  */
 double speedScalingFactor(const RobotState& state);
 

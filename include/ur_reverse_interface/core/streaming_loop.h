@@ -174,12 +174,13 @@ public:
   /// come in the order of their STARTs, so those of abandoned trajectories are taken first.
   ResultOwner onTrajectoryResult(TrajectoryResult result);
   /**
-   * @brief Ends every outstanding trajectory on the driver's side (the robot stopped for safety): they no longer count
-   *        as outstanding, a CANCEL is queued for the robot (it ends them there, whenever it reads it), and their late
-   *        results are taken as ABANDONED.
+   * @brief Ends every outstanding trajectory on the driver's side (the robot stopped for safety, or its trajectory
+   *        socket closed): they no longer count as outstanding, a CANCEL is queued for the robot (it ends them there,
+   *        whenever it reads it), and their late results are taken as ABANDONED while @p results_can_still_come
+   *        (false: none can come, so none is waited for, earlier abandoned ones neither).
    * @return how many there were.
    */
-  int abandonTrajectories();
+  int abandonTrajectories(bool results_can_still_come = true);
   /// Queues FREEDRIVE START (true) or STOP (false); NOOP keepalives follow while active.
   Status setFreedrive(bool active);
   /// Queues IDLE: no motion.

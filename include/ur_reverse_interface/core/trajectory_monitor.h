@@ -56,7 +56,8 @@ enum class TrajectoryVerdict
   /// Still running, or past its planned end and waiting (within the goal time) for the joints to be within the goal
   /// tolerances.
   RUNNING,
-  /// Past its planned end (or ended by the robot) with the joints within the goal tolerances.
+  /// Ended by the robot with the joints within the goal tolerances; or past its planned end within them, where every
+  /// joint has a goal position tolerance (as joint_trajectory_controller).
   SUCCEEDED,
   /// A joint left its path tolerance while a spline segment ran.
   PATH_TOLERANCE_VIOLATED,
@@ -76,8 +77,9 @@ const char* toString(TrajectoryVerdict verdict);
  * speed there (for feedback) and checks no path tolerance on them. The trajectory time starts at the first robot state
  * and advances by the robot's elapsed time times its speed scaling, so a robot slowed by its speed slider or a safety
  * reduction, or paused, is measured against a plan slowed or paused alike. As joint_trajectory_controller, from the
- * planned end on the trajectory succeeds once the joints are within the goal tolerances. Once a verdict other than
- * RUNNING is given it stays.
+ * planned end on the trajectory succeeds once the joints are within the goal tolerances, if every joint has a goal
+ * position tolerance (else an arm that has not left yet would pass): otherwise at the robot's end. Once a verdict
+ * other than RUNNING is given it stays.
  */
 class TrajectoryMonitor
 {

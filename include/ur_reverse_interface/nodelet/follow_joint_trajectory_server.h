@@ -34,11 +34,12 @@ namespace ur_reverse_interface
  * A goal is checked (mapFollowJointTrajectoryGoal()), needs the robot's state (RTDE), and starts at once (or at its
  * header.stamp) on the robot through the trajectory point interface; it replaces a running goal, which ends CANCELED.
  * While it runs, a TrajectoryMonitor follows the robot's state (path tolerances, the goal time, the robot's speed
- * scaling) and feedback goes out at the feedback rate. It ends SUCCEEDED when the robot reports SUCCESS and the joints
- * are within the goal tolerances; ABORTED with PATH_TOLERANCE_VIOLATED or GOAL_TOLERANCE_VIOLATED (the trajectory is
- * then canceled on the robot), with INVALID_GOAL when the robot program reported FAILURE, and with
- * PATH_TOLERANCE_VIOLATED and the driver's reason when the robot could not finish it (disconnect, safety stop) or
- * another request ended it; CANCELED on a cancel (the trajectory is canceled on the robot).
+ * scaling) and feedback goes out at the feedback rate. It ends SUCCEEDED within the goal tolerances at the robot's
+ * end (or at the planned end where every joint has a goal position tolerance: TrajectoryMonitor); ABORTED with
+ * PATH_TOLERANCE_VIOLATED or GOAL_TOLERANCE_VIOLATED (the trajectory is then canceled on the robot), with INVALID_GOAL
+ * when the robot program reported FAILURE, and with PATH_TOLERANCE_VIOLATED and the driver's reason when the robot
+ * could not finish it (disconnect, safety stop) or another request ended it; CANCELED on a cancel (the trajectory is
+ * canceled on the robot).
  *
  * Threads: goal and cancel callbacks come on the nodelet's queue; onTrajectoryResult() on a driver thread;
  * onRobotState() on the RTDE client's thread (it only runs the monitor); a thread of its own ends goals, cancels on the
@@ -126,6 +127,8 @@ private:
     bool cancel_requested = false;
     /// From the first robot state at rest after the start (a replaced trajectory is first stopped by the robot).
     std::optional<core::TrajectoryMonitor> monitor;
+    /// The robot's target has left the plan's start: the plan's time runs from here.
+    bool robot_moving = false;
     std::optional<core::rtde::RobotState> latest_state;
     std::optional<RobotResult> robot_result;
     /// States since the last feedback.
@@ -144,6 +147,9 @@ private:
   void startDelayedGoal(std::unique_lock<std::mutex>& lock);
   /// Starts @p goal's monitor from @p state; lock held.
   void startMonitor(Goal& goal, const core::rtde::RobotState& state) const;
+  /// Runs @p goal's monitor on @p state (once it is at rest at its start, and with the plan waiting until the robot
+  /// leaves it); lock held.
+  void followState(Goal& goal, const core::rtde::RobotState& state);
   void rejectGoal(GoalHandle& handle, int32_t error_code, mapping::Rejection rejection, const std::string& message);
   /// Ends the active goal; lock held.
   void endActive(uint8_t status, int32_t error_code, const std::string& message);
