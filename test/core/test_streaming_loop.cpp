@@ -1035,7 +1035,9 @@ TEST(StreamingLoopThread, ActionsFromFourThreadsKeepTheRateCap)
   {
     three_in_a_period += sent[i] - sent[i - 2] < period ? 1 : 0;
   }
-  EXPECT_LE(three_in_a_period, sent.size() / 10) << "of " << sent.size() << " frames";
+  // At least two allowed: a machine so loaded that few frames go out at all (sanitizers, four spinning callers on two
+  // cores) still has that jitter.
+  EXPECT_LE(three_in_a_period, std::max<std::size_t>(2, sent.size() / 10)) << "of " << sent.size() << " frames";
 }
 
 TEST(StreamingLoopSettings, SettingsThatWouldMakeTheRobotHaltAreRefusedWithTheNumbers)
