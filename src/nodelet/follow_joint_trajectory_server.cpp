@@ -393,13 +393,13 @@ void FollowJointTrajectoryServer::startMonitor(Goal& goal, const core::rtde::Rob
 
 void FollowJointTrajectoryServer::followState(Goal& goal, const core::rtde::RobotState& state)
 {
-  goal.latest_state = state;
   if (goal.superseded)
   {
     return;  // the robot stops it for the newer goal: it is judged no more
   }
   if (!goal.monitor)
   {
+    goal.latest_state = state;
     if (!atRest(state))
     {
       return;  // the robot still stops the trajectory this one replaces; it starts this one from rest

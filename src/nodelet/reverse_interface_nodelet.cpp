@@ -394,7 +394,7 @@ void ReverseInterfaceNodelet::publishRobotState(const core::rtde::RobotState& st
     tf_broadcaster_->sendTransform(mapping::tcpTransformOf(state, base_frame_, tool_frame_, now));
   }
   std_msgs::Float64 factor;
-  factor.data = mapping::speedScalingFactorOf(state);
+  factor.data = core::rtde::speedScalingFactor(state);
   speed_scaling_publisher_.publish(factor);
   // From the state itself, by the driver's rule: driver_ may be going (its destructor joins this thread).
   const bool safety_stopped = core::rtde::inSafetyStop(state);

@@ -41,11 +41,6 @@ geometry_msgs::TransformStamped tcpTransformOf(const core::rtde::RobotState& sta
   return transform;
 }
 
-double speedScalingFactorOf(const core::rtde::RobotState& state)
-{
-  return core::rtde::speedScalingFactor(state);
-}
-
 RobotStatus robotStatusOf(const core::rtde::RobotState& state, bool safety_stopped, bool streaming,
                           const ros::Time& stamp)
 {

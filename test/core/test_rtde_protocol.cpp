@@ -431,3 +431,34 @@ TEST(RtdePackageTypes, TheGuidesLetters)
   EXPECT_FALSE(isPackageType('X'));
   EXPECT_STREQ(toString(static_cast<PackageType>('X')), "UNKNOWN");
 }
+
+TEST(RtdeRobotState, TheSpeedScalingFactorIsTheLimiterTimesTheSliderUnlessPausedOrStopped)
+{
+  RobotState state;
+  for (auto variable :
+       { OutputVariable::SPEED_SCALING, OutputVariable::TARGET_SPEED_FRACTION, OutputVariable::RUNTIME_STATE })
+  {
+    state.present |= 1u << static_cast<unsigned>(variable);
+  }
+  state.runtime_state = static_cast<uint32_t>(RuntimeState::PLAYING);
+  state.speed_scaling = 1.0;
+  state.target_speed_fraction = 0.5;
+  EXPECT_EQ(speedScalingFactor(state), 0.5);
+  state.speed_scaling = 0.8;
+  EXPECT_DOUBLE_EQ(speedScalingFactor(state), 0.4);
+  // Paused or stopped: no progress, whatever the controller's speed_scaling says.
+  for (auto runtime : { RuntimeState::PAUSED, RuntimeState::STOPPED })
+  {
+    state.runtime_state = static_cast<uint32_t>(runtime);
+    EXPECT_EQ(speedScalingFactor(state), 0.0) << state.runtime_state;
+  }
+  // Pausing and resuming: the arm still moves along its path, at the controller's scaling.
+  for (auto runtime : { RuntimeState::PAUSING, RuntimeState::RESUMING })
+  {
+    state.runtime_state = static_cast<uint32_t>(runtime);
+    EXPECT_DOUBLE_EQ(speedScalingFactor(state), 0.4) << state.runtime_state;
+  }
+  // Variables the recipe lacks count as 1.
+  state.present = 1u << static_cast<unsigned>(OutputVariable::TARGET_SPEED_FRACTION);
+  EXPECT_EQ(speedScalingFactor(state), 0.5);
+}

@@ -61,6 +61,16 @@ uri::JointSample onPlan(const uri::TrajectoryMonitor& monitor, double scaling)
 {
   return monitor.plannedAt(monitor.hasState() ? monitor.trajectoryTime() + STEP * scaling : 0.0);
 }
+
+/// An arm standing still with every joint at @p positions, whatever the plan says.
+auto standingAt(const uri::Vector6d& positions)
+{
+  return [positions](const uri::TrajectoryMonitor&) {
+    uri::JointSample sample;
+    sample.positions = positions;
+    return sample;
+  };
+}
 }  // namespace
 
 TEST(TrajectoryMonitor, QuinticRestToRestIsTheMinimumJerkProfile)
@@ -198,13 +208,7 @@ TEST(TrajectoryMonitor, ToleranceZeroIsNotChecked)
 {
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, {}, NAMES);
   double robot_time = 0.0;
-  EXPECT_EQ(run(monitor, robot_time, 1.0, 1.0,
-                [](const uri::TrajectoryMonitor&) {
-                  uri::JointSample far;
-                  far.positions = all(-3.0);
-                  return far;
-                }),
-            uri::TrajectoryVerdict::RUNNING);
+  EXPECT_EQ(run(monitor, robot_time, 1.0, 1.0, standingAt(all(-3.0))), uri::TrajectoryVerdict::RUNNING);
   EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED);
 }
 
@@ -234,11 +238,7 @@ TEST(TrajectoryMonitor, WithoutGoalPositionsForEveryJointOnlyTheRobotsEndIsSucce
   tolerances.goal.position = with(0, 0.01);
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
-  const auto not_left = [](const uri::TrajectoryMonitor&) {
-    uri::JointSample at_start;
-    at_start.positions = with(0, 1.0);  // only the checked joint is at its goal
-    return at_start;
-  };
+  const auto not_left = standingAt(with(0, 1.0));  // only the checked joint is at its goal
   EXPECT_EQ(run(monitor, robot_time, 2.0, 1.0, not_left), uri::TrajectoryVerdict::RUNNING);
   EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::SUCCEEDED);
 }
@@ -258,13 +258,7 @@ TEST(TrajectoryMonitor, AFirstPointAtTimeZeroIsWhereThePlanStarts)
   EXPECT_EQ(monitor.plannedAt(0.0).positions, start);
   EXPECT_NEAR(monitor.plannedAt(0.5).positions[0], 0.35, 1e-12);
   double robot_time = 0.0;
-  EXPECT_EQ(run(monitor, robot_time, 0.9, 0.0,
-                [&](const uri::TrajectoryMonitor&) {
-                  uri::JointSample waiting;
-                  waiting.positions = start;
-                  return waiting;
-                }),
-            uri::TrajectoryVerdict::RUNNING)
+  EXPECT_EQ(run(monitor, robot_time, 0.9, 0.0, standingAt(start)), uri::TrajectoryVerdict::RUNNING)
       << "a robot that has not started yet (speed scaling 0) is where the plan starts";
   EXPECT_EQ(run(monitor, robot_time, 1.1, 1.0, [](const uri::TrajectoryMonitor& m) { return onPlan(m, 1.0); }),
             uri::TrajectoryVerdict::RUNNING)
@@ -298,7 +292,7 @@ TEST(TrajectoryMonitor, ARobotThatNeverEndsTheTrajectoryIsGivenUpOnAfterTheBacks
   tolerances.goal.position = all(0.01);
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
-  const auto stuck = [](const uri::TrajectoryMonitor&) { return uri::JointSample{}; };
+  const auto stuck = standingAt({});
   EXPECT_EQ(run(monitor, robot_time, 1.0 + uri::ROBOT_END_BACKSTOP_SECONDS - 0.01, 1.0, stuck),
             uri::TrajectoryVerdict::RUNNING);
   EXPECT_EQ(run(monitor, robot_time, 0.1, 1.0, stuck), uri::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED);
@@ -311,11 +305,7 @@ TEST(TrajectoryMonitor, GoalToleranceViolatedAtOnceWithoutGoalTime)
   tolerances.goal.position = all(0.01);
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
-  run(monitor, robot_time, 1.2, 1.0, [](const uri::TrajectoryMonitor&) {
-    uri::JointSample short_of_goal;
-    short_of_goal.positions = all(0.9);
-    return short_of_goal;
-  });
+  run(monitor, robot_time, 1.2, 1.0, standingAt(all(0.9)));
   EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED);
   EXPECT_NE(monitor.reason().find("shoulder_pan_joint is 0.1 rad from its goal position (tolerance 0.01 rad)"),
             std::string::npos)
@@ -329,24 +319,15 @@ TEST(TrajectoryMonitor, GoalTimeLetsTheJointsSettle)
   tolerances.goal_time = 0.5;
   uri::TrajectoryMonitor settles(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
-  run(settles, robot_time, 1.0, 1.0, [](const uri::TrajectoryMonitor&) {
-    uri::JointSample short_of_goal;
-    short_of_goal.positions = all(0.95);
-    return short_of_goal;
-  });
+  run(settles, robot_time, 1.0, 1.0, standingAt(all(0.95)));
   EXPECT_EQ(settles.onRobotFinished(), uri::TrajectoryVerdict::RUNNING);  // within the goal time: it may settle
   EXPECT_EQ(settles.onRobotState(all(0.995), {}, robot_time, 1.0), uri::TrajectoryVerdict::SUCCEEDED);
 
   uri::TrajectoryMonitor stays_short(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   robot_time = 0.0;
-  run(stays_short, robot_time, 1.0, 1.0, [](const uri::TrajectoryMonitor&) { return uri::JointSample{}; });
+  run(stays_short, robot_time, 1.0, 1.0, standingAt({}));
   EXPECT_EQ(stays_short.onRobotFinished(), uri::TrajectoryVerdict::RUNNING);
-  EXPECT_EQ(run(stays_short, robot_time, 1.0, 1.0,
-                [](const uri::TrajectoryMonitor&) {
-                  uri::JointSample short_of_goal;
-                  short_of_goal.positions = all(0.95);
-                  return short_of_goal;
-                }),
+  EXPECT_EQ(run(stays_short, robot_time, 1.0, 1.0, standingAt(all(0.95))),
             uri::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED);
   EXPECT_GT(stays_short.trajectoryTime(), 1.5);
   EXPECT_LT(stays_short.trajectoryTime(), 1.5 + 2 * STEP);

@@ -53,37 +53,6 @@ TEST(RobotStateMapping, TheTcpTransformTurnsTheRotationVectorIntoAQuaternion)
   EXPECT_EQ(identity.transform.rotation.x, 0.0);
 }
 
-TEST(RobotStateMapping, TheSpeedScalingFactorIsTheLimiterTimesTheSliderWhileTheProgramPlays)
-{
-  RobotState state;
-  for (auto variable : { core::rtde::OutputVariable::SPEED_SCALING, core::rtde::OutputVariable::TARGET_SPEED_FRACTION,
-                         core::rtde::OutputVariable::RUNTIME_STATE })
-  {
-    state.present |= 1u << static_cast<unsigned>(variable);
-  }
-  state.runtime_state = static_cast<uint32_t>(core::rtde::RuntimeState::PLAYING);
-  state.speed_scaling = 1.0;
-  state.target_speed_fraction = 0.5;
-  EXPECT_EQ(mapping::speedScalingFactorOf(state), 0.5);
-  state.speed_scaling = 0.8;
-  EXPECT_DOUBLE_EQ(mapping::speedScalingFactorOf(state), 0.4);
-  // Paused or stopped: no progress, whatever the controller's speed_scaling says.
-  for (auto runtime : { core::rtde::RuntimeState::PAUSED, core::rtde::RuntimeState::STOPPED })
-  {
-    state.runtime_state = static_cast<uint32_t>(runtime);
-    EXPECT_EQ(mapping::speedScalingFactorOf(state), 0.0) << state.runtime_state;
-  }
-  // Pausing and resuming: the arm still moves along its path, at the controller's scaling.
-  for (auto runtime : { core::rtde::RuntimeState::PAUSING, core::rtde::RuntimeState::RESUMING })
-  {
-    state.runtime_state = static_cast<uint32_t>(runtime);
-    EXPECT_DOUBLE_EQ(mapping::speedScalingFactorOf(state), 0.4) << state.runtime_state;
-  }
-  // Variables the recipe lacks count as 1.
-  state.present = 1u << static_cast<unsigned>(core::rtde::OutputVariable::TARGET_SPEED_FRACTION);
-  EXPECT_EQ(mapping::speedScalingFactorOf(state), 0.5);
-}
-
 TEST(RobotStateMapping, TheStatusNamesEachMode)
 {
   RobotState state;

@@ -129,6 +129,7 @@ private:
     std::optional<core::TrajectoryMonitor> monitor;
     /// The robot's target has left the plan's start: the plan's time runs from here.
     bool robot_moving = false;
+    /// The newest state while there is no monitor yet: a robot that ends the trajectory first is judged on it.
     std::optional<core::rtde::RobotState> latest_state;
     std::optional<RobotResult> robot_result;
     /// States since the last feedback.

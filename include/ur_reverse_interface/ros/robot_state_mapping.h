@@ -29,10 +29,6 @@ sensor_msgs::JointState jointStateOf(const core::rtde::RobotState& state, const 
 geometry_msgs::TransformStamped tcpTransformOf(const core::rtde::RobotState& state, const std::string& base_frame,
                                                const std::string& tool_frame, const ros::Time& stamp);
 
-/// The fraction of the programmed speed the robot moves at (core::rtde::speedScalingFactor()): speed_scaling (the
-/// controller's own limiting) times target_speed_fraction (the speed slider) while the program plays, else 0.
-double speedScalingFactorOf(const core::rtde::RobotState& state);
-
 /// robot_status: the modes with their names. @p safety_stopped: the driver refuses motion; @p streaming: the state is
 /// current.
 RobotStatus robotStatusOf(const core::rtde::RobotState& state, bool safety_stopped, bool streaming,
