@@ -5,6 +5,7 @@
 #include <string>
 
 #include "format_number.h"
+#include "ur_reverse_interface/core/read_timeout.h"
 
 namespace ur_reverse_interface
 {
@@ -39,28 +40,46 @@ Status validateStreamingConfig(const StreamingConfig& config, std::chrono::milli
   {
     return Status::failure("command_timeout must be positive");
   }
-  if (step_time.count() > 0)
+  if (step_time.count() <= 0)
   {
-    const double robot_rate = 1000.0 / static_cast<double>(step_time.count());
-    if (config.control_rate > robot_rate * (1.0 + 1e-9))
-    {
-      return Status::failure("control_rate " + asWritten(config.control_rate) +
-                             " Hz is faster than the robot reads (one frame per " + std::to_string(step_time.count()) +
-                             " ms step, " + asWritten(robot_rate) +
-                             " Hz): frames would only queue at the robot; use at most " + asWritten(robot_rate) +
-                             " Hz or set the robot generation");
-    }
+    return Status::failure("robot step time " + std::to_string(step_time.count()) + " ms is not positive");
   }
+  const double robot_rate = 1000.0 / static_cast<double>(step_time.count());
+  if (config.control_rate > robot_rate * (1.0 + 1e-9))
+  {
+    return Status::failure("control_rate " + asWritten(config.control_rate) +
+                           " Hz is faster than the robot reads (one frame per " + std::to_string(step_time.count()) +
+                           " ms step, " + asWritten(robot_rate) +
+                           " Hz): frames would only queue at the robot; use at most " + asWritten(robot_rate) +
+                           " Hz or set the robot generation");
+  }
+  // The rule holds for the timeout the robot gets, which resolveReadTimeout() clamps to [step time, 200 ms].
   const double period_ms = 1000.0 / config.control_rate;
   const double needed_ms = MIN_RECEIVE_TIMEOUT_PERIODS * period_ms;
-  if (config.robot_receive_timeout.count() > 0 && static_cast<double>(config.robot_receive_timeout.count()) < needed_ms)
+  const int32_t sent_ms = validReadTimeout(ControlMode::SERVOJ, config.robot_receive_timeout, step_time);
+  if (static_cast<double>(sent_ms) < needed_ms * (1.0 - 1e-9))
   {
-    return Status::failure("robot_receive_timeout_ms " + std::to_string(config.robot_receive_timeout.count()) +
-                           " is not well above the control period (" + asWritten(period_ms) + " ms at " +
-                           asWritten(config.control_rate) +
-                           " Hz): frames can be two periods apart, the robot would time out between them and halt; "
-                           "use at least " +
-                           asWritten(std::ceil(needed_ms)) + " ms or a higher control_rate");
+    std::string reason = "robot_receive_timeout_ms " + std::to_string(config.robot_receive_timeout.count());
+    if (sent_ms != config.robot_receive_timeout.count())
+    {
+      reason += " reaches the robot as " + std::to_string(sent_ms) + " ms (realtime read timeouts are clamped to [" +
+                std::to_string(step_time.count()) + ", " + std::to_string(MAX_REALTIME_READ_TIMEOUT.count()) +
+                "] ms), which";
+    }
+    reason += " is not well above the control period (" + asWritten(period_ms) + " ms at " +
+              asWritten(config.control_rate) +
+              " Hz): frames can be two periods apart, the robot would time out between them and halt; ";
+    const double max_ms = static_cast<double>(MAX_REALTIME_READ_TIMEOUT.count());
+    if (needed_ms > max_ms * (1.0 + 1e-9))
+    {
+      reason += "no read timeout covers that: use a control_rate of at least " +
+                asWritten(MIN_RECEIVE_TIMEOUT_PERIODS * 1000.0 / max_ms) + " Hz";
+    }
+    else
+    {
+      reason += "use at least " + asWritten(std::ceil(needed_ms * (1.0 - 1e-9))) + " ms or a higher control_rate";
+    }
+    return Status::failure(reason);
   }
   return Status::success();
 }

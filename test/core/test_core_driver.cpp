@@ -289,17 +289,17 @@ TEST_F(DriverTest, TheStartThatAnnouncesThePointsGoesOnlyOnceAllOfThemAreSent)
 TEST_F(DriverTest, AFullActionQueueRefusesATrajectoryBeforeAnyOfItsPointsIsSent)
 {
   DriverSettings slow = loopbackSettings();
-  slow.streaming.control_rate = 1.0;  // one action per second leaves the queue full
-  slow.streaming.robot_receive_timeout = 3000ms;
+  slow.streaming.control_rate = 15.0;  // the slowest rate: one action per period (67 ms) leaves the queue full
+  slow.streaming.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   slow.streaming.keepalive_timeout = 0ms;
   ASSERT_TRUE(driver_->configure(slow).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
-  // The first action goes out at once (the period's early frame); after it the loop sends one frame a second at most.
+  // The first action goes out at once (the period's early frame); after it the loop sends one frame a period at most.
   ASSERT_TRUE(driver_->setFreedrive(false).ok());
   ASSERT_TRUE(readUntil(ControlMode::FREEDRIVE, std::nullopt));
   // A cycle counts itself before it takes an action: an unchanged count means no place was freed meanwhile. A cycle
-  // (one a second) can fall between filling the queue and the trajectory; such an attempt proves nothing and is made
-  // again, a few times at most.
+  // can fall between filling the queue and the trajectory; such an attempt proves nothing and is made again, a few
+  // times at most.
   bool conclusive = false;
   for (int attempt = 0; attempt < 5 && !conclusive; ++attempt)
   {
@@ -419,8 +419,8 @@ TEST_F(DriverTest, TheRobotsResultIsPassedOnAndAResultWhileNoneRunsIsOnlyCounted
 TEST_F(DriverTest, ANewConnectionGetsNothingMeantForThePreviousOne)
 {
   DriverSettings slow = loopbackSettings();
-  slow.streaming.control_rate = 2.0;  // actions wait in the queue long enough to be overtaken by a reconnect
-  slow.streaming.robot_receive_timeout = 2000ms;
+  slow.streaming.control_rate = 15.0;  // the slowest rate: actions wait long enough to be overtaken by a reconnect
+  slow.streaming.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   slow.streaming.keepalive_timeout = 400ms;
   ASSERT_TRUE(driver_->configure(slow).ok());
   ASSERT_NO_FATAL_FAILURE(connectReverse());

@@ -26,6 +26,11 @@ using testing_helpers::LogCapture;
 using testing_helpers::waitUntil;
 
 constexpr uint64_t CONNECTION = 7;
+/// The slowest control rate a robot can live with (three periods within the 200 ms realtime read timeout), with that
+/// timeout: the thread tests use its long period to tell a frame sent early from a regular cycle.
+constexpr double SLOWEST_RATE = 15.0;
+constexpr std::chrono::nanoseconds SLOWEST_PERIOD{ 1000000000 / 15 };
+static_assert(SLOWEST_PERIOD * MIN_RECEIVE_TIMEOUT_PERIODS <= MAX_REALTIME_READ_TIMEOUT);
 
 struct ReverseFrameStamped
 {
@@ -777,10 +782,10 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
   std::mutex mutex;
   std::vector<std::pair<int32_t, Clock::time_point>> sent;  // control mode and time of every frame
   StreamingConfig config;
-  config.control_rate = 1.0;  // regular cycles a second apart: anything sooner was sent early
+  config.control_rate = SLOWEST_RATE;  // regular cycles a long period apart: anything sooner was sent early
   config.command_timeout = 10s;
   config.keepalive_timeout = 10s;
-  config.robot_receive_timeout = 3s;  // three periods
+  config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   StreamingLoop loop(
       config, E_SERIES_STEP_TIME,
       [&](const ReverseFrame& frame, uint64_t) {
@@ -806,7 +811,7 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
   {
     std::lock_guard<std::mutex> lock(mutex);
     EXPECT_EQ(sent[1].first, static_cast<int32_t>(ControlMode::SERVOJ));
-    EXPECT_LT(sent[1].second - commanded, 500ms) << "the command waited for the regular cycle";
+    EXPECT_LT(sent[1].second - commanded, SLOWEST_PERIOD / 2) << "the command waited for the regular cycle";
   }
   // The other four arrived within the same period: no early frames of their own; the next regular cycle, a full
   // period after the early one, streams the latest.
@@ -814,7 +819,7 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
   loop.stop();
   std::lock_guard<std::mutex> lock(mutex);
   EXPECT_EQ(sent[2].first, static_cast<int32_t>(ControlMode::SERVOJ));
-  EXPECT_GE(sent[2].second - sent[1].second, 990ms) << "a superseded command got an early frame";
+  EXPECT_GE(sent[2].second - sent[1].second, SLOWEST_PERIOD * 99 / 100) << "a superseded command got an early frame";
 }
 
 TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
@@ -822,10 +827,10 @@ TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
   std::mutex mutex;
   std::vector<Clock::time_point> sent;
   StreamingConfig config;
-  config.control_rate = 2.0;  // a PC period of 500 ms: a cycle soon after a robot step is the robot's doing
+  config.control_rate = SLOWEST_RATE;  // a long PC period: a cycle soon after a robot step is the robot's doing
   config.keepalive_timeout = 10s;
   config.command_timeout = 60s;
-  config.robot_receive_timeout = 1500ms;
+  config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   StreamingLoop loop(config, E_SERIES_STEP_TIME, recordSendTimes(mutex, sent), [](LogLevel, const std::string&) {});
   loop.setRobotConnected(true, 1);
   // A setpoint streams a frame every cycle (an IDLE keepalive would not).
@@ -840,19 +845,19 @@ TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
     std::lock_guard<std::mutex> lock(mutex);
     return sent.back();
   };
-  // A robot step 100 ms after the last cycle: the PC clock's next cycle would come 400 ms later; paced, it comes a
-  // lead (half a period, 250 ms) before the robot's next step, 250 ms after this one.
-  std::this_thread::sleep_until(lastSent() + 100ms);
+  // A robot step a fifth of a period after the last cycle: the PC clock's next cycle would come four fifths of a
+  // period later; paced, it comes a lead (half a period) before the robot's next step, half a period after this one.
+  std::this_thread::sleep_until(lastSent() + SLOWEST_PERIOD / 5);
   const Clock::time_point robot_step = Clock::now();
   for (int k = 0; k < 3; ++k)
   {
     const std::size_t before = count();
-    loop.onRobotStep(robot_step + k * 500ms);
+    loop.onRobotStep(robot_step + k * SLOWEST_PERIOD);
     ASSERT_TRUE(waitUntil([&] { return count() > before; }, 5s));
-    const auto after_step = lastSent() - (robot_step + k * 500ms);
-    EXPECT_GT(after_step, 200ms) << "robot step " << k;
-    EXPECT_LT(after_step, 330ms) << "robot step " << k;
-    std::this_thread::sleep_until(robot_step + (k + 1) * 500ms);
+    const auto after_step = lastSent() - (robot_step + k * SLOWEST_PERIOD);
+    EXPECT_GT(after_step, SLOWEST_PERIOD * 2 / 5) << "robot step " << k;
+    EXPECT_LT(after_step, SLOWEST_PERIOD * 3 / 4) << "robot step " << k;
+    std::this_thread::sleep_until(robot_step + (k + 1) * SLOWEST_PERIOD);
   }
   loop.stop();
   EXPECT_EQ(loop.statistics().robot_steps, 3u);
@@ -865,10 +870,10 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceWhileOtherThreadsUseTheInputs)
   std::mutex mutex;
   std::vector<std::pair<ReverseFrame, Clock::time_point>> sent;
   StreamingConfig config;
-  config.control_rate = 2.0;  // regular cycles 500 ms apart
+  config.control_rate = SLOWEST_RATE;  // regular cycles a long period apart
   config.command_timeout = 10s;
   config.keepalive_timeout = 10s;
-  config.robot_receive_timeout = 3s;
+  config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   StreamingLoop loop(
       config, E_SERIES_STEP_TIME,
       [&](const ReverseFrame& frame, uint64_t) {
@@ -924,7 +929,7 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceWhileOtherThreadsUseTheInputs)
   loop.stop();
   for (int round = 0; round < ROUNDS; ++round)
   {
-    EXPECT_LT(waits[round], 250ms) << "round " << round << ": the command waited for the regular cycle";
+    EXPECT_LT(waits[round], SLOWEST_PERIOD / 2) << "round " << round << ": the command waited for the regular cycle";
     EXPECT_EQ(early_frames[round][7], static_cast<int32_t>(ControlMode::SERVOJ)) << "round " << round;
     EXPECT_EQ(early_frames[round][1], (round + 1) * 10000) << "round " << round << ": not the command just given";
   }
@@ -1049,7 +1054,25 @@ TEST(StreamingLoopSettings, SettingsThatWouldMakeTheRobotHaltAreRefusedWithTheNu
   EXPECT_NE(status.reason().find("robot_receive_timeout_ms 20 is not well above the control period (1000 ms at 1 Hz)"),
             std::string::npos)
       << status.reason();
-  EXPECT_NE(status.reason().find("at least 3000 ms"), std::string::npos) << status.reason();
+  EXPECT_NE(status.reason().find("use a control_rate of at least 15 Hz"), std::string::npos) << status.reason();
+  // Three periods asked for, but the robot gets at most 200 ms in realtime modes: it would still halt.
+  config.robot_receive_timeout = 3000ms;
+  status = validateStreamingConfig(config, E_SERIES_STEP_TIME);
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(status.reason().find("robot_receive_timeout_ms 3000 reaches the robot as 200 ms (realtime read timeouts "
+                                 "are clamped to [2, 200] ms), which is not well above the control period"),
+            std::string::npos)
+      << status.reason();
+  config.control_rate = 14.9;
+  config.robot_receive_timeout = 200ms;
+  EXPECT_FALSE(validateStreamingConfig(config, E_SERIES_STEP_TIME).ok()) << "three periods exceed 200 ms";
+  config.control_rate = 15.0;
+  EXPECT_TRUE(validateStreamingConfig(config, E_SERIES_STEP_TIME).ok()) << "the slowest rate: 200 ms, three periods";
+  config.robot_receive_timeout = 199ms;
+  EXPECT_FALSE(validateStreamingConfig(config, E_SERIES_STEP_TIME).ok());
+  config.robot_receive_timeout = 100000ms;
+  EXPECT_TRUE(validateStreamingConfig(config, E_SERIES_STEP_TIME).ok()) << "clamped to 200 ms, still enough";
+  EXPECT_FALSE(validateStreamingConfig(StreamingConfig{}, 0ms).ok()) << "no step time";
 
   config = StreamingConfig{};
   config.control_rate = 1000.0;  // to a robot that reads every 2 ms
@@ -1071,7 +1094,11 @@ TEST(StreamingLoopSettings, SettingsThatWouldMakeTheRobotHaltAreRefusedWithTheNu
   config.robot_receive_timeout = 23ms;
   EXPECT_FALSE(validateStreamingConfig(config, CB3_STEP_TIME).ok());
   config.robot_receive_timeout = 0ms;
-  EXPECT_TRUE(validateStreamingConfig(config, CB3_STEP_TIME).ok()) << "0: the robot's reads block, nothing times out";
+  status = validateStreamingConfig(config, CB3_STEP_TIME);
+  EXPECT_FALSE(status.ok()) << "0 does not block in realtime modes: the robot gets one step, 8 ms";
+  EXPECT_NE(status.reason().find("robot_receive_timeout_ms 0 reaches the robot as 8 ms"), std::string::npos)
+      << status.reason();
+  EXPECT_NE(status.reason().find("use at least 24 ms or a higher control_rate"), std::string::npos) << status.reason();
 
   StreamingLoop loop(
       StreamingConfig{}, E_SERIES_STEP_TIME, [](const ReverseFrame&, uint64_t) { return true; },

@@ -47,15 +47,18 @@ struct StreamingConfig
   NewInputHandling new_input_handling = NewInputHandling::WAKE_LOOP_THREAD;
 };
 
-/// The robot_receive_timeout must cover this many control periods: the schedule lets two frames be up to two periods
-/// apart, and one more is the margin for a late cycle.
+/// The read timeout the robot gets with realtime frames (robot_receive_timeout as resolveReadTimeout() clamps it to
+/// [step time, 200 ms]) must cover this many control periods: the schedule lets two frames be up to two periods
+/// apart, and one more is the margin for a late cycle. So no control_rate below 15 Hz is accepted.
 constexpr double MIN_RECEIVE_TIMEOUT_PERIODS = 3.0;
 
 /**
  * @brief Checks rate (1..1000 Hz) and timeouts (non-negative; command_timeout positive), and that the robot can live
  *        with them: the control rate no faster than one frame per robot step of @p step_time (frames would only
- *        queue), and a non-zero robot_receive_timeout of at least MIN_RECEIVE_TIMEOUT_PERIODS control periods (the
- *        robot would time out between frames and halt). The reason names the numbers and what to change.
+ *        queue), and the realtime read timeout the robot gets (robot_receive_timeout clamped to [@p step_time,
+ *        200 ms], 0 included) at least MIN_RECEIVE_TIMEOUT_PERIODS control periods (the robot would time out between
+ *        frames and halt). The reason names the numbers and what to change.
+ * @param step_time the robot's control period; a non-positive one is refused.
  */
 Status validateStreamingConfig(const StreamingConfig& config, std::chrono::milliseconds step_time);
 
