@@ -7,11 +7,14 @@
 //   on tick:  core::Driver, the streaming thread sends only at its regular cycles (NewInputHandling::ON_TICK);
 //   wake:     core::Driver, new input wakes the streaming thread, which sends at once where the schedule allows (the
 //             driver's design; a third, in which the publisher's thread ran the cycle itself, measured no better and
-//             was removed: doc/threading.md has the figures).
+//             was removed: doc/threading.md has the figures);
+//   paced:    wake, with the robot's state read over RTDE from the simulator and the regular cycles moved onto the
+//             robot's steps (robot_state.pace_streaming, the driver's default where robot_ip is set).
 // Prints p50/p99/mean of the age and the commands the robot never read (superseded within one step: not an error),
-// then the design rule: the simplest design whose mean age is within a quarter of a step of the best on every robot
-// (one design serves both), and that its p99 is at most floor p99 + 100 us on each (PASS/FAIL; exit status 1 on
-// FAIL).
+// then the design rule: the simplest of on tick and wake whose mean age is within a quarter of a step of the best on
+// every robot (one design serves both), and that its p99 is at most floor p99 + 100 us on each (PASS/FAIL; exit
+// status 1 on FAIL). The paced row is printed beside them, with its own p99 against the same target (for
+// information: pacing is about one frame per robot step, bench/robot_pacing_bench, not about the age).
 // Usage: command_age_bench [--seconds S] (default 20 per e-Series phase, four times that per CB3 phase: as many
 //        commands) [--realtime-priority P] (default 80; 0: normal scheduling)
 
@@ -30,6 +33,7 @@
 #include <thread>
 #include <vector>
 
+#include "../test/loopback_config.h"
 #include "ur_reverse_interface/core/driver.h"
 #include "ur_reverse_interface/core/read_timeout.h"
 #include "ur_reverse_interface/core/reverse_interface.h"
@@ -38,6 +42,7 @@
 #include "ur_reverse_interface/core/script_sender.h"
 #include "ur_reverse_interface/core/trajectory_point_interface.h"
 #include "ur_reverse_interface/urscript_sim/controller.h"
+#include "ur_reverse_interface/urscript_sim/rtde_server.h"
 
 namespace
 {
@@ -74,6 +79,10 @@ public:
   virtual uint16_t scriptSenderPort() const = 0;
   virtual bool connected() const = 0;
   virtual bool send(const core::Vector6d& q) = 0;
+  /// The robot's state after each control step (ControllerCallbacks::on_robot_state).
+  virtual void onRobotState(const sim::RobotSnapshot&)
+  {
+  }
 };
 
 /// The floor: bare servers; the publisher writes each frame itself.
@@ -83,26 +92,14 @@ public:
   explicit DirectPath(int step_ms)
     : receive_timeout_(core::shippedRobotReceiveTimeout(std::chrono::milliseconds(step_ms)))
   {
-    core::ReverseInterfaceConfig reverse_config;
-    reverse_config.port = 0;
-    reverse_config.bind_address = "127.0.0.1";
+    core::ReverseInterfaceConfig reverse_config = loopback::onFreeLoopbackPort(core::ReverseInterfaceConfig{}, quiet());
     reverse_config.step_time = std::chrono::milliseconds(step_ms);
-    reverse_config.log_handler = quiet();
     reverse_ = std::make_unique<core::ReverseInterface>(reverse_config);
-    core::TrajectoryPointInterfaceConfig trajectory_config;
-    trajectory_config.port = 0;
-    trajectory_config.bind_address = "127.0.0.1";
-    trajectory_config.log_handler = quiet();
-    trajectory_ = std::make_unique<core::TrajectoryPointInterface>(trajectory_config);
-    core::ScriptCommandInterfaceConfig command_config;
-    command_config.port = 0;
-    command_config.bind_address = "127.0.0.1";
-    command_config.log_handler = quiet();
-    script_commands_ = std::make_unique<core::ScriptCommandInterface>(command_config);
-    core::ScriptSenderConfig sender_config;
-    sender_config.port = 0;
-    sender_config.bind_address = "127.0.0.1";
-    sender_config.log_handler = quiet();
+    trajectory_ = std::make_unique<core::TrajectoryPointInterface>(
+        loopback::onFreeLoopbackPort(core::TrajectoryPointInterfaceConfig{}, quiet()));
+    script_commands_ = std::make_unique<core::ScriptCommandInterface>(
+        loopback::onFreeLoopbackPort(core::ScriptCommandInterfaceConfig{}, quiet()));
+    const core::ScriptSenderConfig sender_config = loopback::onFreeLoopbackPort(core::ScriptSenderConfig{}, quiet());
     core::RobotProgramSettings settings;
     settings.pc_address = "127.0.0.1";
     settings.reverse_port = reverse_->port();
@@ -138,11 +135,11 @@ private:
   std::unique_ptr<core::ScriptSender> sender_;
 };
 
-/// The driver with one of the new-input designs.
+/// The driver with one of the new-input designs; @p paced: reading the robot's state over RTDE and pacing by it.
 class DriverPath : public CommandPath
 {
 public:
-  DriverPath(int step_ms, core::NewInputHandling handling, int realtime_priority)
+  DriverPath(int step_ms, core::NewInputHandling handling, int realtime_priority, bool paced)
   {
     core::DriverConfig config;
     config.step_time = std::chrono::milliseconds(step_ms);
@@ -153,6 +150,18 @@ public:
     core::DriverSettings settings = core::DriverSettings::onLoopback(config.step_time);
     settings.streaming.realtime_priority = realtime_priority;
     settings.streaming.new_input_handling = handling;
+    if (paced)
+    {
+      sim::RtdeServerConfig rtde_config;
+      rtde_config.port = 0;
+      rtde_config.step_time = step_ms / 1000.0;
+      rtde_config.version_major = step_ms < 8 ? 5 : 3;
+      rtde_ = std::make_unique<sim::RtdeServer>(rtde_config);
+      settings.robot_ip = "127.0.0.1";
+      settings.robot_state.enabled = true;
+      settings.robot_state.port = rtde_->port();
+      settings.robot_state.pace_streaming = true;
+    }
     const core::Status started = driver_->configure(settings);
     if (!started.ok())
     {
@@ -165,11 +174,18 @@ public:
   }
   bool connected() const override
   {
-    return driver_->trajectoryConnected();
+    return driver_->trajectoryConnected() && (!rtde_ || driver_->statistics().robot_paced);
   }
   bool send(const core::Vector6d& q) override
   {
     return driver_->setRealtimeCommand(core::ControlMode::SERVOJ, q).ok();
+  }
+  void onRobotState(const sim::RobotSnapshot& snapshot) override
+  {
+    if (rtde_)
+    {
+      rtde_->publish(snapshot);
+    }
   }
   std::string streamingThread() const
   {
@@ -177,6 +193,7 @@ public:
   }
 
 private:
+  std::unique_ptr<sim::RtdeServer> rtde_;  // before the driver: its client is gone before the server
   std::unique_ptr<core::Driver> driver_;
 };
 
@@ -242,6 +259,7 @@ Ages measure(CommandPath& path, int step_ms, double seconds, unsigned seed, cons
   sim::ControllerConfig config;
   config.step_time = step_ms / 1000.0;
   sim::ControllerCallbacks callbacks;
+  callbacks.on_robot_state = [&path](const sim::RobotSnapshot& snapshot) { path.onRobotState(snapshot); };
   callbacks.on_socket_read = [&](const std::string& socket, const std::vector<int32_t>& values, uint64_t) {
     if (!measuring || socket != "reverse_socket" || values.size() != 8 ||
         values[7] != static_cast<int32_t>(core::ControlMode::SERVOJ))
@@ -370,10 +388,14 @@ int main(int argc, char** argv)
   {
     const char* name;
     core::NewInputHandling handling;
+    bool paced;
   };
-  // Simplest first: the rule keeps the first that is good enough.
-  const Design designs[] = { { "on tick", core::NewInputHandling::ON_TICK },
-                             { "wake", core::NewInputHandling::WAKE_LOOP_THREAD } };
+  // Simplest first: the rule keeps the first that is good enough. The last, paced, is the kept design with the robot
+  // pacing on: beside the others, not a candidate of the rule.
+  const Design designs[] = { { "on tick", core::NewInputHandling::ON_TICK, false },
+                             { "wake", core::NewInputHandling::WAKE_LOOP_THREAD, false },
+                             { "paced", core::NewInputHandling::WAKE_LOOP_THREAD, true } };
+  constexpr std::size_t CANDIDATES = 2;
   bool all_pass = true;
   struct Robot
   {
@@ -405,7 +427,7 @@ int main(int argc, char** argv)
       floor.add(measure(direct, step_ms, slice_seconds, 1000u + round, [&] { direct.idle(); }));
       for (std::size_t d = 0; d < std::size(designs); ++d)
       {
-        DriverPath path(step_ms, designs[d].handling, realtime_priority);
+        DriverPath path(step_ms, designs[d].handling, realtime_priority, designs[d].paced);
         results[d].add(measure(path, step_ms, slice_seconds, 1000u + round));
         streaming_thread = path.streamingThread();
       }
@@ -422,9 +444,9 @@ int main(int argc, char** argv)
     }
     std::printf("  streaming thread: %s\n", streaming_thread.c_str());
     double best_mean = INFINITY;
-    for (const Ages& ages : results)
+    for (std::size_t d = 0; d < CANDIDATES; ++d)
     {
-      best_mean = std::min(best_mean, ages.mean());
+      best_mean = std::min(best_mean, results[d].mean());
     }
     const double quarter_step_us = 250.0 * step_ms;
     Robot robot{ step_ms, floor.percentile(0.99), {}, {} };
@@ -434,7 +456,7 @@ int main(int argc, char** argv)
       robot.p99.push_back(results[d].percentile(0.99));
     }
     std::printf("  within a quarter step (%.0f us) of the best mean (%.0f us):", quarter_step_us, best_mean);
-    for (std::size_t d = 0; d < std::size(designs); ++d)
+    for (std::size_t d = 0; d < CANDIDATES; ++d)
     {
       std::printf(" %s %s", designs[d].name, robot.within_a_quarter_step[d] ? "yes" : "no");
     }
@@ -442,8 +464,8 @@ int main(int argc, char** argv)
     robots.push_back(robot);
   }
   // One design serves every robot: the simplest that is within a quarter step of the best mean on all of them.
-  std::size_t chosen = std::size(designs) - 1;
-  for (std::size_t d = 0; d < std::size(designs); ++d)
+  std::size_t chosen = CANDIDATES - 1;
+  for (std::size_t d = 0; d < CANDIDATES; ++d)
   {
     if (std::all_of(robots.begin(), robots.end(), [d](const Robot& robot) { return robot.within_a_quarter_step[d]; }))
     {
@@ -460,6 +482,8 @@ int main(int argc, char** argv)
     all_pass = all_pass && pass;
     std::printf("%s %s: p99 %.0f us vs floor p99 + 100 us = %.0f us\n", pass ? "PASS" : "FAIL",
                 robot.step_ms == 2 ? "e-Series" : "CB3", robot.p99[chosen], target);
+    std::printf("  (paced, for information: p99 %.0f us, %s the target)\n", robot.p99.back(),
+                robot.p99.back() <= target ? "within" : "above");
   }
   return all_pass ? 0 : 1;
 }

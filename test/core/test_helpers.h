@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "../loopback_config.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/robot_program.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
@@ -133,18 +134,11 @@ private:
   std::vector<T> events_;
 };
 
-/// @p config of a server (ReverseInterfaceConfig, TrajectoryPointInterfaceConfig, ScriptSenderConfig) on a free
-/// port, on loopback unless it names another bind address, logging to @p log.
+/// loopback::onFreeLoopbackPort(), logging to @p log.
 template <typename ServerConfig>
 ServerConfig onFreeLoopbackPort(ServerConfig config, LogCapture& log)
 {
-  config.port = 0;
-  if (config.bind_address.empty())
-  {
-    config.bind_address = "127.0.0.1";
-  }
-  config.log_handler = log.handler();
-  return config;
+  return loopback::onFreeLoopbackPort(std::move(config), log.handler());
 }
 
 /// Polls @p condition until it holds or @p timeout passes; for state that no callback announces.

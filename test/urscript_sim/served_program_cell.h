@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "../loopback_config.h"
 #include "sim_test_helpers.h"
 #include "ur_reverse_interface/core/driver.h"
 #include "ur_reverse_interface/core/reverse_interface.h"
@@ -328,32 +329,22 @@ public:
   /// @p step_time_ms 2 (e-Series) or 8 (CB3) for both sides; @p adjust changes what the script sender fills in.
   explicit SteppedCell(int step_time_ms = 2, const SettingsAdjustment& adjust = {})
   {
-    core::ReverseInterfaceConfig reverse_config;
-    reverse_config.port = 0;
-    reverse_config.bind_address = "127.0.0.1";
-    reverse_config.log_handler = quietLog();
+    core::ReverseInterfaceConfig reverse_config =
+        loopback::onFreeLoopbackPort(core::ReverseInterfaceConfig{}, quietLog());
     // The test decides what the robot has unread; holding frames back for a report still on its way would undo that.
     reverse_config.max_frames_in_flight = 1000;
     reverse_ = std::make_unique<core::ReverseInterface>(reverse_config);
-    core::TrajectoryPointInterfaceConfig trajectory_config;
-    trajectory_config.port = 0;
-    trajectory_config.bind_address = "127.0.0.1";
-    trajectory_config.log_handler = quietLog();
     trajectory_ = std::make_unique<core::TrajectoryPointInterface>(
-        trajectory_config, [this](core::TrajectoryResult r) { recordResult(r); });
-    core::ScriptCommandInterfaceConfig command_config;
-    command_config.port = 0;
-    command_config.bind_address = "127.0.0.1";
+        loopback::onFreeLoopbackPort(core::TrajectoryPointInterfaceConfig{}, quietLog()),
+        [this](core::TrajectoryResult r) { recordResult(r); });
+    core::ScriptCommandInterfaceConfig command_config =
+        loopback::onFreeLoopbackPort(core::ScriptCommandInterfaceConfig{}, quietLog());
     // A PolyScope that runs every command of its generation; the program is filled for the same one.
     const std::string software_version = step_time_ms < 8 ? "5.23.0" : "3.15.7";
     command_config.robot_software_version = software_version;
-    command_config.log_handler = quietLog();
     script_commands_ = std::make_unique<core::ScriptCommandInterface>(
         command_config, [this](core::ToolContactResult r) { recordToolContact(r, ""); });
-    core::ScriptSenderConfig sender_config;
-    sender_config.port = 0;
-    sender_config.bind_address = "127.0.0.1";
-    sender_config.log_handler = quietLog();
+    const core::ScriptSenderConfig sender_config = loopback::onFreeLoopbackPort(core::ScriptSenderConfig{}, quietLog());
     core::RobotProgramSettings settings;
     settings.pc_address = "127.0.0.1";
     settings.reverse_port = reverse_->port();
