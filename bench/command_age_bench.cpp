@@ -83,6 +83,11 @@ public:
   virtual void onRobotState(const sim::RobotSnapshot&)
   {
   }
+  /// Robot steps that moved the streaming thread's cycles onto the robot's clock so far (0 without pacing).
+  virtual uint64_t pacedSteps() const
+  {
+    return 0;
+  }
 };
 
 /// The floor: bare servers; the publisher writes each frame itself.
@@ -100,13 +105,10 @@ public:
     script_commands_ = std::make_unique<core::ScriptCommandInterface>(
         loopback::onFreeLoopbackPort(core::ScriptCommandInterfaceConfig{}, quiet()));
     const core::ScriptSenderConfig sender_config = loopback::onFreeLoopbackPort(core::ScriptSenderConfig{}, quiet());
-    core::RobotProgramSettings settings;
-    settings.pc_address = "127.0.0.1";
-    settings.reverse_port = reverse_->port();
-    settings.trajectory_port = trajectory_->port();
-    settings.script_command_port = script_commands_->port();
-    settings.step_time = std::chrono::milliseconds(step_ms);
-    sender_ = std::make_unique<core::ScriptSender>(sender_config, programTemplate(), settings);
+    sender_ = std::make_unique<core::ScriptSender>(
+        sender_config, programTemplate(),
+        loopback::programOnLoopback(reverse_->port(), trajectory_->port(), script_commands_->port(),
+                                    std::chrono::milliseconds(step_ms)));
   }
   uint16_t scriptSenderPort() const override
   {
@@ -187,6 +189,10 @@ public:
       rtde_->publish(snapshot);
     }
   }
+  uint64_t pacedSteps() const override
+  {
+    return driver_->statistics().streaming.robot_steps;
+  }
   std::string streamingThread() const
   {
     return driver_->statistics().streaming_thread.summary;
@@ -203,6 +209,9 @@ struct Ages
   uint64_t made = 0;
   uint64_t never_read = 0;
   uint64_t refused = 0;
+  /// Robot steps while measuring, and those of them that paced the streaming thread.
+  uint64_t robot_steps = 0;
+  uint64_t paced_steps = 0;
   std::string end_state;
 
   /// Pools another slice's figures into these; the end state is the worst one seen.
@@ -212,6 +221,8 @@ struct Ages
     made += slice.made;
     never_read += slice.never_read;
     refused += slice.refused;
+    robot_steps += slice.robot_steps;
+    paced_steps += slice.paced_steps;
     if (end_state.empty() || end_state == "RUNNING")
     {
       end_state = slice.end_state;
@@ -314,6 +325,8 @@ Ages measure(CommandPath& path, int step_ms, double seconds, unsigned seed, cons
     q[i] = std::round(start[i] * 1e6) / 1e6;  // exact on the wire
   }
   base_wire = static_cast<int32_t>(std::llround(q[5] * 1e6));
+  const uint64_t steps_before = controller.stepCount();
+  const uint64_t paced_before = path.pacedSteps();
   measuring = true;
   std::mt19937 random(seed);
   const auto period = std::chrono::milliseconds(step_ms);
@@ -344,6 +357,8 @@ Ages measure(CommandPath& path, int step_ms, double seconds, unsigned seed, cons
     }
   }
   measuring = false;
+  ages.robot_steps = controller.stepCount() - steps_before;
+  ages.paced_steps = path.pacedSteps() - paced_before;
   ages.made = number;
   {
     std::lock_guard<std::mutex> lock(ages_mutex);
@@ -443,6 +458,9 @@ int main(int argc, char** argv)
       print(designs[d].name, results[d]);
     }
     std::printf("  streaming thread: %s\n", streaming_thread.c_str());
+    const Ages& paced = results.back();
+    std::printf("  paced: %lu of %lu robot steps moved the streaming thread's cycles onto them\n",
+                static_cast<unsigned long>(paced.paced_steps), static_cast<unsigned long>(paced.robot_steps));
     double best_mean = INFINITY;
     for (std::size_t d = 0; d < CANDIDATES; ++d)
     {

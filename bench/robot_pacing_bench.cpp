@@ -11,6 +11,7 @@
 // has at most 3 frames unread at the robot in a sample taken once a minute (one on its way, one whose read report is
 // on its way back, one new-input frame: no backlog), and leaves no more steps without a new frame than the PC clock.
 // Usage: robot_pacing_bench [--seconds S] (per design, default 600) [--clock-ppm P] (default 100)
+//        [--step-ms M] (the robot's step: 2 e-Series, the default, or 8 CB3)
 
 #include <atomic>
 #include <chrono>
@@ -36,8 +37,6 @@ namespace sim = ur_reverse_interface::urscript_sim;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-constexpr int STEP_MS = 2;
-
 struct Figures
 {
   uint64_t robot_steps = 0;
@@ -52,11 +51,12 @@ struct Figures
   std::string end_state;
 };
 
-Figures measure(bool pace, double seconds, double clock_ppm)
+Figures measure(bool pace, double seconds, double clock_ppm, int step_ms)
 {
   sim::RtdeServerConfig rtde_config;
   rtde_config.port = 0;
-  rtde_config.step_time = STEP_MS / 1000.0;
+  rtde_config.step_time = step_ms / 1000.0;
+  rtde_config.version_major = step_ms < 8 ? 5 : 3;
   sim::RtdeServer rtde(rtde_config);
 
   std::atomic<bool> measuring{ false };
@@ -64,7 +64,7 @@ Figures measure(bool pace, double seconds, double clock_ppm)
   std::atomic<uint64_t> starved{ 0 };
   std::atomic<uint64_t> last_read_step{ 0 };
   sim::ControllerConfig config;
-  config.step_time = STEP_MS / 1000.0;
+  config.step_time = step_ms / 1000.0;
   config.real_time_per_step = config.step_time * (1.0 + clock_ppm * 1e-6);
   sim::ControllerCallbacks callbacks;
   callbacks.on_robot_state = [&](const sim::RobotSnapshot& snapshot) { rtde.publish(snapshot); };
@@ -84,7 +84,7 @@ Figures measure(bool pace, double seconds, double clock_ppm)
   controller.runClock();
 
   core::DriverConfig driver_config;
-  driver_config.step_time = std::chrono::milliseconds(STEP_MS);
+  driver_config.step_time = std::chrono::milliseconds(step_ms);
   driver_config.bind_address = "127.0.0.1";
   if (!core::loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, driver_config.program_template).ok())
   {
@@ -213,6 +213,7 @@ int main(int argc, char** argv)
 {
   double seconds = 600.0;
   double clock_ppm = 100.0;
+  int step_ms = 2;
   for (int i = 1; i + 1 < argc; i += 2)
   {
     if (std::strcmp(argv[i], "--seconds") == 0)
@@ -223,12 +224,21 @@ int main(int argc, char** argv)
     {
       clock_ppm = std::atof(argv[i + 1]);
     }
+    else if (std::strcmp(argv[i], "--step-ms") == 0)
+    {
+      step_ms = std::atoi(argv[i + 1]);
+    }
   }
-  std::printf("Robot-paced streaming against the PC clock: e-Series (2 ms), the robot's clock %.0f ppm slow, %.0f s "
+  if (step_ms != 2 && step_ms != 8)
+  {
+    std::fprintf(stderr, "robot_pacing_bench: --step-ms is 2 (e-Series) or 8 (CB3)\n");
+    return 2;
+  }
+  std::printf("Robot-paced streaming against the PC clock: %s (%d ms), the robot's clock %.0f ppm slow, %.0f s "
               "per design, SERVOJ renewed every 2 ms\n\n",
-              clock_ppm, seconds);
-  const Figures paced = measure(true, seconds, clock_ppm);
-  const Figures clock = measure(false, seconds, clock_ppm);
+              step_ms == 2 ? "e-Series" : "CB3", step_ms, clock_ppm, seconds);
+  const Figures paced = measure(true, seconds, clock_ppm, step_ms);
+  const Figures clock = measure(false, seconds, clock_ppm, step_ms);
   std::printf("  design       robot steps frames sent per step frames read no new frame unread held back late\n");
   print("robot-paced", paced);
   print("PC clock", clock);

@@ -13,13 +13,13 @@
 #   5. bench/attack_bench: the attacks of issue 12 (pendant pause, service storm, script-sender slow clients,
 #      reconnect flood) replayed while the simulated robot streams, beside a baseline phase of the same run;
 #   6. bench/robot_pacing_bench: robot-paced streaming against the PC clock alone, with the simulated robot's clock
-#      100 ppm slow: frames per robot step, steps without a new frame, frames unread (10 minutes per design, or 20 x
-#      SECONDS_PER_STREAMING_RUN when that is given);
+#      100 ppm slow: frames per robot step, steps without a new frame, frames unread (e-Series: 10 minutes per design,
+#      or 20 x SECONDS_PER_STREAMING_RUN when that is given; CB3: a fifth of that);
 #   7. bench/robot_state.launch: RTDE package -> joint_states latency of the driver nodelet, beside a bare RTDE
 #      client's receive latency in the same run;
 # Prints the tables and PASS/FAIL per target (exit status 1 when a target fails) and writes
 # bench/results/streaming.json and bench/results/streaming.png.
-# Usage: bash bench/run_benchmarks.sh [SECONDS_PER_STREAMING_RUN]   (default 30; about 50 minutes in all)
+# Usage: bash bench/run_benchmarks.sh [SECONDS_PER_STREAMING_RUN]   (default 30; about 55 minutes in all)
 set -euo pipefail
 repo_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 seconds=${1:-30}
@@ -94,6 +94,10 @@ echo "== robot-paced streaming =="
 "$repo_root/build/devel/lib/ur_reverse_interface/robot_pacing_bench" --seconds "$pacing_seconds" \
   2>"$results/robot_pacing_bench.log"
 pacing_status=$?
+"$repo_root/build/devel/lib/ur_reverse_interface/robot_pacing_bench" --seconds "$((pacing_seconds / 5))" --step-ms 8 \
+  2>"$results/robot_pacing_bench_cb3.log"
+cb3_pacing_status=$?
+[ "$pacing_status" -eq 0 ] && pacing_status=$cb3_pacing_status
 echo "== RTDE package to joint_states (about 30 s) =="
 rm -f "$results/robot_state_latency.txt"
 ROS_MASTER_URI=http://127.0.0.1:11399 timeout 300 roslaunch -p 11399 "$repo_root/bench/robot_state.launch" \

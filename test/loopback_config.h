@@ -2,9 +2,12 @@
 // benchmarks can use it too.
 #pragma once
 
+#include <chrono>
+#include <cstdint>
 #include <utility>
 
 #include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/robot_program.h"
 
 namespace ur_reverse_interface
 {
@@ -22,6 +25,19 @@ ServerConfig onFreeLoopbackPort(ServerConfig config, core::LogHandler log)
   }
   config.log_handler = std::move(log);
   return config;
+}
+
+/// The robot program's settings for servers on loopback: the PC's address, the servers' ports and the step time.
+inline core::RobotProgramSettings programOnLoopback(uint16_t reverse_port, uint16_t trajectory_port,
+                                                    uint16_t script_command_port, std::chrono::milliseconds step_time)
+{
+  core::RobotProgramSettings settings;
+  settings.pc_address = "127.0.0.1";
+  settings.reverse_port = reverse_port;
+  settings.trajectory_port = trajectory_port;
+  settings.script_command_port = script_command_port;
+  settings.step_time = step_time;
+  return settings;
 }
 
 }  // namespace loopback

@@ -636,7 +636,7 @@ void StreamingLoop::run()
     if (wake == Wake::ROBOT_STEP)
     {
       // input_arrived holds the step's time. New input that came with it still waits: the next pass sees it.
-      schedule_.alignTo(input_arrived, period, period / ROBOT_PACING_LEAD_DIVISOR);
+      schedule_.alignTo(input_arrived, period, robotPacingLead(period));
       ++counters_.robot_steps;
       continue;
     }

@@ -619,7 +619,7 @@ StreamingLoop::FrameWriter recordSendTimes(std::mutex& mutex, std::vector<Clock:
   };
 }
 
-constexpr auto LEAD = 1000us;  // half a period, as the streaming loop paces
+constexpr auto LEAD = 1000us;  // as the streaming loop paces (robotPacingLead(), half an e-Series period)
 
 /// The frames of a schedule paced by robot steps whose states arrive at @p arrivals, with new input at @p inputs:
 /// each cycle runs when due (a regular one at the latest when the robot step that makes it due arrives).
@@ -728,6 +728,14 @@ TEST(SendSchedule, OnThePcClockAloneARobotOnePercentSlowGetsTwoFramesInOneStepOf
   const auto doubled = std::count(counts.begin(), counts.end(), 2);
   EXPECT_GE(doubled, 19) << "steps with a second frame, which queues";
   EXPECT_LE(doubled, 20);
+}
+
+TEST(SendSchedule, TheLeadIsAMillisecondAtMostHalfAPeriod)
+{
+  EXPECT_EQ(robotPacingLead(E_SERIES_STEP_TIME), 1000us);
+  EXPECT_EQ(robotPacingLead(CB3_STEP_TIME), 1000us) << "not half a CB3 step: the margin is for latencies";
+  EXPECT_EQ(robotPacingLead(1ms), 500us);
+  EXPECT_EQ(LEAD, robotPacingLead(E_SERIES_STEP_TIME));
 }
 
 TEST(SendSchedule, PacedCyclesRunALeadBeforeTheRobotsNextStepAndNewInputWaitsForTheNextStep)
@@ -846,7 +854,8 @@ TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
     return sent.back();
   };
   // A robot step a fifth of a period after the last cycle: the PC clock's next cycle would come four fifths of a
-  // period later; paced, it comes a lead (half a period) before the robot's next step, half a period after this one.
+  // period later; paced, it comes a lead (robotPacingLead()) before the robot's next step.
+  const auto paced_after_step = SLOWEST_PERIOD - robotPacingLead(SLOWEST_PERIOD);
   std::this_thread::sleep_until(lastSent() + SLOWEST_PERIOD / 5);
   const Clock::time_point robot_step = Clock::now();
   for (int k = 0; k < 3; ++k)
@@ -855,8 +864,8 @@ TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
     loop.onRobotStep(robot_step + k * SLOWEST_PERIOD);
     ASSERT_TRUE(waitUntil([&] { return count() > before; }, 5s));
     const auto after_step = lastSent() - (robot_step + k * SLOWEST_PERIOD);
-    EXPECT_GT(after_step, SLOWEST_PERIOD * 2 / 5) << "robot step " << k;
-    EXPECT_LT(after_step, SLOWEST_PERIOD * 3 / 4) << "robot step " << k;
+    EXPECT_GT(after_step, paced_after_step - SLOWEST_PERIOD / 20) << "robot step " << k;
+    EXPECT_LT(after_step, paced_after_step + SLOWEST_PERIOD / 4) << "robot step " << k;
     std::this_thread::sleep_until(robot_step + (k + 1) * SLOWEST_PERIOD);
   }
   loop.stop();

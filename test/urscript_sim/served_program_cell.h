@@ -345,12 +345,8 @@ public:
     script_commands_ = std::make_unique<core::ScriptCommandInterface>(
         command_config, [this](core::ToolContactResult r) { recordToolContact(r, ""); });
     const core::ScriptSenderConfig sender_config = loopback::onFreeLoopbackPort(core::ScriptSenderConfig{}, quietLog());
-    core::RobotProgramSettings settings;
-    settings.pc_address = "127.0.0.1";
-    settings.reverse_port = reverse_->port();
-    settings.trajectory_port = trajectory_->port();
-    settings.script_command_port = script_commands_->port();
-    settings.step_time = std::chrono::milliseconds(step_time_ms);
+    core::RobotProgramSettings settings = loopback::programOnLoopback(
+        reverse_->port(), trajectory_->port(), script_commands_->port(), std::chrono::milliseconds(step_time_ms));
     settings.robot_software_version = software_version;
     if (adjust)
     {

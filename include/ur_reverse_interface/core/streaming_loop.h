@@ -5,6 +5,7 @@
  */
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -54,10 +55,18 @@ struct StreamingStatistics
   Counter refused_while_held;
 };
 
-/// Robot pacing: the regular cycles run this fraction of a period (a half: 1 ms on e-Series, 4 ms on CB3) before the
-/// robot's next step, in the middle of the robot's step: the frame has arrived when the next step reads it, however
-/// late (within half a period) the robot's state reached the PC.
-constexpr int ROBOT_PACING_LEAD_DIVISOR = 2;
+/// Robot pacing: the regular cycles run this long before the robot's next step (half a period where that is
+/// shorter): the frame has arrived when the step reads it, however late (within the lead) the robot's state reached
+/// the PC and the frame the robot. A time, not a share of the period, because it covers network and PC latencies,
+/// which do not grow with the robot's period; every bit of it adds to a command's mean age at the robot
+/// (bench/command_age_bench, paced row). 1 ms: half an e-Series step; on CB3 it saves 3 ms against half a step.
+constexpr std::chrono::microseconds ROBOT_PACING_LEAD{ 1000 };
+
+/// The lead the loop paces with at @p period: ROBOT_PACING_LEAD, at most half of @p period.
+constexpr std::chrono::nanoseconds robotPacingLead(std::chrono::nanoseconds period)
+{
+  return std::min<std::chrono::nanoseconds>(ROBOT_PACING_LEAD, period / 2);
+}
 
 /// Why the loop holds motion (StreamingLoop::holdMotion()); each cause is held and released on its own.
 enum class MotionHold
