@@ -35,6 +35,47 @@ std::vector<TrajectoryPoint> slowSweep(const Vector6d& start, int count, double 
   return points;
 }
 
+/// Writes @p command in @p mode, then steps the controller, @p steps times.
+void streamFor(SteppedCell& cell, const Vector6d& command, ControlMode mode, int steps)
+{
+  for (int n = 0; n < steps; ++n)
+  {
+    ASSERT_TRUE(cell.reverse().write(&command, mode, 100ms));
+    cell.step();
+  }
+}
+
+/// Streams SERVOJ targets moving joint 0 from @p start at @p speed rad/s, one a control step for @p steps steps.
+void servoAway(SteppedCell& cell, const Vector6d& start, double speed, int steps)
+{
+  const double step_time = cell.controller().stepTime();
+  for (int n = 1; n <= steps; ++n)
+  {
+    Vector6d q = start;
+    q[0] += speed * step_time * n;
+    ASSERT_TRUE(cell.reverse().write(&q, ControlMode::SERVOJ, 100ms));
+    cell.step();
+  }
+}
+
+/// Two targets beyond @p start on joint 0, @p distance apart, and 0.5 rad/s on joint 0 to pass them at.
+struct MovingTargets
+{
+  Vector6d a;
+  Vector6d b;
+  Vector6d moving;
+};
+
+MovingTargets movingTargets(const Vector6d& start, double distance)
+{
+  MovingTargets targets{ start, start, Vector6d{} };
+  targets.a[0] += distance;
+  targets.b = targets.a;
+  targets.b[0] += distance;
+  targets.moving[0] = 0.5;
+  return targets;
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 // Draining the points of an ended trajectory, and one trajectory thread at a time on the trajectory socket
 // ---------------------------------------------------------------------------------------------------------------
@@ -182,11 +223,7 @@ TEST(JumpGuard, AFirstServojTargetFarFromTheArmIsNotServoedTo)
   const Vector6d start = toVector(cell.controller().armState().positions);
   Vector6d far = start;
   far[1] -= 0.3;
-  for (int n = 0; n < 50; ++n)
-  {
-    ASSERT_TRUE(cell.reverse().write(&far, ControlMode::SERVOJ, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(streamFor(cell, far, ControlMode::SERVOJ, 50));
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.controller().status().toString();
   EXPECT_NEAR(cell.controller().armState().positions[1], start[1], 1e-9) << "the arm held where it was";
   EXPECT_EQ(cell.fastestJointSpeed(), 0.0);
@@ -200,14 +237,8 @@ TEST(JumpGuard, AFastStreamIsFollowedFromItsFirstTarget)
   ASSERT_NO_FATAL_FAILURE(cell.start());
   const Vector6d start = toVector(cell.controller().armState().positions);
   const double step_time = cell.controller().stepTime();
-  Vector6d q = start;
-  for (int n = 1; n <= 50; ++n)
-  {
-    q[0] = start[0] + 2.0 * step_time * n;
-    ASSERT_TRUE(cell.reverse().write(&q, ControlMode::SERVOJ, 100ms));
-    cell.step();
-  }
-  EXPECT_NEAR(cell.controller().armState().positions[0], q[0], 1e-9) << cell.messages();
+  ASSERT_NO_FATAL_FAILURE(servoAway(cell, start, 2.0, 50));
+  EXPECT_NEAR(cell.controller().armState().positions[0], start[0] + 2.0 * step_time * 50, 1e-9) << cell.messages();
   EXPECT_FALSE(cell.hasMessage("ignoring SERVOJ targets")) << cell.messages();
 }
 
@@ -218,21 +249,9 @@ TEST(JumpGuard, TheGuardSpeedIsTheConfiguredOne)
   ASSERT_NO_FATAL_FAILURE(cell.start());
   const Vector6d start = toVector(cell.controller().armState().positions);
   const double step_time = cell.controller().stepTime();
-  for (int n = 1; n <= 20; ++n)
-  {
-    Vector6d q = start;
-    q[0] += 1.5 * step_time * n;
-    ASSERT_TRUE(cell.reverse().write(&q, ControlMode::SERVOJ, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(servoAway(cell, start, 1.5, 20));
   EXPECT_NEAR(cell.controller().armState().positions[0], start[0], 1e-9);
-  for (int n = 1; n <= 20; ++n)
-  {
-    Vector6d q = start;
-    q[0] += 0.8 * step_time * n;
-    ASSERT_TRUE(cell.reverse().write(&q, ControlMode::SERVOJ, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(servoAway(cell, start, 0.8, 20));
   EXPECT_NEAR(cell.controller().armState().positions[0], start[0] + 0.8 * step_time * 20, 1e-9);
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.controller().status().toString();
 }
@@ -241,19 +260,10 @@ TEST(JumpGuard, APoseWhoseJointsAreOutOfReachIsIgnored)
 {
   SteppedCell cell;
   ASSERT_NO_FATAL_FAILURE(cell.start());
-  const PoseVector start = cell.controller().armState().tcp_pose;
   const JointVector joints = cell.controller().armState().positions;
-  Vector6d pose{};
-  for (std::size_t i = 0; i < 6; ++i)
-  {
-    pose[i] = start[i];
-  }
+  Vector6d pose = toVector(cell.controller().armState().tcp_pose);
   pose[1] += 0.15;  // 15 cm in one control period
-  for (int n = 0; n < 30; ++n)
-  {
-    ASSERT_TRUE(cell.reverse().write(&pose, ControlMode::POSE, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(streamFor(cell, pose, ControlMode::POSE, 30));
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.controller().status().toString();
   EXPECT_EQ(cell.controller().armState().positions, joints);
   EXPECT_TRUE(cell.hasMessage("ignoring POSE targets")) << cell.messages();
@@ -267,12 +277,7 @@ TEST(InverseKinematics, AnUnreachablePoseIsRefusedWithoutStoppingTheProgram)
 {
   SteppedCell cell;
   ASSERT_NO_FATAL_FAILURE(cell.start());
-  const PoseVector start = cell.controller().armState().tcp_pose;
-  Vector6d pose{};
-  for (std::size_t i = 0; i < 6; ++i)
-  {
-    pose[i] = start[i];
-  }
+  const Vector6d pose = toVector(cell.controller().armState().tcp_pose);
   Vector6d unreachable = pose;
   unreachable[0] = 3.0;  // three metres from the base
   for (int n = 0; n < 20; ++n)
@@ -386,13 +391,7 @@ TEST(EndOfTrajectory, ALastPointWithAVelocityEndsAtRestThereInsteadOfOvershootin
 {
   SteppedCell cell;
   ASSERT_NO_FATAL_FAILURE(cell.start());
-  const Vector6d start = toVector(cell.controller().armState().positions);
-  Vector6d a = start;
-  a[0] += 0.05;
-  Vector6d b = a;
-  b[0] += 0.05;
-  Vector6d moving{};
-  moving[0] = 0.5;
+  const auto [a, b, moving] = movingTargets(toVector(cell.controller().armState().positions), 0.05);
   const Motion motion =
       runStepped(cell, { TrajectoryPoint::cubicSpline(a, moving, 0.2), TrajectoryPoint::cubicSpline(b, moving, 0.1) });
   ASSERT_TRUE(motion.reached) << cell.messages();
@@ -408,13 +407,7 @@ TEST(EndOfTrajectory, APointMissingWhileTheArmMovesFailsWithinAStep)
   SteppedCell cell;
   ASSERT_NO_FATAL_FAILURE(cell.start());
   cell.keepAliveInForward();
-  const Vector6d start = toVector(cell.controller().armState().positions);
-  Vector6d a = start;
-  a[0] += 0.05;
-  Vector6d b = a;
-  b[0] += 0.05;
-  Vector6d moving{};
-  moving[0] = 0.5;
+  const auto [a, b, moving] = movingTargets(toVector(cell.controller().armState().positions), 0.05);
   ASSERT_TRUE(cell.trajectory().writeTrajectoryPoints(
       { TrajectoryPoint::cubicSpline(a, moving, 0.2), TrajectoryPoint::cubicSpline(b, moving, 0.1) }));
   ASSERT_TRUE(cell.reverse().writeTrajectoryControlMessage(core::TrajectoryControlMessage::START, 3, 1000ms));
@@ -439,13 +432,7 @@ TEST(EndOfTrajectory, MovesAndSplinesDoNotFollowEachOtherWhileTheArmMoves)
     SteppedCell cell;
     ASSERT_NO_FATAL_FAILURE(cell.start());
     cell.keepAliveInForward();
-    const Vector6d start = toVector(cell.controller().armState().positions);
-    Vector6d a = start;
-    a[0] += 0.1;
-    Vector6d b = a;
-    b[0] += 0.1;
-    Vector6d moving{};
-    moving[0] = 0.5;
+    const auto [a, b, moving] = movingTargets(toVector(cell.controller().armState().positions), 0.1);
     const std::vector<TrajectoryPoint> points =
         spline_first ? std::vector<TrajectoryPoint>{ TrajectoryPoint::cubicSpline(a, moving, 0.3),
                                                      TrajectoryPoint::joint(b, 0.3) }
@@ -498,11 +485,7 @@ TEST(ExternalControlNodes, TwoNodesInOneProgramEachHandControlToThePc)
   // First node: a little SPEEDJ, then STOPPED hands back to the pendant program.
   Vector6d velocity{};
   velocity[0] = 0.1;
-  for (int n = 0; n < 50; ++n)
-  {
-    ASSERT_TRUE(cell.reverse().write(&velocity, ControlMode::SPEEDJ, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(streamFor(cell, velocity, ControlMode::SPEEDJ, 50));
   ASSERT_TRUE(cell.reverse().write(nullptr, ControlMode::STOPPED));
   ASSERT_TRUE(cell.stepUntil([&] { return cell.hasMessage("between the nodes"); }, 1000)) << cell.messages();
   const JointVector after_first = cell.controller().armState().positions;
@@ -511,11 +494,7 @@ TEST(ExternalControlNodes, TwoNodesInOneProgramEachHandControlToThePc)
   ASSERT_TRUE(eventually([&] { return !cell.reverse().isRobotConnected(); }));
   ASSERT_NO_FATAL_FAILURE(cell.connect());
   velocity[0] = -0.1;
-  for (int n = 0; n < 50; ++n)
-  {
-    ASSERT_TRUE(cell.reverse().write(&velocity, ControlMode::SPEEDJ, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(streamFor(cell, velocity, ControlMode::SPEEDJ, 50));
   EXPECT_LT(cell.controller().armState().positions[0], after_first[0] - 0.001) << "the second node moved the arm";
   ASSERT_TRUE(cell.reverse().write(nullptr, ControlMode::STOPPED));
   ASSERT_TRUE(cell.stepUntil([&] { return cell.controller().status().state != ProgramState::RUNNING; }, 1000));
@@ -539,11 +518,7 @@ TEST(VelocityModes, SpeedjRampsAtTheConfiguredAcceleration)
       },
       20));
   const double first = cell.controller().armState().velocities[0];
-  for (int n = 0; n < 50; ++n)
-  {
-    ASSERT_TRUE(cell.reverse().write(&velocity, ControlMode::SPEEDJ, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(streamFor(cell, velocity, ControlMode::SPEEDJ, 50));
   // 50 steps of 2 ms at 2 rad/s^2.
   EXPECT_NEAR(cell.controller().armState().velocities[0] - first, 2.0 * 0.1, 1e-6);
 }
@@ -554,11 +529,7 @@ TEST(VelocityModes, SpeedlRampsAtTheConfiguredAcceleration)
   ASSERT_NO_FATAL_FAILURE(cell.start());
   Vector6d twist{};
   twist[2] = 0.1;
-  for (int n = 0; n < 100; ++n)
-  {
-    ASSERT_TRUE(cell.reverse().write(&twist, ControlMode::SPEEDL, 100ms));
-    cell.step();
-  }
+  ASSERT_NO_FATAL_FAILURE(streamFor(cell, twist, ControlMode::SPEEDL, 100));
   const PoseVector tcp_twist = cell.controller().armState().tcp_twist;
   // Up to 100 steps of 2 ms at 0.2 m/s^2: 0.04 m/s at most, far from the commanded 0.1.
   EXPECT_GT(tcp_twist[2], 0.03);
