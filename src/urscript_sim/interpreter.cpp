@@ -1193,6 +1193,29 @@ struct Trapezoid
     return std::min(1.0, covered / distance);
   }
 };
+
+/// The acceleration, speed, time and blend radius of movej and movel (arguments 1 to 4).
+struct MoveParameters
+{
+  double a;
+  double v;
+  double t;
+  double r;
+};
+
+/// Reads @p function's MoveParameters, @p default_a and @p default_v where a and v are not given.
+MoveParameters moveParameters(const Interpreter::CallArguments& arguments, const std::string& function,
+                              double default_a, double default_v)
+{
+  const MoveParameters move{ arguments.number(1, "a", default_a), arguments.number(2, "v", default_v),
+                             arguments.number(3, "t", 0.0), arguments.number(4, "r", 0.0) };
+  // The manual: "Time setting has priority over speed and acceleration settings".
+  if (move.t < 0.0 || move.r < 0.0 || (move.t == 0.0 && (!(move.a > 0.0) || !(move.v > 0.0))))
+  {
+    throw ScriptError(function + ": without t, a and v must be positive; t and r must not be negative");
+  }
+  return move;
+}
 }  // namespace
 
 Value Interpreter::movej(CallArguments& arguments, ThreadContext& context)
@@ -1212,15 +1235,7 @@ Value Interpreter::movej(CallArguments& arguments, ThreadContext& context)
   {
     target = arguments.vector6(0, "q");
   }
-  const double a = arguments.number(1, "a", 1.4);
-  const double v = arguments.number(2, "v", 1.05);
-  const double t = arguments.number(3, "t", 0.0);
-  const double r = arguments.number(4, "r", 0.0);
-  // The manual: "Time setting has priority over speed and acceleration settings".
-  if (t < 0.0 || r < 0.0 || (t == 0.0 && (!(a > 0.0) || !(v > 0.0))))
-  {
-    throw ScriptError("movej: without t, a and v must be positive; t and r must not be negative");
-  }
+  const auto [a, v, t, r] = moveParameters(arguments, "movej", 1.4, 1.05);
   const PoseVector target_tcp =
       forwardKinematics(environment_.arm->model(), target, environment_.arm->state().tcp_offset);
   if (!startMove("movej", target_tcp, r, context))
@@ -1257,14 +1272,7 @@ Value Interpreter::movel(CallArguments& arguments, ThreadContext& context)
                                 ? target_value.poseValues()
                                 : forwardKinematics(model, arguments.vector6(0, "pose"), tcp);
   const PoseVector start = environment_.arm->state().tcp_pose;
-  const double a = arguments.number(1, "a", 1.2);
-  const double v = arguments.number(2, "v", 0.25);
-  const double t = arguments.number(3, "t", 0.0);
-  const double r = arguments.number(4, "r", 0.0);
-  if (t < 0.0 || r < 0.0 || (t == 0.0 && (!(a > 0.0) || !(v > 0.0))))
-  {
-    throw ScriptError("movel: without t, a and v must be positive; t and r must not be negative");
-  }
+  const auto [a, v, t, r] = moveParameters(arguments, "movel", 1.2, 0.25);
   if (!startMove("movel", target, r, context))
   {
     return Value();
