@@ -119,6 +119,14 @@ std::unique_ptr<Controller> startProgram(const std::string& text, int port)
   return controller;
 }
 
+/// Runs a program opening socket "pc" to @p server and then running @p rest to its end, @p server accepting.
+void runAfterOpeningPc(LoopbackServer& server, const std::string& rest, std::unique_ptr<Controller>& controller)
+{
+  controller = startProgram("socket_open(\"127.0.0.1\", {PORT}, \"pc\")\n" + rest, server.port());
+  ASSERT_TRUE(server.accept());
+  ASSERT_TRUE(controller->waitForEnd(5s));
+}
+
 std::string messagesOf(const Controller& controller)
 {
   std::string all;
@@ -191,11 +199,8 @@ TEST(UrscriptSockets, ReadReturnsTheCountFirstAndFailsWithMinusOnesOnATimeout)
 TEST(UrscriptSockets, ATimedOutReadTakesItsTimeInControlSteps)
 {
   LoopbackServer server;
-  auto controller = startProgram("socket_open(\"127.0.0.1\", {PORT}, \"pc\")\n"
-                                 "socket_read_binary_integer(1, \"pc\", 0.1)\n",
-                                 server.port());
-  ASSERT_TRUE(server.accept());
-  ASSERT_TRUE(controller->waitForEnd(5s));
+  std::unique_ptr<Controller> controller;
+  ASSERT_NO_FATAL_FAILURE(runAfterOpeningPc(server, "socket_read_binary_integer(1, \"pc\", 0.1)\n", controller));
   // 0.1 s is 50 steps of 2 ms, plus the connection's and the last step.
   EXPECT_GE(controller->stepCount(), 50u);
   EXPECT_LE(controller->stepCount(), 60u);
@@ -204,11 +209,8 @@ TEST(UrscriptSockets, ATimedOutReadTakesItsTimeInControlSteps)
 TEST(UrscriptSockets, MoreThanThirtyIntegersIsARuntimeError)
 {
   LoopbackServer server;
-  auto controller = startProgram("socket_open(\"127.0.0.1\", {PORT}, \"pc\")\n"
-                                 "x = socket_read_binary_integer(31, \"pc\", 0.1)\n",
-                                 server.port());
-  ASSERT_TRUE(server.accept());
-  ASSERT_TRUE(controller->waitForEnd(5s));
+  std::unique_ptr<Controller> controller;
+  ASSERT_NO_FATAL_FAILURE(runAfterOpeningPc(server, "x = socket_read_binary_integer(31, \"pc\", 0.1)\n", controller));
   EXPECT_EQ(controller->status().state, ProgramState::RUNTIME_ERROR);
   EXPECT_EQ(controller->status().line, 2);
   EXPECT_NE(controller->status().reason.find("number must be 1 to 30"), std::string::npos);
