@@ -10,7 +10,7 @@
 #include <thread>
 #include <vector>
 
-#include "test_helpers.h"
+#include "result_socket_test.h"
 #include "ur_reverse_interface/core/result_stream_reader.h"
 #include "ur_reverse_interface/core/script_command_interface.h"
 
@@ -46,7 +46,8 @@ std::optional<SoftwareVersion> version(const std::string& text)
   return parsed;
 }
 
-class ScriptCommandInterfaceTest : public ::testing::Test
+class ScriptCommandInterfaceTest
+  : public ResultSocketTest<ScriptCommandInterface, ScriptCommandInterfaceConfig, ToolContactResult>
 {
 protected:
   void SetUp() override
@@ -54,25 +55,6 @@ protected:
     ScriptCommandInterfaceConfig config;
     config.robot_software_version = "5.23.0";
     start(config);
-  }
-
-  void start(ScriptCommandInterfaceConfig config)
-  {
-    interface_.reset();
-    config = onFreeLoopbackPort(config, log_);
-    results_ = std::make_unique<EventRecorder<ToolContactResult>>();
-    connections_ = std::make_unique<EventRecorder<bool>>();
-    interface_ = std::make_unique<ScriptCommandInterface>(
-        config, [this](ToolContactResult result) { results_->record(result); },
-        [this](bool connected) { connections_->record(connected); });
-  }
-
-  void connectRobot(RobotSocket& robot, std::size_t connections_before = 0)
-  {
-    std::string error;
-    ASSERT_TRUE(robot.connect("127.0.0.1", interface_->port(), 2s, &error)) << error;
-    ASSERT_TRUE(connections_->waitForCount(connections_before + 1));
-    EXPECT_TRUE(interface_->isRobotConnected());
   }
 
   std::vector<uint8_t> readCommand(RobotSocket& robot)
@@ -88,11 +70,6 @@ protected:
   {
     return !robot.waitReadable(100ms);
   }
-
-  LogCapture log_;
-  std::unique_ptr<EventRecorder<ToolContactResult>> results_;
-  std::unique_ptr<EventRecorder<bool>> connections_;
-  std::unique_ptr<ScriptCommandInterface> interface_;
 };
 
 TEST_F(ScriptCommandInterfaceTest, SendsEachCommandFieldByField)

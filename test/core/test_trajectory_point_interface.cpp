@@ -6,7 +6,7 @@
 #include <memory>
 #include <thread>
 
-#include "test_helpers.h"
+#include "result_socket_test.h"
 #include "ur_reverse_interface/core/trajectory_point_interface.h"
 
 namespace ur_reverse_interface
@@ -34,7 +34,20 @@ bool sendBytes(RobotSocket& robot, std::initializer_list<uint8_t> bytes)
   return robot.writeAll(data.data(), data.size());
 }
 
-class TrajectoryPointInterfaceTest : public ::testing::Test
+/// Connects to @p port from @p local_address and, if the connection is made at all, expects it to be closed.
+void expectClosedFrom(uint16_t port, const std::string& local_address)
+{
+  RobotSocket other;
+  std::string error;
+  if (other.connect("127.0.0.1", port, 2s, &error, local_address))
+  {
+    uint8_t byte = 0;
+    EXPECT_EQ(other.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
+  }
+}
+
+class TrajectoryPointInterfaceTest
+  : public ResultSocketTest<TrajectoryPointInterface, TrajectoryPointInterfaceConfig, TrajectoryResult>
 {
 protected:
   void SetUp() override
@@ -42,34 +55,10 @@ protected:
     start(TrajectoryPointInterfaceConfig{});
   }
 
-  void start(TrajectoryPointInterfaceConfig config)
-  {
-    interface_.reset();
-    config = testing_helpers::onFreeLoopbackPort(config, log_);
-    results_ = std::make_unique<EventRecorder<TrajectoryResult>>();
-    connections_ = std::make_unique<EventRecorder<bool>>();
-    interface_ = std::make_unique<TrajectoryPointInterface>(
-        config, [this](TrajectoryResult result) { results_->record(result); },
-        [this](bool connected) { connections_->record(connected); });
-  }
-
-  void connectRobot(RobotSocket& robot)
-  {
-    std::string error;
-    ASSERT_TRUE(robot.connect("127.0.0.1", interface_->port(), 2s, &error)) << error;
-    ASSERT_TRUE(connections_->waitForCount(1));
-    EXPECT_TRUE(interface_->isRobotConnected());
-  }
-
   void waitForReceivedBytes(uint64_t count)
   {
     ASSERT_TRUE(waitUntil([&] { return interface_->statistics().server.bytes_received >= count; }));
   }
-
-  LogCapture log_;
-  std::unique_ptr<EventRecorder<TrajectoryResult>> results_;
-  std::unique_ptr<EventRecorder<bool>> connections_;
-  std::unique_ptr<TrajectoryPointInterface> interface_;
 };
 
 TEST_F(TrajectoryPointInterfaceTest, SendsEachPointTypeByteExact)
@@ -301,15 +290,10 @@ TEST_F(TrajectoryPointInterfaceTest, WithRobotIpSetNoOtherAddressMayConnect)
   TrajectoryPointInterfaceConfig config;
   config.robot_ip = "127.0.0.2";
   start(config);
-  RobotSocket other;
-  std::string error;
-  if (other.connect("127.0.0.1", interface_->port(), 2s, &error, "127.0.0.1"))
-  {
-    uint8_t byte = 0;
-    EXPECT_EQ(other.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
-  }
+  expectClosedFrom(interface_->port(), "127.0.0.1");
   EXPECT_TRUE(log_.waitFor("only robot_ip 127.0.0.2 may connect")) << log_.all();
   RobotSocket robot;
+  std::string error;
   ASSERT_TRUE(robot.connect("127.0.0.1", interface_->port(), 2s, &error, "127.0.0.2")) << error;
   ASSERT_TRUE(connections_->waitForCount(1));
   ASSERT_TRUE(interface_->writeTrajectoryPoint(TrajectoryPoint::joint({}, 1.0)));
@@ -320,13 +304,7 @@ TEST_F(TrajectoryPointInterfaceTest, ReportsConnectionsAndRefusesASecondRobot)
 {
   RobotSocket robot;
   connectRobot(robot);
-  RobotSocket other;
-  std::string error;
-  if (other.connect("127.0.0.1", interface_->port(), 2s, &error, "127.0.0.2"))
-  {
-    uint8_t byte = 0;
-    EXPECT_EQ(other.readExact(&byte, 1, EVENT_TIMEOUT), ReadResult::CLOSED);
-  }
+  expectClosedFrom(interface_->port(), "127.0.0.2");
   EXPECT_TRUE(log_.waitFor("refused connection from 127.0.0.2")) << log_.all();
   ASSERT_TRUE(interface_->writeTrajectoryPoint(TrajectoryPoint::joint({}, 1.0)));
   readPoint(robot);
