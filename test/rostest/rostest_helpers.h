@@ -47,6 +47,26 @@ inline bool waitFor(const std::function<bool()>& condition, ros::WallDuration ti
   return true;
 }
 
+/**
+ * @brief Subscribes @p nh to @p topic, handing each message to @p store with @p shared, under @p shared's mutex.
+ *
+ * @p shared is the callback's tracked object: ROS keeps it alive while the callback runs and skips the callback once
+ * it is gone, so the callback can reach no finished test's state.
+ */
+template <typename Message, typename Shared, typename Store>
+ros::Subscriber subscribeLocked(ros::NodeHandle nh, const std::string& topic, uint32_t queue_size,
+                                const boost::shared_ptr<Shared>& shared, Store store)
+{
+  Shared* const raw = shared.get();
+  return nh.subscribe<Message>(
+      topic, queue_size,
+      [raw, store](const typename Message::ConstPtr& message) {
+        std::lock_guard<std::mutex> lock(raw->mutex);
+        store(*raw, *message);
+      },
+      shared);
+}
+
 /// A joint command in the driver's default joint order.
 inline sensor_msgs::JointState jointCommandOf(const std::vector<double>& positions,
                                               const std::vector<double>& velocities)
@@ -73,14 +93,9 @@ public:
 
   TopicRecorder(const std::string& topic, Keep keep)
   {
-    Shared* const shared = shared_.get();
-    subscriber_ = ros::NodeHandle().subscribe<Message>(
-        topic, 1000,
-        [shared, keep](const typename Message::ConstPtr& message) {
-          std::lock_guard<std::mutex> lock(shared->mutex);
-          keep(*message, shared->items);
-        },
-        shared_);
+    subscriber_ =
+        subscribeLocked<Message>(ros::NodeHandle(), topic, 1000, shared_,
+                                 [keep](Shared& shared, const Message& message) { keep(message, shared.items); });
   }
   std::vector<Item> items() const
   {
@@ -230,20 +245,12 @@ struct RobotUnderTest
     running_subscriber = nh.subscribe<std_msgs::Bool>(
         driver + "/robot_program_running", 10,
         [shared](const std_msgs::Bool::ConstPtr& m) { shared->running = m->data; }, state);
-    joints_subscriber = nh.subscribe<sensor_msgs::JointState>(
-        robot + "/joint_states", 10,
-        [shared](const sensor_msgs::JointState::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(shared->mutex);
-          shared->joints = *m;
-        },
-        state);
-    state_subscriber = nh.subscribe<URScriptProgramState>(
-        robot + "/program_state", 10,
-        [shared](const URScriptProgramState::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(shared->mutex);
-          shared->step_time = m->step_time;
-        },
-        state);
+    joints_subscriber = subscribeLocked<sensor_msgs::JointState>(
+        nh, robot + "/joint_states", 10, state,
+        [](State& locked, const sensor_msgs::JointState& m) { locked.joints = m; });
+    state_subscriber = subscribeLocked<URScriptProgramState>(
+        nh, robot + "/program_state", 10, state,
+        [](State& locked, const URScriptProgramState& m) { locked.step_time = m.step_time; });
     commands = nh.advertise<sensor_msgs::JointState>(driver + "/joint_command", 10);
   }
 

@@ -69,55 +69,30 @@ protected:
     // The callbacks only touch record_, which ROS keeps alive while one runs (a tracked object), so none can reach
     // a finished test's state.
     Record* const record = record_.get();
-    frames_subscriber_ = nh_.subscribe<Frame>(
-        robot_ + "/received_frames", 10000,
-        [record](const Frame::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(record->mutex);
-          record->frames.push_back(*m);
-        },
-        record_);
+    frames_subscriber_ = rostest_helpers::subscribeLocked<Frame>(
+        nh_, robot_ + "/received_frames", 10000, record_, [](Record& r, const Frame& m) { r.frames.push_back(m); });
     connected_subscriber_ = nh_.subscribe<std_msgs::Bool>(
         robot_ + "/connected", 10, [record](const std_msgs::Bool::ConstPtr& m) { record->robot_connected = m->data; },
         record_);
     running_subscriber_ = nh_.subscribe<std_msgs::Bool>(
         driver_ + "/robot_program_running", 10,
         [record](const std_msgs::Bool::ConstPtr& m) { record->program_running = m->data; }, record_);
-    result_subscriber_ = nh_.subscribe<TrajectoryExecutionResult>(
-        driver_ + "/trajectory_result", 10,
-        [record](const TrajectoryExecutionResult::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(record->mutex);
-          record->results.push_back(m->name);
-        },
-        record_);
-    joint_state_subscriber_ = nh_.subscribe<sensor_msgs::JointState>(
-        robot_ + "/joint_states", 10,
-        [record](const sensor_msgs::JointState::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(record->mutex);
-          record->joints = *m;
-          ++record->joint_states_received;
-        },
-        record_);
-    tcp_subscriber_ = nh_.subscribe<geometry_msgs::PoseStamped>(
-        robot_ + "/tcp_pose", 10,
-        [record](const geometry_msgs::PoseStamped::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(record->mutex);
-          record->tcp = *m;
-        },
-        record_);
-    state_subscriber_ = nh_.subscribe<URScriptProgramState>(
-        robot_ + "/program_state", 100,
-        [record](const URScriptProgramState::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(record->mutex);
-          record->states.push_back(*m);
-        },
-        record_);
-    textmsg_subscriber_ = nh_.subscribe<std_msgs::String>(
-        robot_ + "/textmsg", 1000,
-        [record](const std_msgs::String::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(record->mutex);
-          record->messages.push_back(m->data);
-        },
-        record_);
+    result_subscriber_ = rostest_helpers::subscribeLocked<TrajectoryExecutionResult>(
+        nh_, driver_ + "/trajectory_result", 10, record_,
+        [](Record& r, const TrajectoryExecutionResult& m) { r.results.push_back(m.name); });
+    joint_state_subscriber_ = rostest_helpers::subscribeLocked<sensor_msgs::JointState>(
+        nh_, robot_ + "/joint_states", 10, record_, [](Record& r, const sensor_msgs::JointState& m) {
+          r.joints = m;
+          ++r.joint_states_received;
+        });
+    tcp_subscriber_ = rostest_helpers::subscribeLocked<geometry_msgs::PoseStamped>(
+        nh_, robot_ + "/tcp_pose", 10, record_, [](Record& r, const geometry_msgs::PoseStamped& m) { r.tcp = m; });
+    state_subscriber_ = rostest_helpers::subscribeLocked<URScriptProgramState>(
+        nh_, robot_ + "/program_state", 100, record_,
+        [](Record& r, const URScriptProgramState& m) { r.states.push_back(m); });
+    textmsg_subscriber_ = rostest_helpers::subscribeLocked<std_msgs::String>(
+        nh_, robot_ + "/textmsg", 1000, record_,
+        [](Record& r, const std_msgs::String& m) { r.messages.push_back(m.data); });
     joints_ = nh_.advertise<sensor_msgs::JointState>(driver_ + "/joint_command", 10);
     twists_ = nh_.advertise<geometry_msgs::TwistStamped>(driver_ + "/twist_stamped_command", 10);
     plain_twists_ = nh_.advertise<geometry_msgs::Twist>(driver_ + "/twist_command", 10);
