@@ -25,6 +25,16 @@ using State = actionlib::SimpleClientGoalState;
 
 namespace
 {
+/// A tolerance on joint @p joint of the default order: @p position rad and @p velocity rad/s (0: none given).
+control_msgs::JointTolerance jointTolerance(std::size_t joint, double position, double velocity = 0.0)
+{
+  control_msgs::JointTolerance tolerance;
+  tolerance.name = mapping::defaultJointNames()[joint];
+  tolerance.position = position;
+  tolerance.velocity = velocity;
+  return tolerance;
+}
+
 class TrajectoryActionTest : public RobotStateCellTest
 {
 protected:
@@ -96,6 +106,14 @@ protected:
     EXPECT_NE(client->getResult()->error_string.find(words), std::string::npos) << client->getResult()->error_string;
   }
 
+  /// Sends @p goal and expects it aborted with @p error_code and a reason containing @p words.
+  void expectAborted(const FollowJointTrajectoryGoal& goal, int32_t error_code, const std::string& words)
+  {
+    EXPECT_EQ(sendAndWait(*client, goal), State::ABORTED);
+    EXPECT_EQ(client->getResult()->error_code, error_code);
+    EXPECT_NE(client->getResult()->error_string.find(words), std::string::npos) << client->getResult()->error_string;
+  }
+
   std::unique_ptr<Client> client;
 };
 }  // namespace
@@ -104,12 +122,8 @@ TEST_F(TrajectoryActionTest, AGoalSucceedsWithFeedbackFromTheRobotsState)
 {
   const std::vector<double> start = robot_under_test->positions();
   FollowJointTrajectoryGoal goal = moveBy(0, 0.3, 1.5);
-  control_msgs::JointTolerance tight;
-  tight.name = mapping::defaultJointNames()[0];
-  tight.position = 0.05;  // servoj follows its target closely: a few mrad
-  goal.path_tolerance.push_back(tight);
-  tight.position = 0.001;
-  goal.goal_tolerance.push_back(tight);
+  goal.path_tolerance.push_back(jointTolerance(0, 0.05));  // servoj follows its target closely: a few mrad
+  goal.goal_tolerance.push_back(jointTolerance(0, 0.001));
 
   std::mutex mutex;
   std::vector<control_msgs::FollowJointTrajectoryFeedback> feedback;
@@ -158,10 +172,7 @@ TEST_F(TrajectoryActionTest, AMoveItTrajectoryStartingAtTimeZeroWhereTheArmIsSuc
     point.time_from_start = ros::Duration(0.4 * k);
     goal.trajectory.points.push_back(point);
   }
-  control_msgs::JointTolerance tolerance;
-  tolerance.name = mapping::defaultJointNames()[2];
-  tolerance.position = 0.01;
-  goal.path_tolerance.push_back(tolerance);
+  goal.path_tolerance.push_back(jointTolerance(2, 0.01));
   EXPECT_EQ(sendAndWait(*client, goal), State::SUCCEEDED) << client->getState().getText();
 
   // Its first point away from the arm: refused, nothing runs.
@@ -194,10 +205,7 @@ TEST_F(TrajectoryActionTest, MalformedGoalsAreRejectedWithInvalidGoal)
   expectRejected(negative_time, FollowJointTrajectoryResult::INVALID_GOAL, "goal_time_tolerance");
 
   FollowJointTrajectoryGoal bad_tolerance = moveBy(0, 0.1, 1.0);
-  control_msgs::JointTolerance tolerance;
-  tolerance.name = mapping::defaultJointNames()[1];
-  tolerance.velocity = -2.0;
-  bad_tolerance.goal_tolerance.push_back(tolerance);
+  bad_tolerance.goal_tolerance.push_back(jointTolerance(1, 0.0, -2.0));
   expectRejected(bad_tolerance, FollowJointTrajectoryResult::INVALID_GOAL, "-1 (no limit)");
   EXPECT_TRUE(atRest()) << "nothing was sent";
 }
@@ -232,16 +240,10 @@ TEST_F(TrajectoryActionTest, LeavingThePathToleranceAbortsAndStopsTheArm)
   MessageRecorder<TrajectoryExecutionResult> results("/driver/trajectory_result");
   ASSERT_TRUE(waitFor([&] { return results.connected(); }));
   FollowJointTrajectoryGoal goal = moveBy(2, 0.4, 2.0);
-  control_msgs::JointTolerance tolerance;
-  tolerance.name = mapping::defaultJointNames()[2];
   // The arm's velocity follows the plan a control step at a time (each servoj step is a straight line), never
   // within 10 µrad/s while it accelerates.
-  tolerance.velocity = 1e-5;
-  goal.path_tolerance.push_back(tolerance);
-  EXPECT_EQ(sendAndWait(*client, goal), State::ABORTED);
-  EXPECT_EQ(client->getResult()->error_code, FollowJointTrajectoryResult::PATH_TOLERANCE_VIOLATED);
-  EXPECT_NE(client->getResult()->error_string.find("elbow_joint moves"), std::string::npos)
-      << client->getResult()->error_string;
+  goal.path_tolerance.push_back(jointTolerance(2, 0.0, 1e-5));
+  expectAborted(goal, FollowJointTrajectoryResult::PATH_TOLERANCE_VIOLATED, "elbow_joint moves");
   ASSERT_TRUE(waitFor([&] { return results.count() > 0; }));
   EXPECT_EQ(results.latest().result, TrajectoryExecutionResult::CANCELED) << "canceled on the robot";
   EXPECT_TRUE(waitFor([&] { return atRest(); }));
@@ -252,10 +254,7 @@ TEST_F(TrajectoryActionTest, APausedRobotHoldsTheTrajectoryTimeSoTheGoalStillSuc
   // While paused the robot reports speed scaling 0: the plan waits with the arm. Measured against the wall clock, the
   // plan would run a second ahead of the arm, far beyond this path tolerance.
   FollowJointTrajectoryGoal goal = moveBy(1, 0.3, 2.0);
-  control_msgs::JointTolerance tolerance;
-  tolerance.name = mapping::defaultJointNames()[1];
-  tolerance.position = 0.01;
-  goal.path_tolerance.push_back(tolerance);
+  goal.path_tolerance.push_back(jointTolerance(1, 0.01));
   client->sendGoal(goal);
   ASSERT_TRUE(waitFor([&] { return moving(1); })) << "the arm moves";
   EXPECT_TRUE((callService<std_srvs::Trigger>(robot_, "pause").success));
@@ -277,10 +276,7 @@ TEST_F(TrajectoryActionTest, AtHalfSpeedOnTheSliderTheGoalTakesTwiceAsLongAndSti
   MessageRecorder<std_msgs::Float64> factor("/driver/speed_scaling_factor");
   ASSERT_TRUE(waitFor([&] { return factor.count() > 0 && factor.latest().data == 0.5; }));
   FollowJointTrajectoryGoal goal = moveBy(0, 0.2, 1.0);
-  control_msgs::JointTolerance tolerance;
-  tolerance.name = mapping::defaultJointNames()[0];
-  tolerance.position = 0.01;
-  goal.path_tolerance.push_back(tolerance);
+  goal.path_tolerance.push_back(jointTolerance(0, 0.01));
   goal.goal_time_tolerance = ros::Duration(0.6);  // the robot settles at its end (half speed: up to 1 s)
   const ros::WallTime sent = ros::WallTime::now();
   const State state = sendAndWait(*client, goal);
@@ -297,14 +293,8 @@ TEST_F(TrajectoryActionTest, MissingTheGoalToleranceAbortsWithGoalToleranceViola
   // The wire carries positions in µrad: a goal 0.4 µrad off that grid cannot be met within 10 nrad.
   FollowJointTrajectoryGoal goal = moveBy(3, 0.2, 1.0);
   goal.trajectory.points[0].positions[3] = std::round(goal.trajectory.points[0].positions[3] * 1e6) / 1e6 + 4e-7;
-  control_msgs::JointTolerance tolerance;
-  tolerance.name = mapping::defaultJointNames()[3];
-  tolerance.position = 1e-8;
-  goal.goal_tolerance.push_back(tolerance);
-  EXPECT_EQ(sendAndWait(*client, goal), State::ABORTED);
-  EXPECT_EQ(client->getResult()->error_code, FollowJointTrajectoryResult::GOAL_TOLERANCE_VIOLATED);
-  EXPECT_NE(client->getResult()->error_string.find("wrist_1_joint is"), std::string::npos)
-      << client->getResult()->error_string;
+  goal.goal_tolerance.push_back(jointTolerance(3, 1e-8));
+  expectAborted(goal, FollowJointTrajectoryResult::GOAL_TOLERANCE_VIOLATED, "wrist_1_joint is");
 }
 
 TEST_F(TrajectoryActionTest, ACancelPreemptsTheGoalAndStopsTheArm)
