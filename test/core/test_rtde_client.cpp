@@ -240,6 +240,15 @@ struct ClientUnderTest
     };
     client = std::make_unique<RtdeClient>(config, callbacks);
   }
+  /// Waits for the first failed setup, then expects the last error to contain each of @p words.
+  void expectSetupFailure(std::initializer_list<const char*> words)
+  {
+    ASSERT_TRUE(waitUntil([&] { return client->statistics().failed_setups >= 1; }));
+    for (const char* word : words)
+    {
+      EXPECT_NE(client->statistics().last_error.find(word), std::string::npos) << client->statistics().last_error;
+    }
+  }
   LogCapture log;
   EventRecorder<double> states;
   EventRecorder<std::string> texts;
@@ -273,10 +282,7 @@ TEST(RtdeClientSetup, AControllerThatDoesNotAnswerTimesOut)
     session.nextRequest();
   });
   ClientUnderTest test(controller.port());
-  ASSERT_TRUE(waitUntil([&] { return test.client->statistics().failed_setups >= 1; }));
-  EXPECT_NE(test.client->statistics().last_error.find("no answer to REQUEST_PROTOCOL_VERSION within 300 ms"),
-            std::string::npos)
-      << test.client->statistics().last_error;
+  test.expectSetupFailure({ "no answer to REQUEST_PROTOCOL_VERSION within 300 ms" });
 }
 
 TEST(RtdeClientSetup, ARequiredVariableTheControllerLacksFailsTheSetupWithoutARetry)
@@ -302,11 +308,7 @@ TEST(RtdeClientSetup, ARequiredVariableTheControllerLacksFailsTheSetupWithoutARe
     EXPECT_NE(session.nextRequest(), 'O') << "no second setup once a required variable is missing";
   });
   ClientUnderTest test(controller.port());
-  ASSERT_TRUE(waitUntil([&] { return test.client->statistics().failed_setups >= 1; }));
-  EXPECT_NE(test.client->statistics().last_error.find("actual_q: NOT_FOUND"), std::string::npos)
-      << test.client->statistics().last_error;
-  EXPECT_NE(test.client->statistics().last_error.find("actual_q is required"), std::string::npos)
-      << test.client->statistics().last_error;
+  ASSERT_NO_FATAL_FAILURE(test.expectSetupFailure({ "actual_q: NOT_FOUND", "actual_q is required" }));
   EXPECT_EQ(test.client->statistics().variables_left_out, 0u);
 }
 
@@ -319,9 +321,7 @@ TEST(RtdeClientSetup, TypesOtherThanTheGuidesFailTheSetup)
     session.nextRequest();
   });
   ClientUnderTest test(controller.port());
-  ASSERT_TRUE(waitUntil([&] { return test.client->statistics().failed_setups >= 1; }));
-  EXPECT_NE(test.client->statistics().last_error.find("timestamp: UINT64 instead of DOUBLE"), std::string::npos)
-      << test.client->statistics().last_error;
+  test.expectSetupFailure({ "timestamp: UINT64 instead of DOUBLE" });
 }
 
 TEST(RtdeClientSetup, ARefusedStartFailsTheSetup)
@@ -335,9 +335,7 @@ TEST(RtdeClientSetup, ARefusedStartFailsTheSetup)
     session.nextRequest();
   });
   ClientUnderTest test(controller.port());
-  ASSERT_TRUE(waitUntil([&] { return test.client->statistics().failed_setups >= 1; }));
-  EXPECT_NE(test.client->statistics().last_error.find("did not start"), std::string::npos)
-      << test.client->statistics().last_error;
+  test.expectSetupFailure({ "did not start" });
 }
 
 TEST(RtdeClientSetup, TextMessagesAndStrayPackagesDuringTheSetupDoNotDisturbIt)

@@ -160,6 +160,14 @@ private:
   std::vector<std::string> messages_;
 };
 
+/// Loads @p program on @p robot's controller and starts it.
+void startProgram(SimulatedRobot& robot, const std::string& program)
+{
+  std::vector<urscript_sim::Diagnostic> diagnostics;
+  ASSERT_TRUE(robot.controller().load(program, "test.script", diagnostics));
+  ASSERT_TRUE(robot.controller().start());
+}
+
 RtdeClientConfig clientConfig(uint16_t port)
 {
   RtdeClientConfig config;
@@ -255,10 +263,7 @@ TEST(RtdeStream, EachPackageCarriesTheArmOfItsStepWhileAProgramMovesIt)
   Recorder recorder;
   RtdeClient client(clientConfig(robot.server().port()), recorder.callbacks());
   ASSERT_TRUE(recorder.waitForStates(1));
-  std::vector<urscript_sim::Diagnostic> diagnostics;
-  ASSERT_TRUE(
-      robot.controller().load("movej([0.4, -1.4, 1.4, -1.5, -1.5, 0.2], a=2.0, v=1.0)\n", "test.script", diagnostics));
-  ASSERT_TRUE(robot.controller().start());
+  ASSERT_NO_FATAL_FAILURE(startProgram(robot, "movej([0.4, -1.4, 1.4, -1.5, -1.5, 0.2], a=2.0, v=1.0)\n"));
   ASSERT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
     return !states.empty() && states.back().runtime_state == 2u && states.back().actual_qd[0] > 0.5;
   })) << "the stream shows the program playing and the arm moving";
@@ -317,9 +322,7 @@ TEST(RtdeStream, APausedProgramShowsInTheRuntimeStateNotInTheSpeedScaling)
   SimulatedRobot robot;
   Recorder recorder;
   RtdeClient client(clientConfig(robot.server().port()), recorder.callbacks());
-  std::vector<urscript_sim::Diagnostic> diagnostics;
-  ASSERT_TRUE(robot.controller().load("sleep(30)\n", "test.script", diagnostics));
-  ASSERT_TRUE(robot.controller().start());
+  ASSERT_NO_FATAL_FAILURE(startProgram(robot, "sleep(30)\n"));
   ASSERT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
     return !states.empty() && states.back().runtime_state == 2 && states.back().speed_scaling == 1.0;
   })) << "PLAYING";
@@ -340,9 +343,7 @@ TEST(RtdeStream, AProtectiveStopPausesTheRunningProgramUntilUnlockedAndResumed)
   SimulatedRobot robot;
   Recorder recorder;
   RtdeClient client(clientConfig(robot.server().port()), recorder.callbacks());
-  std::vector<urscript_sim::Diagnostic> diagnostics;
-  ASSERT_TRUE(robot.controller().load("while True:\n  sync()\nend\n", "test.script", diagnostics));
-  ASSERT_TRUE(robot.controller().start());
+  ASSERT_NO_FATAL_FAILURE(startProgram(robot, "while True:\n  sync()\nend\n"));
   ASSERT_TRUE(recorder.waitFor([](const auto& states, const auto&, const auto&) {
     return !states.empty() && states.back().runtime_state == 2u && (states.back().robot_status_bits & 2u) != 0;
   }));
