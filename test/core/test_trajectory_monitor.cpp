@@ -57,6 +57,15 @@ uri::TrajectoryVerdict run(uri::TrajectoryMonitor& monitor, double& robot_time, 
 
 /// An arm exactly on the plan at the monitor's trajectory time one step ahead of the state (as a robot running at
 /// the monitor's scaling would be).
+/// Tolerances with 0.01 rad on every joint's goal position, met within @p goal_time s after the planned end.
+uri::TrajectoryTolerances goalPositionTolerance(double goal_time = 0.0)
+{
+  uri::TrajectoryTolerances tolerances;
+  tolerances.goal.position = all(0.01);
+  tolerances.goal_time = goal_time;
+  return tolerances;
+}
+
 uri::JointSample onPlan(const uri::TrajectoryMonitor& monitor, double scaling)
 {
   return monitor.plannedAt(monitor.hasState() ? monitor.trajectoryTime() + STEP * scaling : 0.0);
@@ -214,8 +223,7 @@ TEST(TrajectoryMonitor, ToleranceZeroIsNotChecked)
 
 TEST(TrajectoryMonitor, SucceedsAtThePlannedEndWithinTheGoalTolerances)
 {
-  uri::TrajectoryTolerances tolerances;
-  tolerances.goal.position = all(0.01);
+  uri::TrajectoryTolerances tolerances = goalPositionTolerance();
   tolerances.goal.velocity = all(0.01);
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
@@ -288,8 +296,7 @@ TEST(TrajectoryMonitor, MovejSegmentsFollowTheRobotsProfileSoTheirPathIsNotCheck
 
 TEST(TrajectoryMonitor, ARobotThatNeverEndsTheTrajectoryIsGivenUpOnAfterTheBackstop)
 {
-  uri::TrajectoryTolerances tolerances;
-  tolerances.goal.position = all(0.01);
+  const uri::TrajectoryTolerances tolerances = goalPositionTolerance();
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
   const auto stuck = standingAt({});
@@ -301,8 +308,7 @@ TEST(TrajectoryMonitor, ARobotThatNeverEndsTheTrajectoryIsGivenUpOnAfterTheBacks
 
 TEST(TrajectoryMonitor, GoalToleranceViolatedAtOnceWithoutGoalTime)
 {
-  uri::TrajectoryTolerances tolerances;
-  tolerances.goal.position = all(0.01);
+  const uri::TrajectoryTolerances tolerances = goalPositionTolerance();
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
   run(monitor, robot_time, 1.2, 1.0, standingAt(all(0.9)));
@@ -314,9 +320,7 @@ TEST(TrajectoryMonitor, GoalToleranceViolatedAtOnceWithoutGoalTime)
 
 TEST(TrajectoryMonitor, GoalTimeLetsTheJointsSettle)
 {
-  uri::TrajectoryTolerances tolerances;
-  tolerances.goal.position = all(0.01);
-  tolerances.goal_time = 0.5;
+  const uri::TrajectoryTolerances tolerances = goalPositionTolerance(0.5);
   uri::TrajectoryMonitor settles(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
   run(settles, robot_time, 1.0, 1.0, standingAt(all(0.95)));
@@ -335,9 +339,7 @@ TEST(TrajectoryMonitor, GoalTimeLetsTheJointsSettle)
 
 TEST(TrajectoryMonitor, JointsOutsideTheGoalToleranceByTheGoalTimeViolateIt)
 {
-  uri::TrajectoryTolerances tolerances;
-  tolerances.goal.position = all(0.01);
-  tolerances.goal_time = 0.2;
+  const uri::TrajectoryTolerances tolerances = goalPositionTolerance(0.2);
   uri::TrajectoryMonitor monitor(restToRest(all(1.0), 1.0), {}, tolerances, NAMES);
   double robot_time = 0.0;
   // Slowed to 50 % and lagging 0.1 rad behind at the end: the planned end plus the goal time is 2.4 s of the robot's
