@@ -32,6 +32,13 @@ inline boost::asio::ip::address parseIpAddress(const std::string& text, const st
   return normalizedAddress(address);
 }
 
+/// The address a server binds: @p text, or every IPv4 address when it is empty (see parseIpAddress()).
+inline boost::asio::ip::address bindAddressOf(const std::string& text, const std::string& server_name)
+{
+  return text.empty() ? boost::asio::ip::address(boost::asio::ip::address_v4::any())
+                      : parseIpAddress(text, server_name, "bind_address");
+}
+
 /// "address:port", with brackets around IPv6 addresses.
 inline std::string endpointText(const std::string& address, uint16_t port)
 {

@@ -50,9 +50,7 @@ public:
     {
       throw std::invalid_argument(config_.name + ": write_timeout must be positive");
     }
-    const asio::ip::address bind_address = config_.bind_address.empty()
-                                               ? asio::ip::address(asio::ip::address_v4::any())
-                                               : parseIpAddress(config_.bind_address, config_.name, "bind_address");
+    const asio::ip::address bind_address = bindAddressOf(config_.bind_address, config_.name);
     if (!config_.robot_ip.empty())
     {
       robot_ip_ = parseIpAddress(config_.robot_ip, config_.name, "robot_ip");

@@ -53,9 +53,7 @@ public:
       throw std::invalid_argument(
           "script sender: max_request_bytes, max_clients, request_timeout and write_timeout must be positive");
     }
-    const asio::ip::address bind_address = config_.bind_address.empty()
-                                               ? asio::ip::address(asio::ip::address_v4::any())
-                                               : parseIpAddress(config_.bind_address, "script sender", "bind_address");
+    const asio::ip::address bind_address = bindAddressOf(config_.bind_address, "script sender");
     if (!config_.robot_ip.empty())
     {
       robot_ip_ = parseIpAddress(config_.robot_ip, "script sender", "robot_ip");
