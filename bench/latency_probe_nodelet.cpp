@@ -4,9 +4,9 @@
 #include <nodelet/nodelet.h>
 
 #include <pluginlib/class_list_macros.hpp>
-#include <thread>
 
 #include "latency_probe.h"
+#include "worker_thread.h"
 
 namespace ur_reverse_interface
 {
@@ -14,26 +14,16 @@ namespace bench
 {
 class LatencyProbeNodelet : public nodelet::Nodelet
 {
-public:
-  ~LatencyProbeNodelet() override
-  {
-    stop_ = true;
-    if (worker_.joinable())
-    {
-      worker_.join();
-    }
-  }
-
 private:
   void onInit() override
   {
     const LatencyProbeOptions options = readLatencyProbeOptions(getPrivateNodeHandle());
     // The probe blocks for its whole run; the manager's threads must stay free for the driver.
-    worker_ = std::thread([this, options] {
+    worker_.start([this, options] {
       LatencySummary summary;
       LatencySummary floor;
       std::string error;
-      if (!runLatencyProbe(getNodeHandle(), options, stop_, summary, floor, error))
+      if (!runLatencyProbe(getNodeHandle(), options, worker_.stopping(), summary, floor, error))
       {
         NODELET_ERROR_STREAM("latency probe failed: " << error);
         return;
@@ -45,8 +35,7 @@ private:
     });
   }
 
-  std::atomic<bool> stop_{ false };
-  std::thread worker_;
+  WorkerThread worker_;
 };
 
 }  // namespace bench

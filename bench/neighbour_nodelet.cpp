@@ -11,7 +11,6 @@
 #include <ros/ros.h>
 #include <std_msgs/UInt8MultiArray.h>
 
-#include <atomic>
 #include <boost/make_shared.hpp>
 #include <chrono>
 #include <cstring>
@@ -21,22 +20,14 @@
 #include <thread>
 #include <vector>
 
+#include "worker_thread.h"
+
 namespace ur_reverse_interface
 {
 namespace bench
 {
 class NeighbourNodelet : public nodelet::Nodelet
 {
-public:
-  ~NeighbourNodelet() override
-  {
-    stop_ = true;
-    if (worker_.joinable())
-    {
-      worker_.join();
-    }
-  }
-
 private:
   using Clock = std::chrono::steady_clock;
 
@@ -62,14 +53,14 @@ private:
     samples_.resize(static_cast<std::size_t>(rate * seconds));
     publisher_ = getNodeHandle().advertise<std_msgs::UInt8MultiArray>("neighbour_data", 10);
     subscriber_ = getNodeHandle().subscribe("neighbour_data", 10, &NeighbourNodelet::onMessage, this);
-    worker_ = std::thread([this, rate, payload_bytes, output, exit_after_param] {
-      while (!stop_ && publisher_.getNumSubscribers() == 0)
+    worker_.start([this, rate, payload_bytes, output, exit_after_param] {
+      while (!worker_.stopping() && publisher_.getNumSubscribers() == 0)
       {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
       const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / rate));
       Clock::time_point deadline = Clock::now() + period;
-      for (std::size_t index = 0; index < samples_.size() && !stop_ && ros::ok(); ++index)
+      for (std::size_t index = 0; index < samples_.size() && !worker_.stopping() && ros::ok(); ++index)
       {
         std::this_thread::sleep_until(deadline);
         const Clock::time_point woke = Clock::now();
@@ -95,12 +86,12 @@ private:
       writeSamples(output);
       const Clock::time_point give_up = Clock::now() + std::chrono::minutes(2);
       bool done = exit_after_param.empty();
-      while (!done && !stop_ && Clock::now() < give_up)
+      while (!done && !worker_.stopping() && Clock::now() < give_up)
       {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
         done = ros::param::param(exit_after_param, false);
       }
-      if (!stop_)
+      if (!worker_.stopping())
       {
         ros::requestShutdown();
       }
@@ -146,8 +137,7 @@ private:
   ros::Subscriber subscriber_;
   std::mutex mutex_;
   std::vector<Sample> samples_;
-  std::atomic<bool> stop_{ false };
-  std::thread worker_;
+  WorkerThread worker_;
 };
 
 }  // namespace bench
