@@ -553,44 +553,41 @@ bool ReverseInterfaceNodelet::lookupRotation(const std::string& frame, Eigen::Is
   }
 }
 
-void ReverseInterfaceNodelet::onTwistStampedCommand(const geometry_msgs::TwistStamped::ConstPtr& message)
+template <typename Map>
+void ReverseInterfaceNodelet::sendStamped(core::StreamingLoop::Clock::time_point received, const std::string& frame,
+                                          const char* input, core::ControlMode mode, const Map& map)
 {
-  const auto received = core::StreamingLoop::Clock::now();
   Eigen::Isometry3d base_from_frame;
   std::string error;
-  if (!lookupRotation(message->header.frame_id, base_from_frame, error))
+  if (!lookupRotation(frame, base_from_frame, error))
   {
-    reject(Rejection::TRANSFORM_UNAVAILABLE, "a twist_stamped_command", error);
+    reject(Rejection::TRANSFORM_UNAVAILABLE, input, error);
     return;
   }
   core::Vector6d values;
-  const MappingResult result = mapping::mapTwist(message->twist, base_from_frame.rotation(), values);
+  const MappingResult result = map(base_from_frame, values);
   if (!result.ok())
   {
-    reject(result.rejection, "a twist_stamped_command", result.message);
+    reject(result.rejection, input, result.message);
     return;
   }
-  sendRealtime(core::ControlMode::SPEEDL, values, received);
+  sendRealtime(mode, values, received);
+}
+
+void ReverseInterfaceNodelet::onTwistStampedCommand(const geometry_msgs::TwistStamped::ConstPtr& message)
+{
+  sendStamped(core::StreamingLoop::Clock::now(), message->header.frame_id, "a twist_stamped_command",
+              core::ControlMode::SPEEDL, [&](const Eigen::Isometry3d& base_from_frame, core::Vector6d& values) {
+                return mapping::mapTwist(message->twist, base_from_frame.rotation(), values);
+              });
 }
 
 void ReverseInterfaceNodelet::onPoseCommand(const geometry_msgs::PoseStamped::ConstPtr& message)
 {
-  const auto received = core::StreamingLoop::Clock::now();
-  Eigen::Isometry3d base_from_frame;
-  std::string error;
-  if (!lookupRotation(message->header.frame_id, base_from_frame, error))
-  {
-    reject(Rejection::TRANSFORM_UNAVAILABLE, "a pose_command", error);
-    return;
-  }
-  core::Vector6d values;
-  const MappingResult result = mapping::mapPose(message->pose, base_from_frame, values);
-  if (!result.ok())
-  {
-    reject(result.rejection, "a pose_command", result.message);
-    return;
-  }
-  sendRealtime(core::ControlMode::POSE, values, received);
+  sendStamped(core::StreamingLoop::Clock::now(), message->header.frame_id, "a pose_command", core::ControlMode::POSE,
+              [&](const Eigen::Isometry3d& base_from_frame, core::Vector6d& values) {
+                return mapping::mapPose(message->pose, base_from_frame, values);
+              });
 }
 
 void ReverseInterfaceNodelet::onJointTrajectory(const trajectory_msgs::JointTrajectory::ConstPtr& message)
