@@ -37,6 +37,7 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <pluginlib/class_list_macros.hpp>
@@ -80,6 +81,17 @@ public:
   }
 
 private:
+  /// A Trigger service @p name: runs @p act, answers with its result as the success and the program status.
+  ros::ServiceServer advertiseStatusTrigger(ros::NodeHandle& nh, const std::string& name, std::function<bool()> act)
+  {
+    return nh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
+        name, [this, act](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
+          response.success = act();
+          response.message = controller_->status().toString();
+          return true;
+        });
+  }
+
   void onInit() override
   {
     ros::NodeHandle& nh = getPrivateNodeHandle();
@@ -160,27 +172,18 @@ private:
                    plane[4], plane[5]);
     }
 
-    pause_service_ = nh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
-        "pause", [this](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
-          controller_->pause();
-          response.success = controller_->status().state == urscript_sim::ProgramState::PAUSED;
-          response.message = controller_->status().toString();
-          return true;
-        });
-    resume_service_ = nh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
-        "resume", [this](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
-          controller_->resume();
-          response.success = controller_->status().state == urscript_sim::ProgramState::RUNNING;
-          response.message = controller_->status().toString();
-          return true;
-        });
-    protective_stop_service_ = nh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
-        "protective_stop", [this](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
-          controller_->protectiveStop("requested on the simulator's protective_stop service");
-          response.success = controller_->isProtectiveStopped();
-          response.message = controller_->status().toString();
-          return true;
-        });
+    pause_service_ = advertiseStatusTrigger(nh, "pause", [this] {
+      controller_->pause();
+      return controller_->status().state == urscript_sim::ProgramState::PAUSED;
+    });
+    resume_service_ = advertiseStatusTrigger(nh, "resume", [this] {
+      controller_->resume();
+      return controller_->status().state == urscript_sim::ProgramState::RUNNING;
+    });
+    protective_stop_service_ = advertiseStatusTrigger(nh, "protective_stop", [this] {
+      controller_->protectiveStop("requested on the simulator's protective_stop service");
+      return controller_->isProtectiveStopped();
+    });
     unlock_service_ = nh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
         "unlock_protective_stop", [this](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
           response.success = controller_->unlockProtectiveStop();
