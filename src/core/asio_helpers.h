@@ -39,6 +39,29 @@ inline boost::asio::ip::address bindAddressOf(const std::string& text, const std
                       : parseIpAddress(text, server_name, "bind_address");
 }
 
+/// Whom a server accepts: everyone, or only the robot at robot_ip.
+struct RobotIpFilter
+{
+  /// Accepts everyone.
+  RobotIpFilter() = default;
+  /// Only the address @p text, or everyone when it is empty; throws as parseIpAddress() does.
+  RobotIpFilter(const std::string& text, const std::string& server_name)
+    : restricted(!text.empty()),
+      address(restricted ? parseIpAddress(text, server_name, "robot_ip") : boost::asio::ip::address())
+  {
+  }
+
+  /// True when @p peer may connect.
+  bool admits(const boost::asio::ip::address& peer) const
+  {
+    return !restricted || peer == address;
+  }
+
+  bool restricted = false;
+  /// The robot's address, when restricted.
+  boost::asio::ip::address address;
+};
+
 /// "address:port", with brackets around IPv6 addresses.
 inline std::string endpointText(const std::string& address, uint16_t port)
 {
@@ -46,8 +69,9 @@ inline std::string endpointText(const std::string& address, uint16_t port)
 }
 
 /// Opens, binds and listens, throwing std::runtime_error "<server>: cannot listen on <address:port>: <reason>".
-inline void listenOn(boost::asio::ip::tcp::acceptor& acceptor, const boost::asio::ip::tcp::endpoint& endpoint,
-                     const std::string& server_name)
+/// @return the port bound.
+inline uint16_t listenOn(boost::asio::ip::tcp::acceptor& acceptor, const boost::asio::ip::tcp::endpoint& endpoint,
+                         const std::string& server_name)
 {
   boost::system::error_code ec;
   acceptor.open(endpoint.protocol(), ec);
@@ -73,6 +97,7 @@ inline void listenOn(boost::asio::ip::tcp::acceptor& acceptor, const boost::asio
     throw std::runtime_error(server_name + ": cannot listen on " +
                              endpointText(endpoint.address().to_string(), endpoint.port()) + ": " + ec.message());
   }
+  return acceptor.local_endpoint().port();
 }
 
 }  // namespace core

@@ -51,15 +51,10 @@ public:
       throw std::invalid_argument(config_.name + ": write_timeout must be positive");
     }
     const asio::ip::address bind_address = bindAddressOf(config_.bind_address, config_.name);
-    if (!config_.robot_ip.empty())
-    {
-      robot_ip_ = parseIpAddress(config_.robot_ip, config_.name, "robot_ip");
-      restrict_to_robot_ip_ = true;
-    }
-    listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), config_.name);
-    bound_port_ = acceptor_.local_endpoint().port();
+    robot_ip_ = RobotIpFilter(config_.robot_ip, config_.name);
+    bound_port_ = listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), config_.name);
     log(LogLevel::INFO, "listening on " + endpointText(bind_address.to_string(), bound_port_) +
-                            (restrict_to_robot_ip_ ? ", accepting only " + robot_ip_.to_string() : ""));
+                            (robot_ip_.restricted ? ", accepting only " + robot_ip_.address.to_string() : ""));
     startAccept();
     thread_ = std::thread([this] { io_.run(); });
   }
@@ -161,13 +156,7 @@ public:
     {
       return false;
     }
-    connection_->drop_reason = reason;
-    connection_->abort_on_close = true;
-    ::shutdown(connection_->socket.native_handle(), SHUT_RDWR);
-    connection_.reset();
-    lock.unlock();
-    drop_throttle_.log(config_.log_handler, LogLevel::WARN,
-                       [&] { return config_.name + ": dropping the robot connection: " + reason; });
+    detach(lock, reason, LogLevel::WARN);
     return true;
   }
 
@@ -243,9 +232,9 @@ private:
     const asio::ip::address remote_address = normalizedAddress(remote.address());
     ConnectionInfo info{ 0, remote_address.to_string(), remote.port() };
 
-    if (restrict_to_robot_ip_ && remote_address != robot_ip_)
+    if (!robot_ip_.admits(remote_address))
     {
-      refuse(socket, info, "only robot_ip " + robot_ip_.to_string() + " may connect");
+      refuse(socket, info, "only robot_ip " + robot_ip_.address.to_string() + " may connect");
       return;
     }
 
@@ -398,11 +387,10 @@ private:
     connection.closed = true;
   }
 
-  /// Called by send() with the lock held: detaches the connection and wakes the internal thread to close it.
-  SendResult dropWhileSending(std::unique_lock<std::mutex>& lock, SendResult result, const std::string& reason,
-                              std::string* error)
+  /// With @p lock held: detaches the connection for the internal thread to close, unlocks, and logs @p reason at
+  /// @p level.
+  void detach(std::unique_lock<std::mutex>& lock, const std::string& reason, LogLevel level)
   {
-    ++counters_.failed_sends;
     connection_->drop_reason = reason;
     connection_->abort_on_close = true;
     // shutdown() makes the pending read complete, so the internal thread closes the socket and reports; the
@@ -410,8 +398,16 @@ private:
     ::shutdown(connection_->socket.native_handle(), SHUT_RDWR);
     connection_.reset();
     lock.unlock();
-    drop_throttle_.log(config_.log_handler, LogLevel::ERROR,
+    drop_throttle_.log(config_.log_handler, level,
                        [&] { return config_.name + ": dropping the robot connection: " + reason; });
+  }
+
+  /// Called by send() with the lock held: detaches the connection and wakes the internal thread to close it.
+  SendResult dropWhileSending(std::unique_lock<std::mutex>& lock, SendResult result, const std::string& reason,
+                              std::string* error)
+  {
+    ++counters_.failed_sends;
+    detach(lock, reason, LogLevel::ERROR);
     if (error)
     {
       *error = reason;
@@ -421,8 +417,7 @@ private:
 
   const RobotServerConfig config_;
   const Callbacks callbacks_;
-  asio::ip::address robot_ip_;
-  bool restrict_to_robot_ip_ = false;
+  RobotIpFilter robot_ip_;
   uint16_t bound_port_ = 0;
 
   asio::io_context io_;

@@ -54,13 +54,8 @@ public:
           "script sender: max_request_bytes, max_clients, request_timeout and write_timeout must be positive");
     }
     const asio::ip::address bind_address = bindAddressOf(config_.bind_address, "script sender");
-    if (!config_.robot_ip.empty())
-    {
-      robot_ip_ = parseIpAddress(config_.robot_ip, "script sender", "robot_ip");
-      restrict_to_robot_ip_ = true;
-    }
-    listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), "script sender");
-    bound_port_ = acceptor_.local_endpoint().port();
+    robot_ip_ = RobotIpFilter(config_.robot_ip, "script sender");
+    bound_port_ = listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), "script sender");
     log(LogLevel::INFO, "listening on " + endpointText(bind_address.to_string(), bound_port_));
     startAccept();
     thread_ = std::thread([this] { io_.run(); });
@@ -254,9 +249,9 @@ private:
     const asio::ip::address address = normalizedAddress(remote.address());
     const std::string peer = endpointText(address.to_string(), remote.port());
     std::string refusal;
-    if (restrict_to_robot_ip_ && address != robot_ip_)
+    if (!robot_ip_.admits(address))
     {
-      refusal = "only robot_ip " + robot_ip_.to_string() + " is served";
+      refusal = "only robot_ip " + robot_ip_.address.to_string() + " is served";
     }
     if (!refusal.empty())
     {
@@ -344,8 +339,7 @@ private:
   const ScriptSenderConfig config_;
   const std::string program_template_;
   const RobotProgramSettings settings_;
-  asio::ip::address robot_ip_;
-  bool restrict_to_robot_ip_ = false;
+  RobotIpFilter robot_ip_;
   uint16_t bound_port_ = 0;
 
   asio::io_context io_;
