@@ -260,16 +260,12 @@ void decodeFields(const uint8_t* bytes, std::size_t field_count, int32_t* fields
 
 ReverseFrameBytes encodeReverseFrame(const ReverseFrame& frame)
 {
-  ReverseFrameBytes bytes;
-  encodeFields(frame.data(), frame.size(), bytes.data());
-  return bytes;
+  return encodeFieldArray(frame);
 }
 
 ReverseFrame decodeReverseFrame(const ReverseFrameBytes& bytes)
 {
-  ReverseFrame frame;
-  decodeFields(bytes.data(), frame.size(), frame.data());
-  return frame;
+  return decodeFieldArray(bytes);
 }
 
 TrajectoryPoint TrajectoryPoint::joint(const Vector6d& positions, double duration, double blend_radius, double velocity,
@@ -455,16 +451,12 @@ Status decodeTrajectoryPoint(const TrajectoryPointFields& fields, TrajectoryPoin
 
 TrajectoryPointBytes encodeTrajectoryPointFields(const TrajectoryPointFields& fields)
 {
-  TrajectoryPointBytes bytes;
-  encodeFields(fields.data(), fields.size(), bytes.data());
-  return bytes;
+  return encodeFieldArray(fields);
 }
 
 TrajectoryPointFields decodeTrajectoryPointFields(const TrajectoryPointBytes& bytes)
 {
-  TrajectoryPointFields fields;
-  decodeFields(bytes.data(), fields.size(), fields.data());
-  return fields;
+  return decodeFieldArray(bytes);
 }
 
 }  // namespace core

@@ -342,9 +342,7 @@ Status checkScriptCommandSupported(ScriptCommand command, const std::optional<So
 
 ScriptCommandBytes encodeScriptCommandFields(const ScriptCommandFields& fields)
 {
-  ScriptCommandBytes bytes;
-  encodeFields(fields.data(), fields.size(), bytes.data());
-  return bytes;
+  return encodeFieldArray(fields);
 }
 
 }  // namespace core

@@ -135,6 +135,25 @@ void encodeFields(const int32_t* fields, std::size_t field_count, uint8_t* bytes
 /// Deserializes big-endian bytes to int32 fields.
 void decodeFields(const uint8_t* bytes, std::size_t field_count, int32_t* fields);
 
+/// encodeFields() for a whole message: its N fields as 4 * N bytes.
+template <std::size_t N>
+std::array<uint8_t, 4 * N> encodeFieldArray(const std::array<int32_t, N>& fields)
+{
+  std::array<uint8_t, 4 * N> bytes;
+  encodeFields(fields.data(), N, bytes.data());
+  return bytes;
+}
+
+/// decodeFields() for a whole message: its N bytes as N / 4 fields.
+template <std::size_t N>
+std::array<int32_t, N / 4> decodeFieldArray(const std::array<uint8_t, N>& bytes)
+{
+  static_assert(N % 4 == 0, "a message is whole int32 fields");
+  std::array<int32_t, N / 4> fields;
+  decodeFields(bytes.data(), fields.size(), fields.data());
+  return fields;
+}
+
 /// Serializes a reverse frame.
 ReverseFrameBytes encodeReverseFrame(const ReverseFrame& frame);
 /// Deserializes a reverse frame. Every byte pattern is a valid frame; interpreting it is the reader's job.
