@@ -694,22 +694,20 @@ private:
         continue;
       }
       const Token open = next();
-      auto index = std::make_unique<Expression>();
-      index->kind = Expression::Kind::INDEX;
-      index->line = open.line;
-      index->operand = std::move(expression);
-      index->index = parseExpression();
-      expression = std::move(index);
+      const auto indexed = [&](ExpressionPtr operand) {
+        auto index = std::make_unique<Expression>();
+        index->kind = Expression::Kind::INDEX;
+        index->line = open.line;
+        index->operand = std::move(operand);
+        index->index = parseExpression();
+        return index;
+      };
+      expression = indexed(std::move(expression));
       // matrix[row, column] is matrix[row][column].
       while (isSymbol(","))
       {
         next();
-        auto column = std::make_unique<Expression>();
-        column->kind = Expression::Kind::INDEX;
-        column->line = open.line;
-        column->operand = std::move(expression);
-        column->index = parseExpression();
-        expression = std::move(column);
+        expression = indexed(std::move(expression));
       }
       expectSymbol("]", "after the index");
     }
