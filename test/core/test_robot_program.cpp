@@ -93,26 +93,16 @@ TEST(RobotProgram, EveryProtocolConstantEqualsTheCppDefinition)
     ASSERT_TRUE(controlModeFromWire(value, mode));
     expectConstant(std::string("MODE_") + toString(mode), value);
   }
-  for (const TrajectoryControlMessage action :
-       { TrajectoryControlMessage::START, TrajectoryControlMessage::CANCEL, TrajectoryControlMessage::NOOP })
-  {
-    expectConstant(std::string("TRAJECTORY_") + toString(action), static_cast<int32_t>(action));
-  }
-  for (const FreedriveControlMessage action :
-       { FreedriveControlMessage::START, FreedriveControlMessage::STOP, FreedriveControlMessage::NOOP })
-  {
-    expectConstant(std::string("FREEDRIVE_") + toString(action), static_cast<int32_t>(action));
-  }
-  for (const TrajectoryResult result :
-       { TrajectoryResult::SUCCESS, TrajectoryResult::CANCELED, TrajectoryResult::FAILURE })
-  {
-    expectConstant(std::string("RESULT_") + toString(result), static_cast<int32_t>(result));
-  }
-  for (const TrajectoryPointType type :
-       { TrajectoryPointType::JOINT, TrajectoryPointType::CARTESIAN, TrajectoryPointType::SPLINE })
-  {
-    expectConstant(std::string("POINT_") + toString(type), static_cast<int32_t>(type));
-  }
+  // Each value is the constant named prefix + its name.
+  const auto expect_named = [&](const std::string& prefix, auto... values) {
+    (expectConstant(prefix + toString(values), static_cast<int32_t>(values)), ...);
+  };
+  expect_named("TRAJECTORY_", TrajectoryControlMessage::START, TrajectoryControlMessage::CANCEL,
+               TrajectoryControlMessage::NOOP);
+  expect_named("FREEDRIVE_", FreedriveControlMessage::START, FreedriveControlMessage::STOP,
+               FreedriveControlMessage::NOOP);
+  expect_named("RESULT_", TrajectoryResult::SUCCESS, TrajectoryResult::CANCELED, TrajectoryResult::FAILURE);
+  expect_named("POINT_", TrajectoryPointType::JOINT, TrajectoryPointType::CARTESIAN, TrajectoryPointType::SPLINE);
   expectConstant("SPLINE_CUBIC", static_cast<int32_t>(SplineType::CUBIC));
   expectConstant("SPLINE_QUINTIC", static_cast<int32_t>(SplineType::QUINTIC));
   expectConstant("SCRIPT_COMMAND_FIELDS", 28);
@@ -229,21 +219,21 @@ TEST(RobotProgram, InvalidSettingsAreRefused)
     EXPECT_FALSE(status.ok()) << reason_part;
     EXPECT_NE(status.reason().find(reason_part), std::string::npos) << status.reason();
   };
+  // The example settings with the field set to each of the values in turn: each refused, naming the field.
+  auto each_refused = [&](double RobotProgramSettings::*field, std::initializer_list<double> values,
+                          const char* field_name) {
+    for (const double value : values)
+    {
+      RobotProgramSettings settings = exampleSettings();
+      settings.*field = value;
+      refused(settings, field_name);
+    }
+  };
   RobotProgramSettings settings = exampleSettings();
   settings.pc_address.clear();
   refused(settings, "PC address");
-  for (const double gain : { 99.0, 2001.0, std::nan("") })
-  {
-    settings = exampleSettings();
-    settings.servoj_gain = gain;
-    refused(settings, "servoj_gain");
-  }
-  for (const double lookahead : { 0.029, 0.201, std::nan("") })
-  {
-    settings = exampleSettings();
-    settings.servoj_lookahead_time = lookahead;
-    refused(settings, "servoj_lookahead_time");
-  }
+  each_refused(&RobotProgramSettings::servoj_gain, { 99.0, 2001.0, std::nan("") }, "servoj_gain");
+  each_refused(&RobotProgramSettings::servoj_lookahead_time, { 0.029, 0.201, std::nan("") }, "servoj_lookahead_time");
   settings = exampleSettings();
   settings.reverse_port = 0;
   refused(settings, "ports actually bound");
@@ -254,24 +244,9 @@ TEST(RobotProgram, InvalidSettingsAreRefused)
   settings.step_time = std::chrono::milliseconds(0);
   refused(settings, "step_time");
 
-  for (const double acceleration : { 0.09, 40.1, std::nan("") })
-  {
-    settings = exampleSettings();
-    settings.speedj_acceleration = acceleration;
-    refused(settings, "speedj_acceleration");
-  }
-  for (const double acceleration : { 0.04, 10.1, std::nan("") })
-  {
-    settings = exampleSettings();
-    settings.speedl_acceleration = acceleration;
-    refused(settings, "speedl_acceleration");
-  }
-  for (const double speed : { 0.09, 6.31, std::nan("") })
-  {
-    settings = exampleSettings();
-    settings.max_joint_speed = speed;
-    refused(settings, "max_joint_speed");
-  }
+  each_refused(&RobotProgramSettings::speedj_acceleration, { 0.09, 40.1, std::nan("") }, "speedj_acceleration");
+  each_refused(&RobotProgramSettings::speedl_acceleration, { 0.04, 10.1, std::nan("") }, "speedl_acceleration");
+  each_refused(&RobotProgramSettings::max_joint_speed, { 0.09, 6.31, std::nan("") }, "max_joint_speed");
 
   settings = exampleSettings();
   settings.servoj_gain = 100.0;
