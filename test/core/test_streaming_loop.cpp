@@ -82,6 +82,14 @@ protected:
     return loop_.setRealtimeCommand(mode, values, t0_ + at);
   }
 
+  /// A new connection that gets @p values in @p mode at t0: each deadman case starts fresh.
+  Status commandOnANewConnection(ControlMode mode, const Vector6d& values)
+  {
+    loop_.setRobotConnected(false);
+    connect();
+    return command(mode, values, 0ms);
+  }
+
   std::mutex mutex_;
   std::vector<ReverseFrameStamped> sent_;
   bool writer_succeeds_ = true;
@@ -169,9 +177,7 @@ TEST_F(StreamingLoopTest, DeadmanSendsZeroVelocityThenIdle)
   for (const ControlMode mode : { ControlMode::SPEEDJ, ControlMode::SPEEDL })
   {
     SCOPED_TRACE(toString(mode));
-    loop_.setRobotConnected(false);
-    connect();
-    ASSERT_TRUE(command(mode, { 0.5, 0.5, 0.5, 0.5, 0.5, 0.5 }, 0ms).ok());
+    ASSERT_TRUE(commandOnANewConnection(mode, { 0.5, 0.5, 0.5, 0.5, 0.5, 0.5 }).ok());
     const int32_t wire_mode = static_cast<int32_t>(mode);
     EXPECT_EQ(cycleAt(50ms), (Frames{ { 20, 500000, 500000, 500000, 500000, 500000, 500000, wire_mode } }));
     EXPECT_EQ(cycleAt(100ms), (Frames{ { 20, 500000, 500000, 500000, 500000, 500000, 500000, wire_mode } }))
@@ -191,9 +197,7 @@ TEST_F(StreamingLoopTest, DeadmanHoldsTheLastPositionThenIdle)
   for (const ControlMode mode : { ControlMode::SERVOJ, ControlMode::POSE })
   {
     SCOPED_TRACE(toString(mode));
-    loop_.setRobotConnected(false);
-    connect();
-    ASSERT_TRUE(command(mode, { 0.1, -0.1, 0.2, -0.2, 0.3, -0.3 }, 0ms).ok());
+    ASSERT_TRUE(commandOnANewConnection(mode, { 0.1, -0.1, 0.2, -0.2, 0.3, -0.3 }).ok());
     const ReverseFrame hold{ 20, 100000, -100000, 200000, -200000, 300000, -300000, static_cast<int32_t>(mode) };
     EXPECT_EQ(cycleAt(2ms), Frames{ hold });
     EXPECT_EQ(cycleAt(102ms), Frames{ hold }) << "deadman: hold the last position";
