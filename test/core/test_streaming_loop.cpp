@@ -32,6 +32,18 @@ constexpr double SLOWEST_RATE = 15.0;
 constexpr std::chrono::nanoseconds SLOWEST_PERIOD{ 1000000000 / 15 };
 static_assert(SLOWEST_PERIOD * MIN_RECEIVE_TIMEOUT_PERIODS <= MAX_REALTIME_READ_TIMEOUT);
 
+/// For the thread tests: SLOWEST_RATE with the longest realtime read timeout; no deadman and no keepalive comes
+/// within a test.
+StreamingConfig slowestRateConfig()
+{
+  StreamingConfig config;
+  config.control_rate = SLOWEST_RATE;
+  config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
+  config.command_timeout = 60s;
+  config.keepalive_timeout = 10s;
+  return config;
+}
+
 struct ReverseFrameStamped
 {
   ReverseFrame frame;
@@ -793,11 +805,7 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
 {
   std::mutex mutex;
   std::vector<std::pair<int32_t, Clock::time_point>> sent;  // control mode and time of every frame
-  StreamingConfig config;
-  config.control_rate = SLOWEST_RATE;  // regular cycles a long period apart: anything sooner was sent early
-  config.command_timeout = 10s;
-  config.keepalive_timeout = 10s;
-  config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
+  const StreamingConfig config = slowestRateConfig();       // cycles a long period apart: a frame sooner was sent early
   StreamingLoop loop(
       config, E_SERIES_STEP_TIME,
       [&](const ReverseFrame& frame, uint64_t) {
@@ -838,11 +846,7 @@ TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
 {
   std::mutex mutex;
   std::vector<Clock::time_point> sent;
-  StreamingConfig config;
-  config.control_rate = SLOWEST_RATE;  // a long PC period: a cycle soon after a robot step is the robot's doing
-  config.keepalive_timeout = 10s;
-  config.command_timeout = 60s;
-  config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
+  const StreamingConfig config = slowestRateConfig();  // a long PC period: a cycle soon after a step is the robot's
   StreamingLoop loop(config, E_SERIES_STEP_TIME, recordSendTimes(mutex, sent), [](LogLevel, const std::string&) {});
   loop.setRobotConnected(true, 1);
   // A setpoint streams a frame every cycle (an IDLE keepalive would not).
@@ -882,11 +886,7 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceWhileOtherThreadsUseTheInputs)
   // command must not make that command wait for the next regular cycle.
   std::mutex mutex;
   std::vector<std::pair<ReverseFrame, Clock::time_point>> sent;
-  StreamingConfig config;
-  config.control_rate = SLOWEST_RATE;  // regular cycles a long period apart
-  config.command_timeout = 10s;
-  config.keepalive_timeout = 10s;
-  config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
+  const StreamingConfig config = slowestRateConfig();  // regular cycles a long period apart
   StreamingLoop loop(
       config, E_SERIES_STEP_TIME,
       [&](const ReverseFrame& frame, uint64_t) {
