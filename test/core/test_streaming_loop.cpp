@@ -635,7 +635,7 @@ StreamingLoop::FrameWriter recordSendTimes(std::mutex& mutex, std::vector<Clock:
   };
 }
 
-constexpr auto LEAD = 1000us;  // as the streaming loop paces (robotPacingLead(), half an e-Series period)
+constexpr auto LEAD = 1000us;  // as the streaming loop paces an e-Series robot (robotPacingLead())
 
 /// The frames of a schedule paced by robot steps whose states arrive at @p arrivals, with new input at @p inputs:
 /// each cycle runs when due (a regular one at the latest when the robot step that makes it due arrives).
@@ -746,11 +746,10 @@ TEST(SendSchedule, OnThePcClockAloneARobotOnePercentSlowGetsTwoFramesInOneStepOf
   EXPECT_LE(doubled, 20);
 }
 
-TEST(SendSchedule, TheLeadIsAMillisecondAtMostHalfAPeriod)
+TEST(SendSchedule, TheLeadIsHalfAPeriod)
 {
   EXPECT_EQ(robotPacingLead(E_SERIES_STEP_TIME), 1000us);
-  EXPECT_EQ(robotPacingLead(CB3_STEP_TIME), 1000us) << "not half a CB3 step: the margin is for latencies";
-  EXPECT_EQ(robotPacingLead(1ms), 500us);
+  EXPECT_EQ(robotPacingLead(CB3_STEP_TIME), 4000us);
   EXPECT_EQ(LEAD, robotPacingLead(E_SERIES_STEP_TIME));
 }
 

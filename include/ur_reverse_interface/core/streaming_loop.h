@@ -5,7 +5,6 @@
  */
 #pragma once
 
-#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -55,17 +54,14 @@ struct StreamingStatistics
   Counter refused_while_held;
 };
 
-/// Robot pacing: the regular cycles run this long before the robot's next step (half a period where that is
-/// shorter): the frame has arrived when the step reads it, however late (within the lead) the robot's state reached
-/// the PC and the frame the robot. A time, not a share of the period, because it covers network and PC latencies,
-/// which do not grow with the robot's period; every bit of it adds to a command's mean age at the robot
-/// (bench/command_age_bench, paced row). 1 ms: half an e-Series step; on CB3 it saves 3 ms against half a step.
-constexpr std::chrono::microseconds ROBOT_PACING_LEAD{ 1000 };
-
-/// The lead the loop paces with at @p period: ROBOT_PACING_LEAD, at most half of @p period.
+/// Robot pacing: the regular cycles run half a period (1 ms on e-Series, 4 ms on CB3) before the robot's next step, in
+/// the middle of the robot's step: the frame has arrived when the next step reads it, however late (within half a
+/// period) the robot's state reached the PC. Every bit of the lead adds to a command's mean age at the robot
+/// (bench/command_age_bench, paced row); a 1 ms lead on CB3 saved 3 ms of it but let 2 % of the robot's steps go
+/// without a new frame (bench/robot_pacing_bench --step-ms 8, doc/threading.md).
 constexpr std::chrono::nanoseconds robotPacingLead(std::chrono::nanoseconds period)
 {
-  return std::min<std::chrono::nanoseconds>(ROBOT_PACING_LEAD, period / 2);
+  return period / 2;
 }
 
 /// Why the loop holds motion (StreamingLoop::holdMotion()); each cause is held and released on its own.
