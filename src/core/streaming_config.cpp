@@ -69,11 +69,10 @@ Status validateStreamingConfig(const StreamingConfig& config, std::chrono::milli
     reason += " is not well above the control period (" + asWritten(period_ms) + " ms at " +
               asWritten(config.control_rate) +
               " Hz): frames can be two periods apart, the robot would time out between them and halt; ";
-    const double max_ms = static_cast<double>(MAX_REALTIME_READ_TIMEOUT.count());
-    if (needed_ms > max_ms * (1.0 + 1e-9))
+    if (config.control_rate < SLOWEST_CONTROL_RATE * (1.0 - 1e-9))
     {
-      reason += "no read timeout covers that: use a control_rate of at least " +
-                asWritten(MIN_RECEIVE_TIMEOUT_PERIODS * 1000.0 / max_ms) + " Hz";
+      reason +=
+          "no read timeout covers that: use a control_rate of at least " + asWritten(SLOWEST_CONTROL_RATE) + " Hz";
     }
     else
     {

@@ -289,7 +289,7 @@ TEST_F(DriverTest, TheStartThatAnnouncesThePointsGoesOnlyOnceAllOfThemAreSent)
 TEST_F(DriverTest, AFullActionQueueRefusesATrajectoryBeforeAnyOfItsPointsIsSent)
 {
   DriverSettings slow = loopbackSettings();
-  slow.streaming.control_rate = 15.0;  // the slowest rate: one action per period (67 ms) leaves the queue full
+  slow.streaming.control_rate = SLOWEST_CONTROL_RATE;  // one action per period (67 ms) leaves the queue full
   slow.streaming.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   slow.streaming.keepalive_timeout = 0ms;
   ASSERT_TRUE(driver_->configure(slow).ok());
@@ -419,7 +419,7 @@ TEST_F(DriverTest, TheRobotsResultIsPassedOnAndAResultWhileNoneRunsIsOnlyCounted
 TEST_F(DriverTest, ANewConnectionGetsNothingMeantForThePreviousOne)
 {
   DriverSettings slow = loopbackSettings();
-  slow.streaming.control_rate = 15.0;  // the slowest rate: actions wait long enough to be overtaken by a reconnect
+  slow.streaming.control_rate = SLOWEST_CONTROL_RATE;  // actions wait long enough to be overtaken by a reconnect
   slow.streaming.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   slow.streaming.keepalive_timeout = 400ms;
   ASSERT_TRUE(driver_->configure(slow).ok());

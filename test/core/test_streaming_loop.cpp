@@ -26,18 +26,18 @@ using testing_helpers::LogCapture;
 using testing_helpers::waitUntil;
 
 constexpr uint64_t CONNECTION = 7;
-/// The slowest control rate a robot can live with (three periods within the 200 ms realtime read timeout), with that
-/// timeout: the thread tests use its long period to tell a frame sent early from a regular cycle.
-constexpr double SLOWEST_RATE = 15.0;
-constexpr std::chrono::nanoseconds SLOWEST_PERIOD{ 1000000000 / 15 };
+/// The period of the slowest control rate a robot can live with: the thread tests use it to tell a frame sent early
+/// from a regular cycle.
+constexpr std::chrono::nanoseconds SLOWEST_PERIOD =
+    std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(1.0 / SLOWEST_CONTROL_RATE));
 static_assert(SLOWEST_PERIOD * MIN_RECEIVE_TIMEOUT_PERIODS <= MAX_REALTIME_READ_TIMEOUT);
 
-/// For the thread tests: SLOWEST_RATE with the longest realtime read timeout; no deadman and no keepalive comes
+/// For the thread tests: SLOWEST_CONTROL_RATE with the longest realtime read timeout; no deadman and no keepalive comes
 /// within a test.
 StreamingConfig slowestRateConfig()
 {
   StreamingConfig config;
-  config.control_rate = SLOWEST_RATE;
+  config.control_rate = SLOWEST_CONTROL_RATE;
   config.robot_receive_timeout = MAX_REALTIME_READ_TIMEOUT;
   config.command_timeout = 60s;
   config.keepalive_timeout = 10s;

@@ -49,8 +49,12 @@ struct StreamingConfig
 
 /// The read timeout the robot gets with realtime frames (robot_receive_timeout as resolveReadTimeout() clamps it to
 /// [step time, 200 ms]) must cover this many control periods: the schedule lets two frames be up to two periods
-/// apart, and one more is the margin for a late cycle. So no control_rate below 15 Hz is accepted.
+/// apart, and one more is the margin for a late cycle. So no control_rate below SLOWEST_CONTROL_RATE is accepted.
 constexpr double MIN_RECEIVE_TIMEOUT_PERIODS = 3.0;
+
+/// The slowest control rate whose MIN_RECEIVE_TIMEOUT_PERIODS periods fit the longest realtime read timeout: 15 Hz.
+constexpr double SLOWEST_CONTROL_RATE =
+    MIN_RECEIVE_TIMEOUT_PERIODS * 1000.0 / static_cast<double>(MAX_REALTIME_READ_TIMEOUT.count());
 
 /**
  * @brief Checks rate (1..1000 Hz) and timeouts (non-negative; command_timeout positive), and that the robot can live
