@@ -554,9 +554,10 @@ bool ReverseInterfaceNodelet::lookupRotation(const std::string& frame, Eigen::Is
 }
 
 template <typename Map>
-void ReverseInterfaceNodelet::sendStamped(core::StreamingLoop::Clock::time_point received, const std::string& frame,
-                                          const char* input, core::ControlMode mode, const Map& map)
+void ReverseInterfaceNodelet::sendStamped(const std::string& frame, const char* input, core::ControlMode mode,
+                                          const Map& map)
 {
+  const auto received = core::StreamingLoop::Clock::now();
   Eigen::Isometry3d base_from_frame;
   std::string error;
   if (!lookupRotation(frame, base_from_frame, error))
@@ -576,15 +577,15 @@ void ReverseInterfaceNodelet::sendStamped(core::StreamingLoop::Clock::time_point
 
 void ReverseInterfaceNodelet::onTwistStampedCommand(const geometry_msgs::TwistStamped::ConstPtr& message)
 {
-  sendStamped(core::StreamingLoop::Clock::now(), message->header.frame_id, "a twist_stamped_command",
-              core::ControlMode::SPEEDL, [&](const Eigen::Isometry3d& base_from_frame, core::Vector6d& values) {
+  sendStamped(message->header.frame_id, "a twist_stamped_command", core::ControlMode::SPEEDL,
+              [&](const Eigen::Isometry3d& base_from_frame, core::Vector6d& values) {
                 return mapping::mapTwist(message->twist, base_from_frame.rotation(), values);
               });
 }
 
 void ReverseInterfaceNodelet::onPoseCommand(const geometry_msgs::PoseStamped::ConstPtr& message)
 {
-  sendStamped(core::StreamingLoop::Clock::now(), message->header.frame_id, "a pose_command", core::ControlMode::POSE,
+  sendStamped(message->header.frame_id, "a pose_command", core::ControlMode::POSE,
               [&](const Eigen::Isometry3d& base_from_frame, core::Vector6d& values) {
                 return mapping::mapPose(message->pose, base_from_frame, values);
               });

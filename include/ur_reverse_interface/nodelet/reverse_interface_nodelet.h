@@ -104,12 +104,11 @@ private:
 
   void sendRealtime(core::ControlMode mode, const core::Vector6d& values, core::StreamingLoop::Clock::time_point at);
   bool lookupRotation(const std::string& frame, Eigen::Isometry3d& base_from_frame, std::string& error);
-  /// Sends a command stamped with @p frame, @p received at, in @p mode: @p map (a MappingResult from the transform
+  /// Sends a command stamped with @p frame, received now, in @p mode: @p map (a MappingResult from the transform
   /// from @p frame to the base frame and the values to fill) maps it; a missing transform or a refused command is
   /// rejected as @p input.
   template <typename Map>
-  void sendStamped(core::StreamingLoop::Clock::time_point received, const std::string& frame, const char* input,
-                   core::ControlMode mode, const Map& map);
+  void sendStamped(const std::string& frame, const char* input, core::ControlMode mode, const Map& map);
   void reject(mapping::Rejection rejection, const std::string& input, const std::string& message);
   /// Fills a Trigger/SetBool response from @p status: @p done on success, else the reason.
   template <typename Response>
