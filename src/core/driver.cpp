@@ -360,12 +360,9 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     counters_.trajectories_ended_by_safety_stop += static_cast<uint64_t>(abandoned);
     const std::string reason = "the robot stopped in safety mode " + mode_name + " while the trajectory ran";
     log(LogLevel::WARN, std::to_string(abandoned) + " trajectory(ies) in progress: FAILURE, " + reason);
-    if (callbacks_.on_trajectory_result)
+    for (int i = 0; i < abandoned; ++i)
     {
-      for (int i = 0; i < abandoned; ++i)
-      {
-        callbacks_.on_trajectory_result(TrajectoryResult::FAILURE, reason);
-      }
+      deliverTrajectoryResult(TrajectoryResult::FAILURE, reason);
     }
   }
 }
@@ -436,7 +433,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
           {
             callbacks_.on_robot_program_state(running);
           }
-          if (!running && lost > 0)
+          if (lost > 0)
           {
             trajectoriesLost(lost, LOST_ON_DISCONNECT);
           }
@@ -454,10 +451,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
           const StreamingLoop::ResultOwner owner = raw->loop->onTrajectoryResult(result);
           if (owner == StreamingLoop::ResultOwner::RUNNING)
           {
-            if (callbacks_.on_trajectory_result)
-            {
-              callbacks_.on_trajectory_result(result, "");
-            }
+            deliverTrajectoryResult(result, "");
             return;
           }
           if (owner == StreamingLoop::ResultOwner::ABANDONED)
@@ -596,6 +590,8 @@ void Driver::stopServersLocked(const std::string& why)
   }
   if (lost > 0)
   {
+    // The servers' threads are joined: nothing that holds the lock waits for servers_mutex_.
+    std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
     trajectoriesLost(lost, why);
   }
 }
@@ -604,12 +600,28 @@ void Driver::trajectoriesLost(int count, const std::string& reason)
 {
   counters_.trajectories_lost += static_cast<uint64_t>(count);
   log(LogLevel::WARN, std::to_string(count) + " trajectory(ies) in progress: FAILURE, " + reason);
+  for (int i = 0; i < count; ++i)
+  {
+    deliverTrajectoryResult(TrajectoryResult::FAILURE, reason);
+  }
+}
+
+void Driver::deliverTrajectoryResult(TrajectoryResult result, const std::string& reason)
+{
+  uint64_t owner = 0;
+  if (trajectory_owners_.empty())
+  {
+    log(LogLevel::ERROR, std::string("internal error: a trajectory result (") + toString(result) +
+                             ") for which no start was recorded; passed on without an owner");
+  }
+  else
+  {
+    owner = trajectory_owners_.front();
+    trajectory_owners_.pop_front();
+  }
   if (callbacks_.on_trajectory_result)
   {
-    for (int i = 0; i < count; ++i)
-    {
-      callbacks_.on_trajectory_result(TrajectoryResult::FAILURE, reason);
-    }
+    callbacks_.on_trajectory_result(result, reason, owner);
   }
 }
 
@@ -638,7 +650,7 @@ Status Driver::setRealtimeCommand(ControlMode mode, const Vector6d& values, Cloc
   return withLoop([&](StreamingLoop& loop) { return loop.setRealtimeCommand(mode, values, received); });
 }
 
-Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points)
+Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uint64_t owner)
 {
   if (points.empty() || points.size() > static_cast<std::size_t>(std::numeric_limits<int32_t>::max()))
   {
@@ -684,7 +696,18 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points)
       loop.releaseTrajectoryStart(reverse_connection);
       return written;
     }
-    const Status started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
+    Status started = Status::success();
+    {
+      // Its result can come as soon as START is sent; the lock keeps it waiting until the owner is recorded. Recorded
+      // first, so that a failed allocation queues nothing.
+      std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+      trajectory_owners_.push_back(owner);
+      started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
+      if (!started.ok())
+      {
+        trajectory_owners_.pop_back();
+      }
+    }
     if (!started.ok())
     {
       // The robot program reconnected during the write: its points must not wait for the next trajectory's START.
@@ -708,6 +731,19 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points)
 Status Driver::cancelTrajectory()
 {
   return withLoop([](StreamingLoop& loop) { return loop.cancelTrajectory(); });
+}
+
+Status Driver::cancelTrajectoryOf(uint64_t owner)
+{
+  std::lock_guard<std::mutex> no_start_meanwhile(trajectory_mutex_);
+  {
+    std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+    if (trajectory_owners_.empty() || trajectory_owners_.back() != owner)
+    {
+      return Status::success();
+    }
+  }
+  return cancelTrajectory();
 }
 
 Status Driver::setFreedrive(bool active)

@@ -81,8 +81,8 @@ core::DriverCallbacks ReverseInterfaceNodelet::driverCallbacks()
 {
   core::DriverCallbacks callbacks;
   callbacks.on_robot_program_state = [this](bool connected) { onRobotProgramState(connected); };
-  callbacks.on_trajectory_result = [this](core::TrajectoryResult result, const std::string& reason) {
-    onTrajectoryResult(result, reason);
+  callbacks.on_trajectory_result = [this](core::TrajectoryResult result, const std::string& reason, uint64_t owner) {
+    onTrajectoryResult(result, reason, owner);
   };
   callbacks.on_frame_sent = [this](const core::ReverseFrame& frame) { onFrameSent(frame); };
   callbacks.on_servers_changed = [this](const core::ServerPorts& ports) { onServersChanged(ports); };
@@ -618,29 +618,9 @@ void ReverseInterfaceNodelet::onJointTrajectory(const trajectory_msgs::JointTraj
 core::Status ReverseInterfaceNodelet::startTrajectory(const std::vector<core::TrajectoryPoint>& points, uint64_t owner)
 {
   std::lock_guard<std::mutex> one_start_at_a_time(trajectory_start_mutex_);
-  {
-    // Recorded first: the robot may answer before executeTrajectory() returns.
-    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
-    trajectory_owners_.push_back(owner);
-  }
-  const auto forget = [this] {
-    // Not started: no result comes for it. Ours is the newest entry (one start at a time).
-    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
-    trajectory_owners_.pop_back();
-  };
-  core::Status started = core::Status::success();
-  try
-  {
-    started = driver_->executeTrajectory(points);
-  }
-  catch (...)
-  {
-    forget();
-    throw;
-  }
+  const core::Status started = driver_->executeTrajectory(points, owner);
   if (!started.ok())
   {
-    forget();
     return started;
   }
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
@@ -655,15 +635,7 @@ core::Status ReverseInterfaceNodelet::startTrajectory(const std::vector<core::Tr
 
 core::Status ReverseInterfaceNodelet::cancelTrajectoryOf(uint64_t owner)
 {
-  std::lock_guard<std::mutex> no_start_meanwhile(trajectory_start_mutex_);
-  {
-    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
-    if (trajectory_owners_.empty() || trajectory_owners_.back() != owner)
-    {
-      return core::Status::success();  // it ended, or a newer trajectory replaced it: nothing of its to cancel
-    }
-  }
-  return driver_ ? driver_->cancelTrajectory() : core::Status::failure(no_driver_reason_);
+  return driver_ ? driver_->cancelTrajectoryOf(owner) : core::Status::failure(no_driver_reason_);
 }
 
 template <typename Response>
@@ -705,7 +677,8 @@ void ReverseInterfaceNodelet::onRobotProgramState(bool running)
   robot_program_running_publisher_.publish(message);
 }
 
-void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result, const std::string& reason)
+void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result, const std::string& reason,
+                                                 uint64_t owner)
 {
   TrajectoryExecutionResult message;
   message.header.stamp = ros::Time::now();
@@ -713,17 +686,6 @@ void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result, 
   message.name = core::toString(result);
   message.reason = reason.empty() ? std::string("reported by the robot program") : reason;
   trajectory_result_publisher_.publish(message);
-
-  // The driver reports one result per started trajectory, in the order they started.
-  uint64_t owner = 0;
-  {
-    std::lock_guard<std::mutex> lock(trajectory_owners_mutex_);
-    if (!trajectory_owners_.empty())
-    {
-      owner = trajectory_owners_.front();
-      trajectory_owners_.pop_front();
-    }
-  }
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
   if (owner != 0)
   {

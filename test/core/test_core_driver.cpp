@@ -31,6 +31,7 @@ struct ReportedResult
 {
   TrajectoryResult result;
   std::string reason;
+  uint64_t owner = 0;
 };
 
 /// Asks the script sender for the program as the URCap does; what arrived until it went quiet.
@@ -89,8 +90,8 @@ protected:
     config.log_handler = log_.handler();
     DriverCallbacks callbacks;
     callbacks.on_robot_program_state = [this](bool connected) { program_states_.record(connected); };
-    callbacks.on_trajectory_result = [this](TrajectoryResult result, const std::string& reason) {
-      results_.record(ReportedResult{ result, reason });
+    callbacks.on_trajectory_result = [this](TrajectoryResult result, const std::string& reason, uint64_t owner) {
+      results_.record(ReportedResult{ result, reason, owner });
     };
     callbacks.on_frame_sent = [this](const ReverseFrame&) { ++frames_seen_; };
     callbacks.on_servers_changed = [this](const ServerPorts& ports) { server_changes_.record(ports.reverse); };
@@ -414,6 +415,40 @@ TEST_F(DriverTest, TheRobotsResultIsPassedOnAndAResultWhileNoneRunsIsOnlyCounted
   ASSERT_TRUE(results_.waitForCount(1));
   EXPECT_EQ(results_.events()[0].result, TrajectoryResult::CANCELED);
   EXPECT_EQ(results_.events()[0].reason, "") << "empty: as the robot reported it";
+}
+
+TEST_F(DriverTest, EachResultReachesTheOwnerOfItsTrajectoryAndOnlyTheNewestOwnerCanCancel)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 11).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 22).ok()) << "a newer trajectory replaces the running one";
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+
+  EXPECT_TRUE(driver_->cancelTrajectoryOf(11).ok()) << "nothing of 11's is left to cancel: success, nothing sent";
+  EXPECT_TRUE(driver_->cancelTrajectoryOf(22).ok());
+  EXPECT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL));
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL, 300ms))
+      << "one CANCEL for the two calls: 22's";
+
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_TRUE(results_.waitForCount(2));
+  EXPECT_EQ(results_.events()[0].owner, 11u);
+  EXPECT_EQ(results_.events()[1].owner, 22u);
+  EXPECT_TRUE(driver_->cancelTrajectoryOf(22).ok()) << "ended: nothing to cancel";
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL, 300ms));
+
+  // A trajectory the driver ends itself (the robot went) reaches its owner too.
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 33).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  reverse_.close();
+  trajectory_.close();
+  ASSERT_TRUE(results_.waitForCount(3));
+  EXPECT_EQ(results_.events()[2].result, TrajectoryResult::FAILURE);
+  EXPECT_EQ(results_.events()[2].owner, 33u);
+  EXPECT_FALSE(log_.contains("no start was recorded")) << log_.all();
 }
 
 TEST_F(DriverTest, ANewConnectionGetsNothingMeantForThePreviousOne)

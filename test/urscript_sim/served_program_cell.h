@@ -187,7 +187,7 @@ public:
       throw std::runtime_error(loaded.reason());
     }
     core::DriverCallbacks callbacks;
-    callbacks.on_trajectory_result = [this](core::TrajectoryResult result, const std::string& reason) {
+    callbacks.on_trajectory_result = [this](core::TrajectoryResult result, const std::string& reason, uint64_t) {
       recordResult(result, reason);
     };
     callbacks.on_tool_contact_result = [this](core::ToolContactResult result, const std::string& reason) {

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -145,8 +146,9 @@ struct DriverCallbacks
   /// The robot program connected to the reverse socket (true) or left it, or the servers went (false).
   std::function<void(bool connected)> on_robot_program_state;
   /// A trajectory ended. @p reason empty: the robot reported @p result; else FAILURE from the driver, because the
-  /// robot can no longer report (it disconnected, or the servers restarted).
-  std::function<void(TrajectoryResult result, const std::string& reason)> on_trajectory_result;
+  /// robot can no longer report (it disconnected, the servers restarted, or a safety stop). @p owner: the tag that
+  /// executeTrajectory() was given for this trajectory. One call per started trajectory, in the order they started.
+  std::function<void(TrajectoryResult result, const std::string& reason, uint64_t owner)> on_trajectory_result;
   /// Every frame written to the robot, on the thread that wrote it, one call at a time; must not block.
   std::function<void(const ReverseFrame& frame)> on_frame_sent;
   /// The servers started (with the ports they bound) or stopped (all ports 0).
@@ -267,9 +269,19 @@ public:
 
   /// Streams a realtime setpoint (SERVOJ, SPEEDJ, SPEEDL, POSE); @p received starts the deadman.
   Status setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received = Clock::now());
-  /// Sends @p points on the trajectory socket, then START with their number. Needs the program on both sockets.
-  Status executeTrajectory(const std::vector<TrajectoryPoint>& points);
+  /**
+   * @brief Sends @p points on the trajectory socket, then START with their number. Needs the program on both sockets.
+   * @param owner the caller's tag for this trajectory (0: none), passed back with its result (on_trajectory_result)
+   *        and taken by cancelTrajectoryOf(). It is recorded before START is queued, so even a result that comes
+   *        before this returns carries it.
+   */
+  Status executeTrajectory(const std::vector<TrajectoryPoint>& points, uint64_t owner = 0);
+  /// Sends CANCEL for whatever trajectory runs.
   Status cancelTrajectory();
+  /// Sends CANCEL only if the newest trajectory that has not ended is @p owner's. Success without sending anything
+  /// when it ended or a newer one replaced it (nothing of @p owner's is left to cancel); no trajectory can start
+  /// between the check and the CANCEL.
+  Status cancelTrajectoryOf(uint64_t owner);
   Status setFreedrive(bool active);
   /// IDLE: no motion.
   Status stopMotion();
@@ -330,7 +342,10 @@ private:
   Status startServersLocked(const DriverSettings& settings);
   /// Stops the running servers; servers_mutex_ held exclusively. @p why: the FAILURE reason for lost trajectories.
   void stopServersLocked(const std::string& why);
+  /// Ends @p count trajectories with FAILURE and @p reason, the oldest first; trajectory_results_mutex_ held.
   void trajectoriesLost(int count, const std::string& reason);
+  /// Passes the oldest running trajectory's result to its owner; trajectory_results_mutex_ held.
+  void deliverTrajectoryResult(TrajectoryResult result, const std::string& reason);
   /// Why commands fail while no servers run; servers_mutex_ held.
   Status serversDown() const;
   template <typename Action>
@@ -390,8 +405,13 @@ private:
   std::mutex safety_mutex_;
   /// Held from the loop's decision whose trajectory a result is (or how many are lost) to its on_trajectory_result
   /// calls, on the I/O threads and the RTDE client's: the owner gets the results in the order of their trajectories.
-  /// Taken after servers_mutex_ and safety_mutex_; never while the servers are torn down.
+  /// Taken after servers_mutex_ and safety_mutex_; not while the servers are torn down (stopServersLocked() takes it
+  /// once they are gone). executeTrajectory() holds it while START is queued, so the owner is recorded before a result
+  /// can come.
   std::mutex trajectory_results_mutex_;
+  /// The owners of the started trajectories whose result has not been delivered, the oldest first; under
+  /// trajectory_results_mutex_.
+  std::deque<uint64_t> trajectory_owners_;
   std::atomic<bool> safety_stopped_{ false };
   std::atomic<bool> pace_streaming_{ true };
   /// The RTDE thread's: the timestamp of the state before, s (-1: none yet).

@@ -48,7 +48,7 @@ namespace ur_reverse_interface
 class FollowJointTrajectoryServer
 {
 public:
-  /// Starts @p points on the robot for goal @p owner (the nodelet keeps the owners of the robot's results in order).
+  /// Starts @p points on the robot for goal @p owner (the driver passes the owner back with the robot's result).
   using TrajectoryStarter =
       std::function<core::Status(const std::vector<core::TrajectoryPoint>& points, uint64_t owner)>;
   /// Cancels goal @p owner's trajectory on the robot while it is the newest one started (never a later one).

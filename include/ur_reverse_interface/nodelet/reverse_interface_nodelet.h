@@ -23,7 +23,6 @@
 #include <array>
 #include <atomic>
 #include <boost/thread/recursive_mutex.hpp>
-#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -117,13 +116,12 @@ private:
   /// Body of the command thread: realtime priority if allowed, then the command callbacks until shutdown.
   void runCommandThread();
   void onRobotProgramState(bool running);
-  /// Publishes a trajectory_result; @p reason empty: as the robot reported it.
-  void onTrajectoryResult(core::TrajectoryResult result, const std::string& reason);
-  /// Starts @p points on the robot for @p owner (0: the joint_trajectory topic, else a goal of the trajectory action)
-  /// and records the owner, so that the robot's result (one per started trajectory, in order) reaches it.
+  /// Publishes a trajectory_result and passes it to @p owner's goal; @p reason empty: as the robot reported it.
+  void onTrajectoryResult(core::TrajectoryResult result, const std::string& reason, uint64_t owner);
+  /// Starts @p points on the robot for @p owner (0: the joint_trajectory topic, else a goal of the trajectory action);
+  /// the driver passes the owner back with the result.
   core::Status startTrajectory(const std::vector<core::TrajectoryPoint>& points, uint64_t owner);
-  /// Cancels @p owner's trajectory on the robot while it is the newest one started; success without a cancel when a
-  /// newer one replaced it or it ended.
+  /// Cancels @p owner's trajectory on the robot while it is the newest one started (Driver::cancelTrajectoryOf()).
   core::Status cancelTrajectoryOf(uint64_t owner);
   void onFrameSent(const core::ReverseFrame& frame);
   void onServersChanged(const core::ServerPorts& ports);
@@ -158,11 +156,9 @@ private:
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
   std::unique_ptr<FollowJointTrajectoryServer> trajectory_action_;
 #endif
-  /// One trajectory start at a time, so that the owners are recorded in the order the robot gets the trajectories.
+  /// One trajectory start at a time, so that a topic trajectory and the end of the goal it replaces go together
+  /// (FollowJointTrajectoryServer::onTopicTrajectoryStarted()): no goal can start between them.
   std::mutex trajectory_start_mutex_;
-  /// The owners of the started trajectories whose results are due, oldest first.
-  std::mutex trajectory_owners_mutex_;
-  std::deque<uint64_t> trajectory_owners_;
   std::mutex bound_ports_mutex_;  // guards bound_ports_ and bound_ports_changed_
   core::ServerPorts bound_ports_;
   bool bound_ports_changed_ = false;
