@@ -701,16 +701,28 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
       // Its result can come as soon as START is sent; the lock keeps it waiting until the owner is recorded. Recorded
       // first, so that a failed allocation queues nothing.
       std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-      trajectory_owners_.push_back(owner);
-      started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
-      if (!started.ok())
+      bool recorded = false;
+      try
+      {
+        trajectory_owners_.push_back(owner);
+        recorded = true;
+        started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
+      }
+      catch (const std::exception& error)
+      {
+        // Out of memory, or a log handler that throws on the refusal: the place must not stay taken.
+        loop.releaseTrajectoryStart(reverse_connection);
+        started = Status::failure(std::string("the START could not be queued: ") + error.what());
+      }
+      if (!started.ok() && recorded)
       {
         trajectory_owners_.pop_back();
       }
     }
     if (!started.ok())
     {
-      // The robot program reconnected during the write: its points must not wait for the next trajectory's START.
+      // The robot program reconnected during the write (or START could not be queued): its points must not wait for
+      // the next trajectory's START.
       servers_->trajectory_interface->dropConnection(
           trajectory_connection, "the START of the trajectory just sent cannot follow its points (the robot program "
                                  "reconnected meanwhile); its points must not be executed by the next trajectory");

@@ -427,6 +427,7 @@ TEST_F(DriverTest, EachResultReachesTheOwnerOfItsTrajectoryAndOnlyTheNewestOwner
   ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
 
   EXPECT_TRUE(driver_->cancelTrajectoryOf(11).ok()) << "nothing of 11's is left to cancel: success, nothing sent";
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL, 300ms)) << "no CANCEL for 11";
   EXPECT_TRUE(driver_->cancelTrajectoryOf(22).ok());
   EXPECT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL));
   EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL, 300ms))
@@ -493,7 +494,7 @@ TEST_F(DriverTest, AServerSettingChangeRestartsTheServersAndFailsTheRunningTraje
 {
   ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
-  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 7).ok());
   ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
   DriverSettings new_gain = loopbackSettings();
   new_gain.program.servoj_gain = 1000.0;
@@ -501,6 +502,7 @@ TEST_F(DriverTest, AServerSettingChangeRestartsTheServersAndFailsTheRunningTraje
   ASSERT_TRUE(results_.waitForCount(1));
   EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
   EXPECT_NE(results_.events()[0].reason.find("restarted its servers"), std::string::npos);
+  EXPECT_EQ(results_.events()[0].owner, 7u) << "the lost trajectory's owner is told";
   EXPECT_EQ(driver_->statistics().server_starts, 2u);
   EXPECT_FALSE(driver_->robotConnected()) << "the program must reconnect to the new servers";
   ReverseFrame frame;
@@ -570,12 +572,13 @@ TEST_F(DriverTest, StopServersFreesThePortsAndFailsTheRunningTrajectory)
 {
   ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
-  ASSERT_TRUE(driver_->executeTrajectory(points(1)).ok());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 8).ok());
   ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
   const uint16_t port = driver_->statistics().reverse_port;
   driver_->stopServers();
   ASSERT_TRUE(results_.waitForCount(1));
   EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
+  EXPECT_EQ(results_.events()[0].owner, 8u) << "the lost trajectory's owner is told";
   EXPECT_FALSE(driver_->statistics().servers_running);
   RobotServerConfig config;
   config.bind_address = "127.0.0.1";

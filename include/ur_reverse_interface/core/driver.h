@@ -146,8 +146,10 @@ struct DriverCallbacks
   /// The robot program connected to the reverse socket (true) or left it, or the servers went (false).
   std::function<void(bool connected)> on_robot_program_state;
   /// A trajectory ended. @p reason empty: the robot reported @p result; else FAILURE from the driver, because the
-  /// robot can no longer report (it disconnected, the servers restarted, or a safety stop). @p owner: the tag that
-  /// executeTrajectory() was given for this trajectory. One call per started trajectory, in the order they started.
+  /// robot can no longer report (it disconnected, the servers restarted or stopped) or because the robot's safety
+  /// system stopped it (a result the robot still sends for it is then ignored). @p owner: the tag executeTrajectory()
+  /// was given for this trajectory. One call per started trajectory, in the order they started, always with the
+  /// driver's trajectory results lock held: it must not call executeTrajectory() or cancelTrajectoryOf().
   std::function<void(TrajectoryResult result, const std::string& reason, uint64_t owner)> on_trajectory_result;
   /// Every frame written to the robot, on the thread that wrote it, one call at a time; must not block.
   std::function<void(const ReverseFrame& frame)> on_frame_sent;
@@ -278,9 +280,9 @@ public:
   Status executeTrajectory(const std::vector<TrajectoryPoint>& points, uint64_t owner = 0);
   /// Sends CANCEL for whatever trajectory runs.
   Status cancelTrajectory();
-  /// Sends CANCEL only if the newest trajectory that has not ended is @p owner's. Success without sending anything
-  /// when it ended or a newer one replaced it (nothing of @p owner's is left to cancel); no trajectory can start
-  /// between the check and the CANCEL.
+  /// Sends CANCEL only if the newest trajectory that has not ended is @p owner's (0: one started without a tag).
+  /// Success without sending anything when it ended or a newer one replaced it (nothing of @p owner's is left to
+  /// cancel); no trajectory can start between the check and the CANCEL. Owners should tag each trajectory anew.
   Status cancelTrajectoryOf(uint64_t owner);
   Status setFreedrive(bool active);
   /// IDLE: no motion.
@@ -383,7 +385,8 @@ private:
   DriverSettings settings_;
   bool wanted_ = false;
   std::string start_error_;
-  /// Serializes trajectories: the points and START of one never interleave with another's.
+  /// Serializes trajectories: the points and START of one never interleave with another's, and none starts between
+  /// cancelTrajectoryOf()'s check and its CANCEL.
   std::mutex trajectory_mutex_;
   /// Guards tool_contact_state_; held while START or END is sent, so a result cannot overtake the state change, and
   /// while on_tool_contact_result runs, so a result reaches the owner before the next detection can start. The
@@ -405,9 +408,9 @@ private:
   std::mutex safety_mutex_;
   /// Held from the loop's decision whose trajectory a result is (or how many are lost) to its on_trajectory_result
   /// calls, on the I/O threads and the RTDE client's: the owner gets the results in the order of their trajectories.
-  /// Taken after servers_mutex_ and safety_mutex_; not while the servers are torn down (stopServersLocked() takes it
-  /// once they are gone). executeTrajectory() holds it while START is queued, so the owner is recorded before a result
-  /// can come.
+  /// Taken after servers_mutex_ and safety_mutex_ (cancelTrajectoryOf(): after trajectory_mutex_ alone); not while
+  /// the servers are torn down (stopServersLocked() takes it once they are gone). executeTrajectory() holds it while
+  /// START is queued, so the owner is recorded before a result can come.
   std::mutex trajectory_results_mutex_;
   /// The owners of the started trajectories whose result has not been delivered, the oldest first; under
   /// trajectory_results_mutex_.
