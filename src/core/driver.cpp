@@ -721,11 +721,11 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
     }
     if (!started.ok())
     {
-      // The robot program reconnected during the write (or START could not be queued): its points must not wait for
-      // the next trajectory's START.
+      // The robot program reconnected or motion was held during the write, or START could not be queued: its points
+      // must not wait for the next trajectory's START.
       servers_->trajectory_interface->dropConnection(
-          trajectory_connection, "the START of the trajectory just sent cannot follow its points (the robot program "
-                                 "reconnected meanwhile); its points must not be executed by the next trajectory");
+          trajectory_connection, "the START of the trajectory just sent cannot follow its points (" + started.reason() +
+                                     "); its points must not be executed by the next trajectory");
     }
     return started;
   });
