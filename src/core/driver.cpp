@@ -357,13 +357,8 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
                            "REDUCED again");
   if (abandoned > 0)
   {
-    counters_.trajectories_ended_by_safety_stop += static_cast<uint64_t>(abandoned);
-    const std::string reason = "the robot stopped in safety mode " + mode_name + " while the trajectory ran";
-    log(LogLevel::WARN, std::to_string(abandoned) + " trajectory(ies) in progress: FAILURE, " + reason);
-    for (int i = 0; i < abandoned; ++i)
-    {
-      deliverTrajectoryResult(TrajectoryResult::FAILURE, reason);
-    }
+    failTrajectories(abandoned, "the robot stopped in safety mode " + mode_name + " while the trajectory ran",
+                     counters_.trajectories_ended_by_safety_stop);
   }
 }
 
@@ -435,7 +430,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
           }
           if (lost > 0)
           {
-            trajectoriesLost(lost, LOST_ON_DISCONNECT);
+            failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
           }
         });
 
@@ -479,7 +474,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
           const int lost = raw->loop->abandonTrajectories(false);
           if (lost > 0)
           {
-            trajectoriesLost(lost, LOST_ON_DISCONNECT);
+            failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
           }
         });
 
@@ -592,13 +587,13 @@ void Driver::stopServersLocked(const std::string& why)
   {
     // The servers' threads are joined: nothing that holds the lock waits for servers_mutex_.
     std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-    trajectoriesLost(lost, why);
+    failTrajectories(lost, why, counters_.trajectories_lost);
   }
 }
 
-void Driver::trajectoriesLost(int count, const std::string& reason)
+void Driver::failTrajectories(int count, const std::string& reason, Counter& counted_in)
 {
-  counters_.trajectories_lost += static_cast<uint64_t>(count);
+  counted_in += static_cast<uint64_t>(count);
   log(LogLevel::WARN, std::to_string(count) + " trajectory(ies) in progress: FAILURE, " + reason);
   for (int i = 0; i < count; ++i)
   {

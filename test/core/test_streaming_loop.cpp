@@ -750,6 +750,7 @@ TEST(SendSchedule, TheLeadIsHalfAPeriod)
 {
   EXPECT_EQ(robotPacingLead(E_SERIES_STEP_TIME), 1000us);
   EXPECT_EQ(robotPacingLead(CB3_STEP_TIME), 4000us);
+  EXPECT_EQ(robotPacingLead(1ms), 500us);
   EXPECT_EQ(LEAD, robotPacingLead(E_SERIES_STEP_TIME));
 }
 

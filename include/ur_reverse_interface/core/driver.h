@@ -344,8 +344,9 @@ private:
   Status startServersLocked(const DriverSettings& settings);
   /// Stops the running servers; servers_mutex_ held exclusively. @p why: the FAILURE reason for lost trajectories.
   void stopServersLocked(const std::string& why);
-  /// Ends @p count trajectories with FAILURE and @p reason, the oldest first; trajectory_results_mutex_ held.
-  void trajectoriesLost(int count, const std::string& reason);
+  /// Ends @p count trajectories with FAILURE and @p reason, the oldest first, counted in @p counted_in;
+  /// trajectory_results_mutex_ held.
+  void failTrajectories(int count, const std::string& reason, Counter& counted_in);
   /// Passes the oldest running trajectory's result to its owner; trajectory_results_mutex_ held.
   void deliverTrajectoryResult(TrajectoryResult result, const std::string& reason);
   /// Why commands fail while no servers run; servers_mutex_ held.
