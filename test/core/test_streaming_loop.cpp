@@ -590,6 +590,11 @@ TEST(SendSchedule, NewInputMayGoOneRegularPeriodEarlyAndTakesThatCyclesPlace)
   schedule.ranAt(start + 500us, 2ms);  // new input at 0.5 ms goes at once
   EXPECT_EQ(schedule.nextRegular(), start + 4ms) << "the early cycle replaced the one due at 2 ms";
   EXPECT_EQ(schedule.earliestForNewInput(2ms), start + 2ms) << "a second input within the period waits";
+  EXPECT_EQ(schedule.thirdCycleNotBefore(2ms), start + 2ms);
+  // It waits for the next period's early place, a period after the regular cycle, not after the early one: 1.5 ms
+  // after the frame it follows, yet never the third within one period.
+  schedule.ranAt(start + 2ms, 2ms);
+  EXPECT_EQ(schedule.nextRegular(), start + 6ms) << "and takes the place of the one due at 4 ms";
 }
 
 TEST(SendSchedule, NoMoreThanTwoFramesInAPeriodAndTheControlRateInTheLongRun)
@@ -803,17 +808,32 @@ TEST(SendSchedule, ALateRegularCycleAndTwoInputsAfterItAreNotThreeFramesInAPerio
 
 TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
 {
+  // Every frame with the cycle that sent it as the schedule saw it (the cycle observer's deadline and wake-up), so
+  // that what is asserted is the schedule's decision, not how soon this thread got to record it.
+  struct SentFrame
+  {
+    int32_t mode;
+    int32_t first_value;
+    Clock::time_point deadline;
+    Clock::time_point cycle;
+  };
   std::mutex mutex;
-  std::vector<std::pair<int32_t, Clock::time_point>> sent;  // control mode and time of every frame
-  const StreamingConfig config = slowestRateConfig();       // cycles a long period apart: a frame sooner was sent early
+  std::vector<SentFrame> sent;
+  Clock::time_point cycle_deadline;  // written and read on the loop thread only
+  Clock::time_point cycle_time;
+  const StreamingConfig config = slowestRateConfig();  // cycles a long period apart: a frame sooner was sent early
   StreamingLoop loop(
       config, E_SERIES_STEP_TIME,
       [&](const ReverseFrame& frame, uint64_t) {
         std::lock_guard<std::mutex> lock(mutex);
-        sent.emplace_back(frame[7], Clock::now());
+        sent.push_back({ frame[7], frame[1], cycle_deadline, cycle_time });
         return true;
       },
       [](LogLevel, const std::string&) {});
+  loop.setCycleObserver([&](Clock::time_point deadline, Clock::time_point woke) {
+    cycle_deadline = deadline;
+    cycle_time = woke;
+  });
   loop.setRobotConnected(true, 1);
   loop.start();
   auto count = [&] {
@@ -822,24 +842,28 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
   };
   ASSERT_TRUE(waitUntil([&] { return count() == 1; }, 5s)) << "the first regular cycle (an IDLE keepalive)";
 
-  const Clock::time_point commanded = Clock::now();
   for (int i = 0; i < 5; ++i)
   {
     ASSERT_TRUE(loop.setRealtimeCommand(ControlMode::SERVOJ, Vector6d{ 0.1 * i, 0, 0, 0, 0, 0 }).ok());
   }
-  ASSERT_TRUE(waitUntil([&] { return count() == 2; }, 5s));
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    EXPECT_EQ(sent[1].first, static_cast<int32_t>(ControlMode::SERVOJ));
-    EXPECT_LT(sent[1].second - commanded, SLOWEST_PERIOD / 2) << "the command waited for the regular cycle";
-  }
-  // The other four arrived within the same period: no early frames of their own; the next regular cycle, a full
-  // period after the early one, streams the latest.
+  const Clock::time_point commanded = Clock::now();
   ASSERT_TRUE(waitUntil([&] { return count() >= 3; }, 5s));
   loop.stop();
   std::lock_guard<std::mutex> lock(mutex);
-  EXPECT_EQ(sent[2].first, static_cast<int32_t>(ControlMode::SERVOJ));
-  EXPECT_GE(sent[2].second - sent[1].second, SLOWEST_PERIOD * 99 / 100) << "a superseded command got an early frame";
+  EXPECT_EQ(sent[1].mode, static_cast<int32_t>(ControlMode::SERVOJ));
+  // Its cycle was due when the command arrived, not with the regular cycle a period after the keepalive.
+  EXPECT_LE(sent[1].deadline, commanded) << "the command waited for the regular cycle";
+  // The four commands after the first arrived before the cycle after it ran, and within the period of the first one's
+  // early frame: none has an early frame of its own. Whichever cycle goes next (the next period's early place, or the
+  // regular cycle after it when the early frame took all five) streams the latest, and it is not the third frame
+  // within one period (SendSchedule::thirdCycleNotBefore()).
+  EXPECT_EQ(sent[2].mode, static_cast<int32_t>(ControlMode::SERVOJ));
+  EXPECT_EQ(sent[2].first_value, static_cast<int32_t>(std::lround(0.4 * MULT_JOINTSTATE))) << "the latest command";
+  const auto microseconds = [](Clock::duration d) {
+    return std::chrono::duration_cast<std::chrono::microseconds>(d).count();
+  };
+  EXPECT_GE(microseconds(sent[2].cycle - sent[0].cycle), microseconds(SLOWEST_PERIOD))
+      << "a superseded command got an early frame";
 }
 
 TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)

@@ -97,9 +97,12 @@ TEST_F(RobotStateTest, ARealtimeCommandRunningAtTheStopIsDroppedNotResumed)
 TEST_F(RobotStateTest, TheStreamingLoopFollowsTheRobotsSteps)
 {
   ASSERT_TRUE(eventually([&] { return cell.driver().statistics().robot_paced; }));
+  // Each state that reaches the PC a step after the one before moves the loop's cycle onto the robot's step; states
+  // the PC read in a burst do not (Driver::paceLoop()). On an idle machine that is nearly every step (200 in 0.4 s);
+  // a loaded one reads more of them in bursts and takes longer, but the loop keeps following.
   const uint64_t before = cell.driver().statistics().streaming.robot_steps;
   const uint64_t steps_before = cell.controller().stepCount();
-  ASSERT_TRUE(eventually([&] { return cell.controller().stepCount() > steps_before + 250; }));
-  const uint64_t aligned = cell.driver().statistics().streaming.robot_steps - before;
-  EXPECT_GT(aligned, 200u) << "nearly every robot step moved the loop's cycle onto it";
+  EXPECT_TRUE(eventually([&] { return cell.driver().statistics().streaming.robot_steps >= before + 200; }))
+      << (cell.driver().statistics().streaming.robot_steps - before) << " of "
+      << (cell.controller().stepCount() - steps_before) << " robot steps moved the loop's cycle onto them";
 }

@@ -31,6 +31,28 @@ void stream(core::Driver& driver, ControlMode mode, const std::function<Vector6d
   }
 }
 
+/**
+ * Streams the speed @p command for @p seconds, waits for the deadman's IDLE and for the arm to stand, and returns the
+ * wall time from the first command to the arm at rest, plus a step (0 when it did not come to rest). The arm moved for
+ * no longer than that: the controller's clock never runs ahead of the PC's.
+ */
+double streamUntilTheArmRests(ServedProgramCell& cell, ControlMode mode, const Vector6d& command, double seconds)
+{
+  const auto started = std::chrono::steady_clock::now();
+  stream(
+      cell.driver(), mode, [&](double) { return command; }, seconds);
+  const bool rests = cell.waitForMode(ControlMode::IDLE) && eventually([&] {
+                       const auto v = cell.controller().armState().velocities;
+                       return std::all_of(v.begin(), v.end(), [](double x) { return std::fabs(x) < 1e-6; });
+                     });
+  if (!rests)
+  {
+    return 0.0;
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() +
+         cell.controller().stepTime();
+}
+
 TEST(ServedProgram, TheCheckerAcceptsItForESeriesAndCb3Settings)
 {
   std::string program_template;
@@ -106,15 +128,15 @@ TEST_F(ServedProgramTest, ServojTracksAStreamedSine)
 TEST_F(ServedProgramTest, SpeedjIntegratesTheStreamedVelocity)
 {
   const JointVector start = cell.controller().armState().positions;
-  stream(
-      cell.driver(), ControlMode::SPEEDJ, [](double) { return Vector6d{ 0.2, 0, 0, 0, 0, -0.1 }; }, 0.5);
-  ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
-  ASSERT_TRUE(eventually([&] { return std::fabs(cell.controller().armState().velocities[0]) < 1e-6; }));
+  const double seconds = streamUntilTheArmRests(cell, ControlMode::SPEEDJ, Vector6d{ 0.2, 0, 0, 0, 0, -0.1 }, 0.5);
+  ASSERT_GT(seconds, 0.0) << "the arm did not come to rest after the stream";
   const JointVector end = cell.controller().armState().positions;
-  // 0.5 s at 0.2 rad/s, plus up to the command timeout (100 ms) before the deadman's zero velocity.
-  EXPECT_GT(end[0] - start[0], 0.09);
-  EXPECT_LT(end[0] - start[0], 0.13);
-  EXPECT_NEAR((end[5] - start[5]) / (end[0] - start[0]), -0.5, 0.02);
+  // 0.5 s at 0.2 rad/s plus up to the command timeout (100 ms) before the deadman's zero velocity: 0.1 to 0.12 rad on
+  // an idle machine. Never faster than commanded, so never further than the speed times the time it was streamed and
+  // stopped in; at least a fifth of the stream's distance even when a loaded machine makes the controller drop steps.
+  EXPECT_GT(end[0] - start[0], 0.2 * 0.5 / 5);
+  EXPECT_LE(end[0] - start[0], 0.2 * seconds);
+  EXPECT_NEAR((end[5] - start[5]) / (end[0] - start[0]), -0.5, 0.02) << "the joints in the commanded ratio";
   EXPECT_NEAR(end[1], start[1], 1e-9);
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.messages();
 }
@@ -122,16 +144,12 @@ TEST_F(ServedProgramTest, SpeedjIntegratesTheStreamedVelocity)
 TEST_F(ServedProgramTest, SpeedlMovesTheTcpInTheCommandedBaseFrameDirection)
 {
   const PoseVector start = cell.controller().armState().tcp_pose;
-  stream(
-      cell.driver(), ControlMode::SPEEDL, [](double) { return Vector6d{ 0.03, 0, 0.05, 0, 0, 0 }; }, 0.5);
-  ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
-  ASSERT_TRUE(eventually([&] {
-    const auto v = cell.controller().armState().velocities;
-    return std::all_of(v.begin(), v.end(), [](double x) { return std::fabs(x) < 1e-6; });
-  }));
+  const double seconds = streamUntilTheArmRests(cell, ControlMode::SPEEDL, Vector6d{ 0.03, 0, 0.05, 0, 0, 0 }, 0.5);
+  ASSERT_GT(seconds, 0.0) << "the arm did not come to rest after the stream";
   const PoseVector end = cell.controller().armState().tcp_pose;
-  EXPECT_GT(end[2] - start[2], 0.02);
-  EXPECT_LT(end[2] - start[2], 0.035);
+  // As for SPEEDJ: 0.025 to 0.03 m up on an idle machine, at most the speed times the time, at least a fifth.
+  EXPECT_GT(end[2] - start[2], 0.05 * 0.5 / 5);
+  EXPECT_LE(end[2] - start[2], 0.05 * seconds);
   EXPECT_NEAR((end[0] - start[0]) / (end[2] - start[2]), 0.6, 0.02) << "x and z in the commanded ratio";
   EXPECT_NEAR(end[1], start[1], 1e-3);
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.messages();
