@@ -655,6 +655,11 @@ TEST_F(ReverseInterfaceTest, ARobotProgramThatNeverReportsIsWarnedAboutAndServed
 
 TEST_F(ReverseInterfaceTest, ConcurrentWritersNeverInterleaveFrames)
 {
+  // More bytes than the loopback buffers hold: the writers block until this thread reads. The shipped 10 ms write
+  // timeout would drop the robot whenever this thread is descheduled that long; this test is about interleaving.
+  ReverseInterfaceConfig config;
+  config.write_timeout = 5s;
+  start(config);
   RobotSocket robot;
   connectRobot(robot, 1);
   constexpr int FRAMES_PER_WRITER = 2000;

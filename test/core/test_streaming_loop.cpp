@@ -630,14 +630,60 @@ TEST(SendSchedule, NoMoreThanTwoFramesInAPeriodAndTheControlRateInTheLongRun)
 
 namespace
 {
-/// A frame writer that records when each frame went, under @p mutex.
-StreamingLoop::FrameWriter recordSendTimes(std::mutex& mutex, std::vector<Clock::time_point>& sent)
+/// Records every frame a loop sends with the cycle that sent it as the schedule saw it (the cycle observer's deadline
+/// and wake-up): a thread test then asserts the schedule's decisions, which no load changes, rather than how soon the
+/// writer got to take the time.
+class CycleRecorder
 {
-  return [&mutex, &sent](const CheckedFrame&, uint64_t) {
-    std::lock_guard<std::mutex> lock(mutex);
-    sent.push_back(Clock::now());
-    return true;
+public:
+  struct Sent
+  {
+    ReverseFrame frame;
+    /// When the cycle was due (for new input: when the input arrived, or the earliest it was let out).
+    Clock::time_point deadline;
+    /// When the loop woke for it and decided to run it.
+    Clock::time_point cycle;
   };
+  /// The frame writer to construct the loop with.
+  StreamingLoop::FrameWriter writer()
+  {
+    return [this](const ReverseFrame& frame, uint64_t) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      sent_.push_back({ frame, deadline_, cycle_ });
+      return true;
+    };
+  }
+  /// Observes @p loop's cycles; before it starts.
+  void observe(StreamingLoop& loop)
+  {
+    loop.setCycleObserver([this](Clock::time_point deadline, Clock::time_point woke) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      deadline_ = deadline;
+      cycle_ = woke;
+    });
+  }
+  std::size_t count() const
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return sent_.size();
+  }
+  std::vector<Sent> sent() const
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return sent_;
+  }
+
+private:
+  mutable std::mutex mutex_;
+  std::vector<Sent> sent_;
+  Clock::time_point deadline_;
+  Clock::time_point cycle_;
+};
+
+/// @p d in whole microseconds, for assertions that print readable numbers.
+int64_t microseconds(Clock::duration d)
+{
+  return std::chrono::duration_cast<std::chrono::microseconds>(d).count();
 }
 
 constexpr auto LEAD = 1000us;  // as the streaming loop paces an e-Series robot (robotPacingLead())
@@ -808,97 +854,66 @@ TEST(SendSchedule, ALateRegularCycleAndTwoInputsAfterItAreNotThreeFramesInAPerio
 
 TEST(StreamingLoopThread, NewInputGoesOutAtOnceButOnlyOnceEarlyPerPeriod)
 {
-  // Every frame with the cycle that sent it as the schedule saw it (the cycle observer's deadline and wake-up), so
-  // that what is asserted is the schedule's decision, not how soon this thread got to record it.
-  struct SentFrame
-  {
-    int32_t mode;
-    int32_t first_value;
-    Clock::time_point deadline;
-    Clock::time_point cycle;
-  };
-  std::mutex mutex;
-  std::vector<SentFrame> sent;
-  Clock::time_point cycle_deadline;  // written and read on the loop thread only
-  Clock::time_point cycle_time;
+  CycleRecorder recorder;
   const StreamingConfig config = slowestRateConfig();  // cycles a long period apart: a frame sooner was sent early
-  StreamingLoop loop(
-      config, E_SERIES_STEP_TIME,
-      [&](const ReverseFrame& frame, uint64_t) {
-        std::lock_guard<std::mutex> lock(mutex);
-        sent.push_back({ frame[7], frame[1], cycle_deadline, cycle_time });
-        return true;
-      },
-      [](LogLevel, const std::string&) {});
-  loop.setCycleObserver([&](Clock::time_point deadline, Clock::time_point woke) {
-    cycle_deadline = deadline;
-    cycle_time = woke;
-  });
+  StreamingLoop loop(config, E_SERIES_STEP_TIME, recorder.writer(), [](LogLevel, const std::string&) {});
+  recorder.observe(loop);
   loop.setRobotConnected(true, 1);
   loop.start();
-  auto count = [&] {
-    std::lock_guard<std::mutex> lock(mutex);
-    return sent.size();
-  };
-  ASSERT_TRUE(waitUntil([&] { return count() == 1; }, 5s)) << "the first regular cycle (an IDLE keepalive)";
+  ASSERT_TRUE(waitUntil([&] { return recorder.count() == 1; }, 5s)) << "the first regular cycle (an IDLE keepalive)";
 
   for (int i = 0; i < 5; ++i)
   {
     ASSERT_TRUE(loop.setRealtimeCommand(ControlMode::SERVOJ, Vector6d{ 0.1 * i, 0, 0, 0, 0, 0 }).ok());
   }
   const Clock::time_point commanded = Clock::now();
-  ASSERT_TRUE(waitUntil([&] { return count() >= 3; }, 5s));
+  ASSERT_TRUE(waitUntil([&] { return recorder.count() >= 3; }, 5s));
   loop.stop();
-  std::lock_guard<std::mutex> lock(mutex);
-  EXPECT_EQ(sent[1].mode, static_cast<int32_t>(ControlMode::SERVOJ));
+  const std::vector<CycleRecorder::Sent> sent = recorder.sent();
+  EXPECT_EQ(sent[1].frame[7], static_cast<int32_t>(ControlMode::SERVOJ));
   // Its cycle was due when the command arrived, not with the regular cycle a period after the keepalive.
   EXPECT_LE(sent[1].deadline, commanded) << "the command waited for the regular cycle";
-  // The four commands after the first arrived before the cycle after it ran, and within the period of the first one's
-  // early frame: none has an early frame of its own. Whichever cycle goes next (the next period's early place, or the
-  // regular cycle after it when the early frame took all five) streams the latest, and it is not the third frame
-  // within one period (SendSchedule::thirdCycleNotBefore()).
-  EXPECT_EQ(sent[2].mode, static_cast<int32_t>(ControlMode::SERVOJ));
-  EXPECT_EQ(sent[2].first_value, static_cast<int32_t>(std::lround(0.4 * MULT_JOINTSTATE))) << "the latest command";
-  const auto microseconds = [](Clock::duration d) {
-    return std::chrono::duration_cast<std::chrono::microseconds>(d).count();
-  };
+  // The four commands after the first arrived within the period of the first one's early frame: none has an early
+  // frame of its own. Whichever cycle goes next (the next period's early place, or the regular cycle after it when the
+  // early frame took all five) streams the latest, and it is not the third frame within one period
+  // (SendSchedule::thirdCycleNotBefore()).
+  EXPECT_EQ(sent[2].frame[7], static_cast<int32_t>(ControlMode::SERVOJ));
+  EXPECT_EQ(sent[2].frame[1], static_cast<int32_t>(std::lround(0.4 * MULT_JOINTSTATE))) << "the latest command";
   EXPECT_GE(microseconds(sent[2].cycle - sent[0].cycle), microseconds(SLOWEST_PERIOD))
       << "a superseded command got an early frame";
 }
 
 TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
 {
-  std::mutex mutex;
-  std::vector<Clock::time_point> sent;
+  CycleRecorder recorder;
   const StreamingConfig config = slowestRateConfig();  // a long PC period: a cycle soon after a step is the robot's
-  StreamingLoop loop(config, E_SERIES_STEP_TIME, recordSendTimes(mutex, sent), [](LogLevel, const std::string&) {});
+  StreamingLoop loop(config, E_SERIES_STEP_TIME, recorder.writer(), [](LogLevel, const std::string&) {});
+  recorder.observe(loop);
   loop.setRobotConnected(true, 1);
   // A setpoint streams a frame every cycle (an IDLE keepalive would not).
   ASSERT_TRUE(loop.setRealtimeCommand(ControlMode::SERVOJ, Vector6d{ 0.1, 0, 0, 0, 0, 0 }).ok());
   loop.start();
-  auto count = [&] {
-    std::lock_guard<std::mutex> lock(mutex);
-    return sent.size();
-  };
-  ASSERT_TRUE(waitUntil([&] { return count() == 1; }, 5s)) << "the first regular cycle";
-  auto lastSent = [&] {
-    std::lock_guard<std::mutex> lock(mutex);
-    return sent.back();
-  };
-  // A robot step a fifth of a period after the last cycle: the PC clock's next cycle would come four fifths of a
-  // period later; paced, it comes a lead (robotPacingLead()) before the robot's next step.
+  ASSERT_TRUE(waitUntil([&] { return recorder.count() == 1; }, 5s)) << "the first regular cycle";
+  // A robot step a fifth of a period after the first cycle was due: on the PC clock the cycles stay four fifths of a
+  // period after each step; paced, they move to a lead (robotPacingLead()) before the robot's next step, and every
+  // regular cycle after that keeps that phase, whenever this thread gets to report the next step.
   const auto paced_after_step = SLOWEST_PERIOD - robotPacingLead(SLOWEST_PERIOD);
-  std::this_thread::sleep_until(lastSent() + SLOWEST_PERIOD / 5);
-  const Clock::time_point robot_step = Clock::now();
+  const Clock::time_point robot_step = recorder.sent().front().deadline + SLOWEST_PERIOD / 5;
+  std::this_thread::sleep_until(robot_step);
   for (int k = 0; k < 3; ++k)
   {
-    const std::size_t before = count();
-    loop.onRobotStep(robot_step + k * SLOWEST_PERIOD);
-    ASSERT_TRUE(waitUntil([&] { return count() > before; }, 5s));
-    const auto after_step = lastSent() - (robot_step + k * SLOWEST_PERIOD);
-    EXPECT_GT(after_step, paced_after_step - SLOWEST_PERIOD / 20) << "robot step " << k;
-    EXPECT_LT(after_step, paced_after_step + SLOWEST_PERIOD / 4) << "robot step " << k;
-    std::this_thread::sleep_until(robot_step + (k + 1) * SLOWEST_PERIOD);
+    const Clock::time_point step_k = robot_step + k * SLOWEST_PERIOD;
+    const std::size_t before = recorder.count();
+    loop.onRobotStep(step_k);
+    ASSERT_TRUE(waitUntil([&] { return recorder.count() > before; }, 5s));
+    // How far the cycle's deadline is from the phase the step asks for, modulo a period: the step's own cycle, or a
+    // later one if this thread was slow.
+    const auto phase_error =
+        ((recorder.sent().back().deadline - step_k - paced_after_step) % SLOWEST_PERIOD + SLOWEST_PERIOD) %
+        SLOWEST_PERIOD;
+    EXPECT_LT(microseconds(std::min(phase_error, SLOWEST_PERIOD - phase_error)), microseconds(SLOWEST_PERIOD / 100))
+        << "robot step " << k << ": the cycle is not on the robot's phase";
+    std::this_thread::sleep_until(step_k + SLOWEST_PERIOD);
   }
   loop.stop();
   EXPECT_EQ(loop.statistics().robot_steps, 3u);
@@ -908,17 +923,10 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceWhileOtherThreadsUseTheInputs)
 {
   // Another caller (a settings read, a second publisher) holding the inputs at the moment the loop wakes for a
   // command must not make that command wait for the next regular cycle.
-  std::mutex mutex;
-  std::vector<std::pair<ReverseFrame, Clock::time_point>> sent;
+  CycleRecorder recorder;
   const StreamingConfig config = slowestRateConfig();  // regular cycles a long period apart
-  StreamingLoop loop(
-      config, E_SERIES_STEP_TIME,
-      [&](const ReverseFrame& frame, uint64_t) {
-        std::lock_guard<std::mutex> lock(mutex);
-        sent.emplace_back(frame, Clock::now());
-        return true;
-      },
-      [](LogLevel, const std::string&) {});
+  StreamingLoop loop(config, E_SERIES_STEP_TIME, recorder.writer(), [](LogLevel, const std::string&) {});
+  recorder.observe(loop);
   loop.setRobotConnected(true, 1);
   loop.start();
   std::atomic<bool> reading{ true };
@@ -929,46 +937,31 @@ TEST(StreamingLoopThread, NewInputGoesOutAtOnceWhileOtherThreadsUseTheInputs)
       (void)loop.robotConnected();
     }
   });
-  auto count = [&] {
-    std::lock_guard<std::mutex> lock(mutex);
-    return sent.size();
-  };
   constexpr int ROUNDS = 6;
-  std::vector<std::chrono::nanoseconds> waits;
-  std::vector<ReverseFrame> early_frames;
-  // The first frame sent at or after @p since, if any yet.
-  auto firstSince = [&](Clock::time_point since) -> std::optional<std::pair<ReverseFrame, Clock::time_point>> {
-    std::lock_guard<std::mutex> lock(mutex);
-    for (const auto& frame : sent)
-    {
-      if (frame.second >= since)
-      {
-        return frame;
-      }
-    }
-    return std::nullopt;
-  };
+  std::vector<CycleRecorder::Sent> early_frames;
+  std::vector<Clock::time_point> given;
   for (int round = 0; round < ROUNDS; ++round)
   {
     // Right after a regular cycle (the first, or the one a period after the last early frame): the next is a period
     // away, so a command that waits for it is easy to tell from one sent early.
-    const std::size_t before = count();
-    ASSERT_TRUE(waitUntil([&] { return count() > before; }, 5s)) << "round " << round;
-    const Clock::time_point commanded = Clock::now();
+    const std::size_t before = recorder.count();
+    ASSERT_TRUE(waitUntil([&] { return recorder.count() > before; }, 5s)) << "round " << round;
+    const std::size_t sent_before = recorder.count();
     ASSERT_TRUE(loop.setRealtimeCommand(ControlMode::SERVOJ, Vector6d{ 0.01 * (round + 1), 0, 0, 0, 0, 0 }).ok());
-    ASSERT_TRUE(waitUntil([&] { return firstSince(commanded).has_value(); }, 5s)) << "round " << round;
-    const auto next = *firstSince(commanded);
-    waits.push_back(next.second - commanded);
-    early_frames.push_back(next.first);
+    given.push_back(Clock::now());
+    ASSERT_TRUE(waitUntil([&] { return recorder.count() > sent_before; }, 5s)) << "round " << round;
+    early_frames.push_back(recorder.sent()[sent_before]);
   }
   reading = false;
   reader.join();
   loop.stop();
   for (int round = 0; round < ROUNDS; ++round)
   {
-    EXPECT_LT(waits[round], SLOWEST_PERIOD / 2) << "round " << round << ": the command waited for the regular cycle";
-    EXPECT_EQ(early_frames[round][7], static_cast<int32_t>(ControlMode::SERVOJ)) << "round " << round;
-    EXPECT_EQ(early_frames[round][1], (round + 1) * 10000) << "round " << round << ": not the command just given";
+    // The cycle was due when the command arrived (before the call returned), not at the next regular cycle.
+    EXPECT_LE(early_frames[round].deadline, given[round])
+        << "round " << round << ": the command waited for the regular cycle";
+    EXPECT_EQ(early_frames[round].frame[7], static_cast<int32_t>(ControlMode::SERVOJ)) << "round " << round;
+    EXPECT_EQ(early_frames[round].frame[1], (round + 1) * 10000) << "round " << round << ": not the command just given";
   }
 }
 
@@ -1039,10 +1032,10 @@ TEST(StreamingLoopThread, ActionsFromFourThreadsKeepTheRateCap)
 {
   // Four service callers as fast as they can: the robot still never gets three frames within one period, and no
   // more frames in all than the control rate allows (the cap is an upper bound, so a loaded machine cannot break it).
-  std::mutex mutex;
-  std::vector<Clock::time_point> sent;
+  CycleRecorder recorder;
   StreamingConfig config;  // 500 Hz
-  StreamingLoop loop(config, E_SERIES_STEP_TIME, recordSendTimes(mutex, sent), [](LogLevel, const std::string&) {});
+  StreamingLoop loop(config, E_SERIES_STEP_TIME, recorder.writer(), [](LogLevel, const std::string&) {});
+  recorder.observe(loop);
   loop.setRobotConnected(true, 1);
   loop.start();
   const auto start = Clock::now();
@@ -1065,21 +1058,18 @@ TEST(StreamingLoopThread, ActionsFromFourThreadsKeepTheRateCap)
   loop.stop();
   const auto elapsed = Clock::now() - start;
   const std::chrono::nanoseconds period(2000000);
-  std::lock_guard<std::mutex> lock(mutex);
+  const std::vector<CycleRecorder::Sent> sent = recorder.sent();
   EXPECT_GT(accepted.load(), 0u);
   EXPECT_LE(static_cast<double>(sent.size()), static_cast<double>(elapsed / period) + 2.0)
       << sent.size() << " frames in " << std::chrono::duration<double>(elapsed).count() << " s";
-  // Three frames within a period as the writer timed them: the schedule decides on wake-up times, so thread jitter
-  // between the decision and the write can now and then squeeze three into one period (the schedule itself is held
-  // to two in virtual time by SendSchedule.*). Without the cap nearly every frame was in such a burst.
+  // Three frames within a period, as the loop decided to run their cycles (how late the writes then went out is the
+  // machine's, not the schedule's).
   std::size_t three_in_a_period = 0;
   for (std::size_t i = 2; i < sent.size(); ++i)
   {
-    three_in_a_period += sent[i] - sent[i - 2] < period ? 1 : 0;
+    three_in_a_period += sent[i].cycle - sent[i - 2].cycle < period ? 1 : 0;
   }
-  // At least two allowed: a machine so loaded that few frames go out at all (sanitizers, four spinning callers on two
-  // cores) still has that jitter.
-  EXPECT_LE(three_in_a_period, std::max<std::size_t>(2, sent.size() / 10)) << "of " << sent.size() << " frames";
+  EXPECT_EQ(three_in_a_period, 0u) << "of " << sent.size() << " frames";
 }
 
 TEST(StreamingLoopSettings, SettingsThatWouldMakeTheRobotHaltAreRefusedWithTheNumbers)
