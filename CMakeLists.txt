@@ -253,6 +253,7 @@ endif()
 ###########
 if(CATKIN_ENABLE_TESTING)
   set(CORE_TESTS
+    test_action_wake_schedule
     test_core_driver
     test_frame_chooser
     test_frames_in_flight

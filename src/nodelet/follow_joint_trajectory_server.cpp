@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "ur_reverse_interface/core/action_wake_schedule.h"
+
 namespace ur_reverse_interface
 {
 namespace
@@ -607,20 +609,31 @@ void FollowJointTrajectoryServer::startDelayedGoal(std::unique_lock<std::mutex>&
 
 void FollowJointTrajectoryServer::run()
 {
-  const auto feedback_period = std::chrono::duration<double>(1.0 / std::max(1.0, settings_.feedback_rate));
-  auto next_feedback = std::chrono::steady_clock::now();
+  core::ActionWakeSchedule schedule(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1.0 / std::max(1.0, settings_.feedback_rate))));
   std::unique_lock<std::mutex> lock(mutex_);
   while (running_)
   {
-    auto wait_until = next_feedback;
-    if (active_ && !active_->started)
+    core::ActionGoalPhase phase = core::ActionGoalPhase::NONE;
+    std::chrono::steady_clock::duration until_start{};
+    if (active_)
     {
-      const double until_start = (active_->start - ros::Time::now()).toSec();
-      wait_until = std::min(wait_until, std::chrono::steady_clock::now() +
-                                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                std::chrono::duration<double>(std::max(0.0, until_start))));
+      phase = active_->started ? core::ActionGoalPhase::RUNNING : core::ActionGoalPhase::WAITING_FOR_START;
+      if (!active_->started)
+      {
+        until_start = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>((active_->start - ros::Time::now()).toSec()));
+      }
     }
-    wake_.wait_until(lock, wait_until, [this] { return woken_; });
+    const auto wake_at = schedule.nextWake(phase, std::chrono::steady_clock::now(), until_start);
+    if (wake_at)
+    {
+      wake_.wait_until(lock, *wake_at, [this] { return woken_; });
+    }
+    else
+    {
+      wake_.wait(lock, [this] { return woken_; });
+    }
     woken_ = false;
     if (!running_ || !active_)
     {
@@ -642,16 +655,10 @@ void FollowJointTrajectoryServer::run()
       lock.lock();
       continue;
     }
-    const auto now = std::chrono::steady_clock::now();
-    if (active_ && now >= next_feedback)
+    if (active_ && schedule.takeFeedback(std::chrono::steady_clock::now()) && active_->fresh_state && active_->monitor)
     {
-      next_feedback = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(feedback_period);
-      if (active_->fresh_state && active_->monitor)
-      {
-        active_->fresh_state = false;
-        active_->handle.publishFeedback(
-            mapping::feedbackOf(*active_->monitor, settings_.joint_names, ros::Time::now()));
-      }
+      active_->fresh_state = false;
+      active_->handle.publishFeedback(mapping::feedbackOf(*active_->monitor, settings_.joint_names, ros::Time::now()));
     }
   }
 }
