@@ -225,8 +225,10 @@ struct ClientUnderTest
     config.robot_ip = "127.0.0.1";
     config.port = port;
     config.reconnect_interval = 20ms;
-    config.answer_timeout = 300ms;
-    config.data_timeout = 300ms;
+    // Long enough that no stall of the scripted controller or of a test thread ends a setup or a stream; a test of the
+    // timeouts themselves sets its own.
+    config.answer_timeout = 5s;
+    config.data_timeout = 5s;
     config.log_handler = log.handler();
     if (adjust)
     {
@@ -281,7 +283,7 @@ TEST(RtdeClientSetup, AControllerThatDoesNotAnswerTimesOut)
     session.nextRequest();
     session.nextRequest();
   });
-  ClientUnderTest test(controller.port());
+  ClientUnderTest test(controller.port(), [](RtdeClientConfig& config) { config.answer_timeout = 300ms; });
   test.expectSetupFailure({ "no answer to REQUEST_PROTOCOL_VERSION within 300 ms" });
 }
 

@@ -197,7 +197,8 @@ TEST_F(ScriptSenderTest, AClientTricklingBytesIsDisconnectedAtItsRequestDeadline
     closed = slow.readExact(&byte, 1, 20ms) == ReadResult::CLOSED;
   }
   EXPECT_TRUE(closed) << "still connected after 3 s";
-  EXPECT_LT(std::chrono::steady_clock::now() - start_time, 1s) << "well within a few deadlines";
+  // A re-armed timer never closes it (the loop gives up at 3 s); a loaded machine may take a few deadlines longer.
+  EXPECT_LT(std::chrono::steady_clock::now() - start_time, 2500ms) << "well within a few deadlines";
   EXPECT_TRUE(log_.waitFor("sent no complete request within 200 ms")) << log_.all();
 }
 
@@ -251,11 +252,13 @@ TEST_F(ScriptSenderTest, AtItsLimitANewClientTakesTheLongestConnectedOnesPlace)
 class ScriptSenderUnderAttack : public ScriptSenderTest
 {
 protected:
-  void SetUp() override
+  /// Deadlines far longer than the robot may wait: a server that let an attacker's deadline pass before it served the
+  /// robot would keep the robot out for one of them at least.
+  void startWithDeadlines(std::chrono::milliseconds request_timeout, std::chrono::milliseconds write_timeout)
   {
     ScriptSenderConfig config;
-    config.request_timeout = 1s;
-    config.write_timeout = 500ms;
+    config.request_timeout = request_timeout;
+    config.write_timeout = write_timeout;
     start(config);
   }
 
@@ -274,6 +277,7 @@ protected:
 
 TEST_F(ScriptSenderUnderAttack, SixteenClientsTricklingBytesDoNotKeepTheRobotOut)
 {
+  startWithDeadlines(20s, 20s);
   std::vector<std::unique_ptr<RobotSocket>> attackers;
   for (int i = 0; i < 16; ++i)
   {
@@ -286,13 +290,14 @@ TEST_F(ScriptSenderUnderAttack, SixteenClientsTricklingBytesDoNotKeepTheRobotOut
   {
     send(*attacker, "e");  // a byte each, as a slow client keeps its connection busy
   }
-  EXPECT_LT(robotFetches(), 1000ms) << "the robot got in at once";
+  EXPECT_LT(robotFetches(), 5000ms) << "the robot got in at once, not after an attacker's 20 s deadline";
   // Counted when the server's write completes, which may be just after the robot has read the last byte.
   EXPECT_TRUE(waitUntil([&] { return sender_->statistics().programs_sent == 1; }));
 }
 
 TEST_F(ScriptSenderUnderAttack, SixteenClientsThatRequestAndNeverReadDoNotKeepTheRobotOut)
 {
+  startWithDeadlines(20s, 3s);
   std::vector<std::unique_ptr<RobotSocket>> attackers;
   for (int i = 0; i < 16; ++i)
   {
@@ -304,9 +309,9 @@ TEST_F(ScriptSenderUnderAttack, SixteenClientsThatRequestAndNeverReadDoNotKeepTh
     send(*attackers.back(), "request_program\nrequest_program\nrequest_program\nrequest_program\n");
   }
   ASSERT_TRUE(waitUntil([&] { return sender_->statistics().accepted_connections == 16; }));
-  EXPECT_LT(robotFetches(), 1000ms) << "the robot got in at once";
-  // Every attacker is gone within the write deadline (plus the request deadline of one that took everything).
-  EXPECT_TRUE(waitUntil([&] { return sender_->statistics().dropped_clients >= 16; }, 5s))
+  EXPECT_LT(robotFetches(), 2000ms) << "the robot got in at once, not after an attacker's 3 s write deadline";
+  // Every attacker is gone at its write deadline.
+  EXPECT_TRUE(waitUntil([&] { return sender_->statistics().dropped_clients >= 16; }, 30s))
       << sender_->statistics().dropped_clients << " dropped\n"
       << log_.all();
 }

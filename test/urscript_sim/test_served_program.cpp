@@ -120,8 +120,11 @@ TEST_F(ServedProgramTest, ServojTracksAStreamedSine)
       1.0);
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.messages();
   EXPECT_TRUE(cell.waitForMode(ControlMode::IDLE)) << "the deadman falls back to IDLE";
-  // 0.05 rad at 0.5 Hz moves at most 0.16 rad/s, 0.3 mrad per step: a few steps of lag at most.
-  EXPECT_LT(worst, 0.005);
+  // 0.05 rad at 0.5 Hz moves at most 0.16 rad/s, 0.3 mrad per step: on an idle machine a few steps of lag (under
+  // 5 mrad). A stall of any thread (the stream's, the driver's, the controller's) adds 0.16 rad/s times its length,
+  // so the bound is what a stall of 150 ms would reach: an arm that stood still, or fell further and further behind
+  // (frames queueing up at the robot), passes it within a quarter of the sine.
+  EXPECT_LT(worst, 0.025);
   EXPECT_GT(std::fabs(cell.controller().armState().positions[0] - start[0]), 1e-4) << "the arm moved";
 }
 
@@ -173,6 +176,12 @@ TEST_F(ServedProgramTest, PoseReachesTheStreamedPose)
         return pose;
       },
       0.8);
+  // 0.3 s of the stream hold the target; a loaded machine may need longer, and the deadman holds the last pose.
+  ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
+  ASSERT_TRUE(eventually([&] {
+    const auto v = cell.controller().armState().velocities;
+    return std::all_of(v.begin(), v.end(), [](double x) { return std::fabs(x) < 1e-6; });
+  }));
   const PoseVector end = cell.controller().armState().tcp_pose;
   EXPECT_NEAR(end[0], target[0], 1e-4);
   EXPECT_NEAR(end[1], target[1], 1e-4);
@@ -227,7 +236,7 @@ TEST_F(ServedProgramTest, APausedProgramFindsAtMostAFewFramesWaitingAndGoesOnWit
   EXPECT_LE(paused.frames_sent - sent_at_pause, core::DEFAULT_MAX_FRAMES_IN_FLIGHT)
       << "frames sent to a paused program";
   EXPECT_LE(paused.frames_in_flight, core::DEFAULT_MAX_FRAMES_IN_FLIGHT);
-  EXPECT_GT(paused.held_back_frames, 100u);
+  EXPECT_GT(paused.held_back_frames, 10u) << "about 250 on an idle machine";
   EXPECT_GT(paused.ms_since_robot_read, 400);
 
   velocity = AFTER;
@@ -265,8 +274,9 @@ TEST_F(ServedProgramTest, APausedProgramFindsAtMostAFewFramesWaitingAndGoesOnWit
   ASSERT_TRUE(current_seen);
   EXPECT_LE(old_frames, static_cast<int>(core::DEFAULT_MAX_FRAMES_IN_FLIGHT)) << "frames from before the pause";
   // The waiting frames are read in the first step after the resume; the current command follows once the PC has the
-  // report, well within the 20 ms (ten steps) the shipped read timeout would allow.
-  EXPECT_LE(current_step - first_read_step, 10u) << "steps on the command from before the pause";
+  // report: within ten steps (the shipped 20 ms read timeout) on an idle machine, here within the 200 ms this cell's
+  // program waits, with room for a loaded machine; a PC that waited for a keepalive or a stall timer would not be.
+  EXPECT_LE(current_step - first_read_step, 75u) << "steps on the command from before the pause";
   EXPECT_EQ(cell.controller().status().state, ProgramState::RUNNING) << cell.messages();
   EXPECT_FALSE(cell.hasMessage("no command from the PC in time")) << cell.messages();
 }

@@ -201,9 +201,11 @@ TEST(UrscriptSockets, ATimedOutReadTakesItsTimeInControlSteps)
   LoopbackServer server;
   std::unique_ptr<Controller> controller;
   ASSERT_NO_FATAL_FAILURE(runAfterOpeningPc(server, "socket_read_binary_integer(1, \"pc\", 0.1)\n", controller));
-  // 0.1 s is 50 steps of 2 ms, plus the connection's and the last step.
-  EXPECT_GE(controller->stepCount(), 50u);
-  EXPECT_LE(controller->stepCount(), 60u);
+  // 0.1 s is 50 steps of 2 ms, plus the connection's and the last step; counted to the step the program ended in (the
+  // clock goes on after it, for as long as this thread takes to look).
+  ASSERT_EQ(controller->status().state, ProgramState::FINISHED);
+  EXPECT_GE(controller->status().step, 50u);
+  EXPECT_LE(controller->status().step, 60u);
 }
 
 TEST(UrscriptSockets, MoreThanThirtyIntegersIsARuntimeError)
