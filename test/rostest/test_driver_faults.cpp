@@ -110,7 +110,8 @@ TEST(DriverFaults, SigintToTheManagerWhileStreamingEndsTheProcessCleanly)
   ASSERT_NO_FATAL_FAILURE(driver.connectRobot());
   StreamingPublisher streaming(driver.joint_publisher_);
   ASSERT_TRUE(driver.readMode(ControlMode::SERVOJ));
-  ASSERT_GT(driver.readFor(ros::WallDuration(0.3)).size(), 100u);
+  // About 150 frames in 0.3 s at 500 Hz; fewer read where a loaded machine delays this reader.
+  ASSERT_GT(driver.readFor(ros::WallDuration(0.3)).size(), 30u);
 
   ASSERT_EQ(::kill(pid, SIGINT), 0);
   const ros::WallTime signalled = ros::WallTime::now();

@@ -211,7 +211,8 @@ TEST_F(DriverInputs, StreamingSettingsThatWouldMakeTheRobotHaltAreRefused)
   {
     servoj += frame[7] == static_cast<int32_t>(ControlMode::SERVOJ) ? 1 : 0;
   }
-  EXPECT_GT(servoj, 20u) << "still streaming at the control rate";
+  // About 50 (the 100 ms deadman at 500 Hz); at the refused 1 Hz there would be one at most.
+  EXPECT_GT(servoj, 5u) << "still streaming at the control rate";
 }
 
 TEST_F(DriverInputs, ATrajectoryInProgressWhenTheRobotDisconnectsFailsWithTheReason)

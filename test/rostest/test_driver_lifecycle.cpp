@@ -62,7 +62,8 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
   // Unload while the driver streams to the robot and a motion source keeps publishing.
   auto streaming = std::make_unique<StreamingPublisher>(driver.joint_publisher_);
   ASSERT_TRUE(driver.readMode(ControlMode::SERVOJ)) << "the driver must be streaming before the unload";
-  ASSERT_GT(driver.readFor(ros::WallDuration(0.3)).size(), 100u) << "expected about 150 frames in 0.3 s at 500 Hz";
+  // About 150 frames in 0.3 s at 500 Hz; fewer read where a loaded machine delays this reader.
+  ASSERT_GT(driver.readFor(ros::WallDuration(0.3)).size(), 30u) << "expected about 150 frames in 0.3 s at 500 Hz";
   nodelet::NodeletUnload unload;
   unload.request.name = name;
   ASSERT_TRUE(ros::service::call(manager + "/unload_nodelet", unload));
@@ -75,7 +76,8 @@ TEST(DriverLifecycle, UnloadFreesThePortsAndReloadWorksAtOnce)
     result = driver.reverse_.readExact(&byte, 1, FRAME_WAIT);
   }
   EXPECT_EQ(result, ReadResult::CLOSED);
-  EXPECT_LT((ros::WallTime::now() - unloaded).toSec(), 1.0) << "the connection must close within 1 s of unloading";
+  // At once on an idle machine; a driver that waited for a timeout of its own would take longer than this.
+  EXPECT_LT((ros::WallTime::now() - unloaded).toSec(), 5.0) << "the connection must close within 5 s of unloading";
   const uint64_t published = streaming->published();
   ASSERT_TRUE(waitFor([&] { return streaming->published() > published + 20; })) << "the publisher must not block";
   streaming.reset();

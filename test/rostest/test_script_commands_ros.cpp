@@ -348,21 +348,26 @@ TEST_F(ScriptCommandServices, ToolContactDuringSpeedlStopsTheArmSucceedsAndHolds
       << "no contact: " << client.getState().toString();
   EXPECT_EQ(client.getState(), actionlib::SimpleClientGoalState::SUCCEEDED) << client.getState().getText();
   EXPECT_TRUE(waitFor([&] { return driverMode() == "TOOL_IN_CONTACT"; })) << driverMode();
+  // Frames sent and poses published before the result reached the driver may still be on their way here: what counts
+  // from here on is what the driver sent after this, and where the arm comes to rest.
+  const ros::Time in_contact_seen = ros::Time::now();
 
   // The publisher goes on: the driver refuses (it sends no SPEEDL frame), the robot holds.
-  // Frames sent and poses published before the result reached the driver may still be on their way here.
-  ros::WallDuration(0.1).sleep();
+  EXPECT_TRUE(waitFor([&] { return std::fabs(tcpPose().pose.position.z - PLANE_HEIGHT) < 0.0002; }))
+      << "back where the contact began: " << tcpPose().pose.position.z;
   const double held = tcpPose().pose.position.z;
-  EXPECT_NEAR(held, PLANE_HEIGHT, 0.0002) << "back where the contact began";
-  const std::size_t frames_before = sent_frames_.count();
   publishTwistUntil(
       -0.05, [] { return false; }, 0.5);
-  const std::vector<ReverseFrameStamped> frames = sent_frames_.messages();
-  ASSERT_GT(frames.size(), frames_before + 3) << "the driver goes on with keepalives (every 50 ms)";
-  for (std::size_t i = frames_before; i < frames.size(); ++i)
+  std::size_t frames_after = 0;
+  for (const ReverseFrameStamped& frame : sent_frames_.messages())
   {
-    EXPECT_NE(frames[i].mode, static_cast<int32_t>(core::ControlMode::SPEEDL)) << "frame " << i;
+    if (frame.header.stamp > in_contact_seen)
+    {
+      ++frames_after;
+      EXPECT_NE(frame.mode, static_cast<int32_t>(core::ControlMode::SPEEDL)) << "a frame sent after the contact";
+    }
   }
+  EXPECT_GT(frames_after, 3u) << "the driver goes on with keepalives (every 50 ms)";
   EXPECT_NEAR(tcpPose().pose.position.z, held, 1e-6);
   EXPECT_EQ(driverMode(), "TOOL_IN_CONTACT");
 

@@ -91,16 +91,23 @@ public:
   {
     return messages().find(text) != std::string::npos;
   }
-  /// Results reported on the trajectory socket, and the control step in which each arrived on the PC.
+  /// Results that reached the PC, in the order they came.
   std::vector<core::TrajectoryResult> results() const
   {
     std::lock_guard<std::mutex> lock(mutex_);
     return results_;
   }
-  std::vector<uint64_t> resultSteps() const
+  /// Results the program sent on the trajectory socket, with the control step it sent each in: robot-side timing,
+  /// which no lateness of the PC changes (for a cell whose controller records them: recordResultsSent()).
+  struct SentResult
+  {
+    int32_t value = 0;
+    uint64_t step = 0;
+  };
+  std::vector<SentResult> trajectoryResultsSent() const
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    return result_steps_;
+    return trajectory_results_sent_;
   }
   /// Per result, the driver's reason for a FAILURE it gave itself; empty for the robot's own results.
   std::vector<std::string> resultReasons() const
@@ -139,7 +146,17 @@ protected:
     std::lock_guard<std::mutex> lock(mutex_);
     results_.push_back(result);
     result_reasons_.push_back(reason);
-    result_steps_.push_back(controller_ ? controller_->stepCount() : 0);
+  }
+  /// The controller's socket_send_int callback that records what trajectoryResultsSent() returns.
+  std::function<void(const std::string&, int32_t, uint64_t)> recordResultsSent()
+  {
+    return [this](const std::string& socket, int32_t value, uint64_t step) {
+      if (socket == "trajectory_socket")
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        trajectory_results_sent_.push_back({ value, step });
+      }
+    };
   }
   void recordToolContact(core::ToolContactResult result, const std::string& reason)
   {
@@ -147,14 +164,14 @@ protected:
     tool_contact_reports_.push_back({ result, reason });
   }
 
-  // In the base, so that it goes after every member of a cell: the result callback reads its step count.
+  // In the base, so that it is destroyed after every member of a cell.
   std::unique_ptr<Controller> controller_;
   mutable std::mutex mutex_;
 
 private:
   std::vector<core::TrajectoryResult> results_;
   std::vector<std::string> result_reasons_;
-  std::vector<uint64_t> result_steps_;
+  std::vector<SentResult> trajectory_results_sent_;
   std::vector<ToolContactReport> tool_contact_reports_;
 };
 
@@ -227,13 +244,7 @@ public:
       std::lock_guard<std::mutex> lock(mutex_);
       reads_.push_back(Read{ socket, values, step });
     };
-    controller_callbacks.on_socket_send_int = [this](const std::string& socket, int32_t value, uint64_t step) {
-      if (socket == "trajectory_socket")
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        trajectory_results_sent_.push_back({ value, step });
-      }
-    };
+    controller_callbacks.on_socket_send_int = recordResultsSent();
     if (rtde_server_)
     {
       controller_callbacks.on_robot_state = [this](const RobotSnapshot& snapshot) { rtde_server_->publish(snapshot); };
@@ -298,24 +309,10 @@ public:
     return *rtde_server_;
   }
 
-  /// Results the program sent on the trajectory socket, with the step it sent each in (robot-side timing, unlike
-  /// resultSteps(), which also counts how late the PC took it).
-  struct SentResult
-  {
-    int32_t value = 0;
-    uint64_t step = 0;
-  };
-  std::vector<SentResult> trajectoryResultsSent() const
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return trajectory_results_sent_;
-  }
-
 private:
   std::unique_ptr<RtdeServer> rtde_server_;
   std::unique_ptr<core::Driver> driver_;
   std::vector<Read> reads_;
-  std::vector<SentResult> trajectory_results_sent_;
 };
 
 /**
@@ -357,7 +354,9 @@ public:
     sender_ = std::make_unique<core::ScriptSender>(sender_config, program_template, settings);
     ControllerConfig controller_config;
     controller_config.step_time = step_time_ms / 1000.0;
-    controller_ = std::make_unique<Controller>(controller_config);
+    ControllerCallbacks controller_callbacks;
+    controller_callbacks.on_socket_send_int = recordResultsSent();
+    controller_ = std::make_unique<Controller>(controller_config, controller_callbacks);
   }
 
   ~SteppedCell()

@@ -414,7 +414,9 @@ TEST(EndOfTrajectory, APointMissingWhileTheArmMovesFailsWithinAStep)
   const uint64_t start_step = cell.controller().stepCount();
   ASSERT_TRUE(cell.stepUntilResults(1, 2000)) << cell.messages();
   EXPECT_EQ(cell.results()[0], TrajectoryResult::FAILURE);
-  const double seconds = static_cast<double>(cell.resultSteps()[0] - start_step) * cell.controller().stepTime();
+  ASSERT_EQ(cell.trajectoryResultsSent().size(), 1u);
+  const double seconds =
+      static_cast<double>(cell.trajectoryResultsSent()[0].step - start_step) * cell.controller().stepTime();
   // 0.3 s of segments, one step of waiting, then the stop from 0.5 rad/s at 4 rad/s^2 (0.125 s) and the report.
   EXPECT_LT(seconds, 0.3 + 0.125 + 0.05) << cell.messages();
   EXPECT_TRUE(cell.hasMessage("trajectory point did not arrive")) << cell.messages();

@@ -21,6 +21,7 @@ namespace urscript_sim
 namespace
 {
 using namespace std::chrono_literals;
+using testing_helpers::eventually;
 
 /// A one-client TCP server on 127.0.0.1 with a free port.
 class LoopbackServer
@@ -230,11 +231,13 @@ TEST(UrscriptSockets, PauseKeepsTheSocketOpenAndResumeReadsWhatArrivedMeanwhile)
   controller->pause();
   EXPECT_EQ(controller->status().state, ProgramState::PAUSED);
   const uint64_t paused_at = controller->stepCount();
-  std::this_thread::sleep_for(1000ms);  // twice the read timeout: paused steps do not count
+  // Twice the read timeout in steps (however long the clock takes for them): paused steps do not count.
+  ASSERT_TRUE(eventually([&] { return controller->stepCount() > paused_at + 500; }, 20s))
+      << "the controller keeps stepping while the program is paused";
   server.sendBytes(bigEndian(9));
-  std::this_thread::sleep_for(50ms);
-  EXPECT_EQ(controller->status().state, ProgramState::PAUSED);
-  EXPECT_GT(controller->stepCount(), paused_at + 250) << "the controller keeps stepping while the program is paused";
+  const uint64_t sent_at = controller->stepCount();
+  ASSERT_TRUE(eventually([&] { return controller->stepCount() > sent_at + 25; }, 20s));
+  EXPECT_EQ(controller->status().state, ProgramState::PAUSED) << "the integer arrived: still paused";
   controller->resume();
   ASSERT_TRUE(controller->waitForEnd(5s));
   EXPECT_NE(messagesOf(*controller).find("read=[1, 9]\n"), std::string::npos) << messagesOf(*controller);
