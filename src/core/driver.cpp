@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "format_number.h"
 #include "ur_reverse_interface/core/read_timeout.h"
 
 namespace ur_reverse_interface
@@ -29,6 +30,12 @@ constexpr const char* IN_CONTACT_REASON =
 constexpr const char* SAFETY_STOP_REASON =
     "the robot's safety system stopped it (see its safety mode); motion waits until it is NORMAL or REDUCED again";
 
+std::string yesNo(bool value)
+{
+  return value ? "yes" : "no";
+}
+}  // namespace
+
 Status validateRobotStateSettings(const DriverSettings& settings)
 {
   const RobotStateSettings& robot_state = settings.robot_state;
@@ -49,14 +56,20 @@ Status validateRobotStateSettings(const DriverSettings& settings)
   {
     return Status::failure("the robot state data timeout and reconnect interval must be positive");
   }
+  // Two states within the data timeout at least: slower, the stream would time out between two of them, end and
+  // start again for ever.
+  const double data_timeout_s = std::chrono::duration<double>(robot_state.data_timeout).count();
+  const double slowest = 2.0 / data_timeout_s;
+  if (robot_state.frequency > 0.0 && robot_state.frequency < slowest)
+  {
+    return Status::failure("the robot state frequency " + formatNumber(robot_state.frequency, 6) + " Hz is below " +
+                           formatNumber(slowest, 6) + " Hz, two states within the data timeout (" +
+                           std::to_string(robot_state.data_timeout.count()) +
+                           " ms): the stream would time out between them; use 0 (the robot's rate) or at least " +
+                           formatNumber(slowest, 6) + " Hz");
+  }
   return Status::success();
 }
-
-std::string yesNo(bool value)
-{
-  return value ? "yes" : "no";
-}
-}  // namespace
 
 struct Driver::Servers
 {
@@ -158,15 +171,32 @@ void Driver::log(LogLevel level, const std::string& message) const
 
 Status Driver::configure(const DriverSettings& settings)
 {
-  const Status streaming = validateStreamingConfig(settings.streaming, config_.step_time);
-  const Status robot_state = validateRobotStateSettings(settings);
-  if (!streaming.ok() || !robot_state.ok())
+  // All of it before anything changes: a refused value leaves the running servers, the connected robot and the
+  // settings in effect as they were.
+  const std::pair<const char*, Status> checks[] = {
+    { "the streaming settings", validateStreamingConfig(settings.streaming, config_.step_time) },
+    { "the robot program settings", validateRobotProgramTuning(settings.program) },
+    { "the robot state settings", validateRobotStateSettings(settings) },
+  };
+  for (const auto& [what, status] : checks)
   {
-    ++counters_.refused_settings;
-    const std::string reason = !streaming.ok() ? "the streaming settings: " + streaming.reason()
-                                               : "the robot state settings: " + robot_state.reason();
-    log(LogLevel::ERROR, "refused " + reason + "; the previous settings stay in effect");
-    return !streaming.ok() ? streaming : robot_state;
+    if (!status.ok())
+    {
+      ++counters_.refused_settings;
+      const std::string refusal = std::string("refused ") + what + ": " + status.reason();
+      bool running = false;
+      {
+        std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+        running = servers_ != nullptr;
+        if (!running)
+        {
+          start_error_ = refusal;  // nothing in effect: the refusal is why nothing runs
+        }
+      }
+      log(LogLevel::ERROR,
+          refusal + (running ? "; the previous settings stay in effect" : "; the servers stay stopped"));
+      return status;
+    }
   }
   // Held for the whole call: the servers and the RTDE client end up on the same, newest settings.
   std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);

@@ -2,12 +2,14 @@
 
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <locale>
 #include <sstream>
 #include <system_error>
 #include <vector>
 
+#include "format_number.h"
 #include "ur_reverse_interface/core/software_version.h"
 
 namespace ur_reverse_interface
@@ -42,6 +44,10 @@ bool readsBackAs(const std::string& text, double value)
 /// in the same manager may have set one with a decimal comma.
 std::string formatDouble(double value)
 {
+  if (!std::isfinite(value))
+  {
+    return formatNumber(value);  // "nan", "inf": for a refusal's reason, never for the program
+  }
   std::string shortest;
   for (const bool fixed : { true, false })
   {
@@ -93,6 +99,15 @@ Status validateRobotProgramSettings(const RobotProgramSettings& settings)
                            std::to_string(settings.trajectory_port) + " and script command port " +
                            std::to_string(settings.script_command_port));
   }
+  if (settings.step_time.count() <= 0)
+  {
+    return Status::failure("step_time " + std::to_string(settings.step_time.count()) + " ms is not positive");
+  }
+  return validateRobotProgramTuning(settings);
+}
+
+Status validateRobotProgramTuning(const RobotProgramSettings& settings)
+{
   if (!inRange(settings.servoj_gain, MIN_SERVOJ_GAIN, MAX_SERVOJ_GAIN))
   {
     return Status::failure("servoj_gain " + formatDouble(settings.servoj_gain) + " is outside [100, 2000]");
@@ -101,10 +116,6 @@ Status validateRobotProgramSettings(const RobotProgramSettings& settings)
   {
     return Status::failure("servoj_lookahead_time " + formatDouble(settings.servoj_lookahead_time) +
                            " s is outside [0.03, 0.2]");
-  }
-  if (settings.step_time.count() <= 0)
-  {
-    return Status::failure("step_time " + std::to_string(settings.step_time.count()) + " ms is not positive");
   }
   if (!inRange(settings.speedj_acceleration, MIN_SPEEDJ_ACCELERATION, MAX_SPEEDJ_ACCELERATION))
   {

@@ -6,6 +6,7 @@
 #include <tf2_eigen/tf2_eigen.h>
 
 #include <pluginlib/class_list_macros.hpp>
+#include <sstream>
 
 #include "ur_reverse_interface/ControlModeState.h"
 #include "ur_reverse_interface/ReverseFrameStamped.h"
@@ -325,25 +326,55 @@ void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint
 {
   std::lock_guard<std::mutex> lock(pending_mutex_);
   const std::chrono::milliseconds step_time = driver_config_.step_time;
-  const core::Status valid = core::validateStreamingConfig(driverSettingsOf(config).streaming, step_time);
-  if (!valid.ok())
+  // What stays in effect where a group of values is refused: the last accepted values, or before any the defaults
+  // with the robot generation's own timing (the parameter server's are the refused ones).
+  ReverseInterfaceConfig kept = config_received_ ? pending_config_ : ReverseInterfaceConfig::__getDefault__();
+  if (!config_received_)
   {
-    // The caller's reconfigure result shows the timing that stays in effect.
+    kept.control_rate = 1000.0 / static_cast<double>(step_time.count());
+    kept.robot_receive_timeout_ms = static_cast<int>(core::shippedRobotReceiveTimeout(step_time).count());
+  }
+  // The driver's own rules, a group at a time; a refused group goes back to what stays in effect, and the caller's
+  // reconfigure result shows that. The other groups' changes are taken.
+  const auto refuse = [&](const char* what, const core::Status& why, const std::string& kept_values) {
     ++refused_settings_;
-    ReverseInterfaceConfig kept = config_received_ ? pending_config_ : ReverseInterfaceConfig::__getDefault__();
-    if (!config_received_)
-    {
-      // No good timing yet (the parameter server's is the refused one): the robot generation's own.
-      kept.control_rate = 1000.0 / static_cast<double>(step_time.count());
-      kept.robot_receive_timeout_ms = static_cast<int>(core::shippedRobotReceiveTimeout(step_time).count());
-    }
-    NODELET_ERROR_STREAM("refused the streaming settings: " << valid.reason() << "; keeping control_rate "
-                                                            << kept.control_rate << " Hz, robot_receive_timeout_ms "
-                                                            << kept.robot_receive_timeout_ms);
+    NODELET_ERROR_STREAM("refused the " << what << ": " << why.reason() << "; keeping " << kept_values);
+  };
+  const core::Status streaming = core::validateStreamingConfig(driverSettingsOf(config).streaming, step_time);
+  if (!streaming.ok())
+  {
     config.control_rate = kept.control_rate;
     config.robot_receive_timeout_ms = kept.robot_receive_timeout_ms;
     config.keepalive_timeout_ms = kept.keepalive_timeout_ms;
     config.command_timeout_ms = kept.command_timeout_ms;
+    std::ostringstream values;
+    values << "control_rate " << kept.control_rate << " Hz, robot_receive_timeout_ms " << kept.robot_receive_timeout_ms;
+    refuse("streaming settings", streaming, values.str());
+  }
+  const core::Status program = core::validateRobotProgramTuning(driverSettingsOf(config).program);
+  if (!program.ok())
+  {
+    config.servoj_gain = kept.servoj_gain;
+    config.servoj_lookahead_time = kept.servoj_lookahead_time;
+    config.speedj_acceleration = kept.speedj_acceleration;
+    config.speedl_acceleration = kept.speedl_acceleration;
+    config.max_joint_speed = kept.max_joint_speed;
+    config.robot_software_version = kept.robot_software_version;
+    std::ostringstream values;
+    values << "servoj_gain " << kept.servoj_gain << ", servoj_lookahead_time " << kept.servoj_lookahead_time
+           << ", speedj_acceleration " << kept.speedj_acceleration << ", speedl_acceleration "
+           << kept.speedl_acceleration << ", max_joint_speed " << kept.max_joint_speed;
+    refuse("robot program settings", program, values.str());
+  }
+  const core::Status robot_state = core::validateRobotStateSettings(driverSettingsOf(config));
+  if (!robot_state.ok())
+  {
+    config.robot_state = kept.robot_state;
+    config.robot_state_rate = kept.robot_state_rate;
+    std::ostringstream values;
+    values << "robot_state " << (kept.robot_state ? "on" : "off") << ", robot_state_rate " << kept.robot_state_rate
+           << " Hz";
+    refuse("robot state settings", robot_state, values.str());
   }
   config_received_ = true;
   pending_config_ = config;

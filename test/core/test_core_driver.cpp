@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <fstream>
 #include <memory>
 #include <optional>
@@ -528,6 +529,67 @@ TEST_F(DriverTest, StreamingSettingsTheRobotCannotLiveWithAreRefusedAndChangeNot
   EXPECT_EQ(statistics.server_starts, 1u);
   EXPECT_TRUE(driver_->robotConnected());
   EXPECT_TRUE(log_.contains("refused the streaming settings"));
+}
+
+TEST_F(DriverTest, AProgramSettingOutsideItsRangeOrNaNIsRefusedAndTheRobotStaysConnected)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  const DriverSettings running = loopbackSettings();
+  // Each of the robot program's tuning values, NaN and then outside its range.
+  const std::vector<std::pair<std::string, double RobotProgramSettings::*>> values = {
+    { "servoj_gain", &RobotProgramSettings::servoj_gain },
+    { "servoj_lookahead_time", &RobotProgramSettings::servoj_lookahead_time },
+    { "speedj_acceleration", &RobotProgramSettings::speedj_acceleration },
+    { "speedl_acceleration", &RobotProgramSettings::speedl_acceleration },
+    { "max_joint_speed", &RobotProgramSettings::max_joint_speed },
+  };
+  uint64_t refusals = 0;
+  for (const auto& [name, value] : values)
+  {
+    for (const double bad : { std::nan(""), 1e9 })
+    {
+      DriverSettings settings = running;
+      settings.program.*value = bad;
+      const Status refused = driver_->configure(settings);
+      ASSERT_FALSE(refused.ok()) << name << " " << bad;
+      EXPECT_NE(refused.reason().find(name), std::string::npos) << refused.reason();
+      ++refusals;
+    }
+  }
+  const DriverStatistics statistics = driver_->statistics();
+  EXPECT_EQ(statistics.refused_settings, refusals);
+  EXPECT_EQ(statistics.server_starts, 1u) << "the servers were not restarted";
+  EXPECT_TRUE(statistics.servers_running);
+  EXPECT_TRUE(statistics.start_error.empty()) << statistics.start_error;
+  EXPECT_TRUE(driver_->robotConnected()) << "the robot was dropped for a refused value";
+  EXPECT_TRUE(log_.contains("refused the robot program settings: servoj_gain nan is outside [100, 2000]; the "
+                            "previous settings stay in effect"))
+      << log_.all();
+  EXPECT_TRUE(driver_->setRealtimeCommand(ControlMode::SPEEDJ, Vector6d{}).ok()) << "the driver still streams";
+}
+
+TEST_F(DriverTest, ARobotStateRateThatWouldTimeOutBetweenTwoStatesIsRefused)
+{
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
+  DriverSettings settings = loopbackSettings();
+  settings.robot_ip = "127.0.0.1";
+  settings.robot_state.enabled = true;
+  settings.robot_state.data_timeout = 500ms;
+  for (const double frequency : { 1e-300, 1.0, 3.99 })
+  {
+    settings.robot_state.frequency = frequency;
+    const Status refused = driver_->configure(settings);
+    ASSERT_FALSE(refused.ok()) << frequency;
+    EXPECT_NE(refused.reason().find("two states within the data timeout (500 ms)"), std::string::npos)
+        << refused.reason();
+  }
+  EXPECT_EQ(driver_->statistics().refused_settings, 3u);
+  EXPECT_FALSE(driver_->statistics().robot_state_enabled) << "no client for a refused rate";
+  settings.robot_state.frequency = 4.0;
+  EXPECT_TRUE(driver_->configure(settings).ok()) << "two states within 500 ms";
+  settings.robot_state.frequency = 0.0;
+  EXPECT_TRUE(driver_->configure(settings).ok()) << "the robot's rate";
 }
 
 TEST_F(DriverTest, AProgramSettingTheRobotCannotRunKeepsTheServersDownWithTheReason)

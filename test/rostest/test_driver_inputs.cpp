@@ -2,6 +2,9 @@
 // program, the test publishes ROS inputs and asserts on the frames the robot reads, field by field. Run against the
 // nodelet in a manager (driver_inputs.test) and against the plain node (node_inputs.test).
 
+#include <cmath>
+#include <string>
+
 #include "driver_under_test.h"
 
 namespace ur_reverse_interface
@@ -213,6 +216,39 @@ TEST_F(DriverInputs, StreamingSettingsThatWouldMakeTheRobotHaltAreRefused)
   }
   // About 50 (the 100 ms deadman at 500 Hz); at the refused 1 Hz there would be one at most.
   EXPECT_GT(servoj, 5u) << "still streaming at the control rate";
+}
+
+TEST_F(DriverInputs, ANaNRobotProgramSettingIsRefusedAndTheRobotStaysConnected)
+{
+  ASSERT_TRUE(ros::service::waitForService(driver_->ns_ + "/set_parameters", ros::Duration(10.0)));
+  const auto resultOf = [](const dynamic_reconfigure::Reconfigure& service, const std::string& name) {
+    for (const auto& entry : service.response.config.doubles)
+    {
+      if (entry.name == name)
+      {
+        return entry.value;
+      }
+    }
+    return -1.0;
+  };
+  dynamic_reconfigure::Reconfigure current;
+  ASSERT_TRUE(ros::service::call(driver_->ns_ + "/set_parameters", current));
+  const double gain = resultOf(current, "servoj_gain");
+  for (const std::string name :
+       { "servoj_gain", "servoj_lookahead_time", "speedj_acceleration", "speedl_acceleration", "max_joint_speed" })
+  {
+    dynamic_reconfigure::Reconfigure service;
+    dynamic_reconfigure::DoubleParameter value;
+    value.name = name;
+    value.value = std::nan("");
+    service.request.config.doubles.push_back(value);
+    ASSERT_TRUE(ros::service::call(driver_->ns_ + "/set_parameters", service));
+    EXPECT_EQ(resultOf(service, name), resultOf(current, name)) << name << ": the result shows the value in effect";
+  }
+  EXPECT_EQ(resultOf(current, "servoj_gain"), gain);
+  // The same connection still gets what the driver streams: the servers were not restarted for the refused values.
+  driver_->joint_publisher_.publish(jointState({ 0, 0, 0, 0, 0, 0 }));
+  EXPECT_TRUE(driver_->readMode(ControlMode::SERVOJ)) << "the robot was dropped for a refused value";
 }
 
 TEST_F(DriverInputs, ATrajectoryInProgressWhenTheRobotDisconnectsFailsWithTheReason)

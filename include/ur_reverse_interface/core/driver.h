@@ -114,6 +114,12 @@ struct DriverSettings
   static DriverSettings onLoopback(std::chrono::milliseconds step_time);
 };
 
+/**
+ * @brief Checks the robot state settings: robot_ip set when enabled, a frequency of 0 (the robot's rate) or one that
+ *        sends two states within the data timeout, a positive data timeout and reconnect interval.
+ */
+Status validateRobotStateSettings(const DriverSettings& settings);
+
 /// The ports the servers bound (all 0: the servers stopped).
 struct ServerPorts
 {

@@ -75,9 +75,15 @@ struct RobotProgramSettings
   std::string robot_software_version;
 };
 
-/// Checks ports (non-zero), the ranges of gain, lookahead, accelerations and jump guard speed, a positive step time
-/// and, when set, that robot_software_version is a CB3 or e-Series version the program runs on.
+/// Checks what a user sets (validateRobotProgramTuning()), the ports (non-zero) and a positive step time.
 Status validateRobotProgramSettings(const RobotProgramSettings& settings);
+
+/**
+ * @brief Checks what a user sets, without the ports and the step time the driver fills in: the ranges of gain,
+ *        lookahead, accelerations and jump guard speed (NaN is outside every one), and, when set, that
+ *        robot_software_version is a CB3 or e-Series version the program runs on.
+ */
+Status validateRobotProgramTuning(const RobotProgramSettings& settings);
 
 /**
  * @brief Checks a PolyScope version ("3.15.7", "5.11.4.108123") against the oldest the robot program runs on.
