@@ -430,9 +430,10 @@ private:
   Status setUpOutputs(Connection& connection, double frequency, const std::string& version,
                       std::vector<OutputVariable>& recipe, uint8_t& recipe_id)
   {
-    // The guide allows one output recipe per connection: a recipe without the variables this controller lacks is
-    // asked for on the next connection.
-    recipe = version == reduced_for_version_ ? reduced_recipe_ : config_.outputs;
+    // The guide allows one output recipe per connection: a recipe without the variables this robot lacks is asked for
+    // on the next connection. Kept for the client's life, whatever version the robot reports: a controller that
+    // reported another version on every connection used to make the client connect again at once for ever.
+    recipe = left_out_.empty() ? config_.outputs : reduced_recipe_;
     std::vector<uint8_t> setup;
     Status status = rtde::encodeSetupOutputs(frequency, namesOf(recipe), setup);
     Package answer;
@@ -483,8 +484,15 @@ private:
       return Status::failure("output recipe refused: " + checked.reason());
     }
     counters_.variables_left_out += recipe.size() - known.size();
+    for (const OutputVariable variable : recipe)
+    {
+      if (std::find(known.begin(), known.end(), variable) == known.end())
+      {
+        left_out_.push_back(variable);
+      }
+    }
     reduced_recipe_ = std::move(known);
-    reduced_for_version_ = version;
+    // At once only for variables not left out before: so at most once per optional variable in the client's life.
     connect_again_at_once_ = true;
     logTo(config_.log_handler, LogLevel::WARN,
           "RTDE client: controller " + version + " does not know " + left_out + "; connecting again without them");
@@ -653,9 +661,9 @@ private:
 
   // The client's thread only.
   rtde::PackageReader reader_;
-  /// The configured recipe less what the controller of this version lacks; asked for on its next connection.
+  /// The configured recipe less the variables the robot lacked (left_out_); asked for from the next connection on.
   std::vector<OutputVariable> reduced_recipe_;
-  std::string reduced_for_version_;
+  std::vector<OutputVariable> left_out_;
   bool connect_again_at_once_ = false;
   uint8_t buffer_[4096];
   LogThrottle setup_throttle_{ std::chrono::seconds(10) };

@@ -159,7 +159,10 @@ public:
     int fd_;
   };
 
-  explicit ScriptedController(std::function<void(Session&, int connection)> script) : script_(std::move(script))
+  /// What the controller does on each connection (numbered from 1).
+  using Script = std::function<void(Session&, int connection)>;
+
+  explicit ScriptedController(Script script) : script_(std::move(script))
   {
     listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
     sockaddr_in address{};
@@ -420,6 +423,138 @@ TEST(RtdeClientStream, ABrokenPackageFramingEndsTheStreamAndTheClientConnectsAga
   EXPECT_TRUE(test.log.contains("ERROR RTDE client: the robot's state stream ended: the stream broke"));
   EXPECT_EQ(test.client->statistics().streams_lost, 1u);
   EXPECT_EQ(test.client->statistics().malformed_packages, 1u);
+}
+
+/// The variable names of an output recipe request, in order.
+std::vector<std::string> splitNames(const std::string& names)
+{
+  std::vector<std::string> split;
+  std::size_t from = 0;
+  while (from <= names.size())
+  {
+    const std::size_t comma = std::min(names.find(',', from), names.size());
+    split.push_back(names.substr(from, comma - from));
+    from = comma + 1;
+  }
+  return split;
+}
+
+bool contains(const std::vector<std::string>& names, const std::string& name)
+{
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+/// The answer of a controller that knows every variable of @p names but @p unknown: their types, comma-separated.
+std::string typesFor(const std::vector<std::string>& names, const std::vector<std::string>& unknown)
+{
+  std::string types;
+  for (const std::string& name : names)
+  {
+    std::string type = "NOT_FOUND";
+    for (const OutputVariable variable : rtde::defaultOutputRecipe())
+    {
+      if (rtde::describe(variable).name == name && !contains(unknown, name))
+      {
+        type = rtde::toString(rtde::describe(variable).type);
+      }
+    }
+    types += (types.empty() ? "" : ",") + type;
+  }
+  return types;
+}
+
+/// The names a controller lacks on a connection, given the names the client asked for.
+using UnknownNames = std::function<std::vector<std::string>(const std::vector<std::string>& names)>;
+
+/// A controller whose version differs on each connection (5.connection.0.0), answering the output recipe the client
+/// asks for with NOT_FOUND for what @p unknown_among says it lacks; streams once the client asks for none of that.
+ScriptedController::Script controllerOfChangingVersions(UnknownNames unknown_among)
+{
+  return [unknown_among](ScriptedController::Session& session, int connection) {
+    ASSERT_EQ(session.nextRequest(), 'V');
+    session.send(package('V', { 1 }));
+    ASSERT_EQ(session.nextRequest(), 'v');
+    session.send(package('v', { 0, 0, 0, 5, 0, 0, 0, static_cast<uint8_t>(connection), 0, 0, 0, 0, 0, 0, 0, 0 }));
+    Bytes request;
+    ASSERT_EQ(session.nextRequest(&request), 'O');
+    const std::vector<std::string> names = splitNames(std::string(request.begin() + 8, request.end()));
+    const std::vector<std::string> unknown = unknown_among(names);
+    const std::string types = typesFor(names, unknown);
+    Bytes answer{ 1 };
+    answer.insert(answer.end(), types.begin(), types.end());
+    session.send(package('O', answer));
+    if (!unknown.empty())
+    {
+      session.nextRequest();  // the client connects again
+      return;
+    }
+    ASSERT_TRUE(session.start());
+    std::vector<OutputVariable> recipe;
+    for (const OutputVariable variable : rtde::defaultOutputRecipe())
+    {
+      if (contains(names, rtde::describe(variable).name))
+      {
+        recipe.push_back(variable);
+      }
+    }
+    EXPECT_EQ(recipe.size(), names.size());
+    Bytes payload(rtde::dataPackagePayloadBytes(recipe), 0);
+    payload[0] = 1;  // the recipe id
+    session.send(package('U', payload));
+    session.nextRequest();
+  };
+}
+
+TEST(RtdeClientStream, AControllerReportingAnotherVersionOnEachConnectionIsNotAReconnectStorm)
+{
+  // The recipe without the variable it lacks used to be kept for one version only: every connection asked for it
+  // again, was told NOT_FOUND and connected again at once, tens of thousands of times a second, with no stream ever.
+  ScriptedController controller(controllerOfChangingVersions([](const std::vector<std::string>& names) {
+    return contains(names, "joint_temperatures") ? std::vector<std::string>{ "joint_temperatures" }
+                                                 : std::vector<std::string>{};
+  }));
+  ClientUnderTest test(controller.port());
+  ASSERT_TRUE(test.states.waitForCount(1)) << test.log.all();
+  EXPECT_EQ(controller.connections(), 2) << "one connection to learn what it lacks, one to stream";
+  EXPECT_EQ(test.client->statistics().variables_left_out, 1u);
+  EXPECT_EQ(test.client->statistics().failed_setups, 0u);
+  EXPECT_EQ(test.log.count("does not know joint_temperatures"), 1u) << test.log.all();
+}
+
+TEST(RtdeClientStream, ConnectingAgainAtOnceHappensOncePerVariableLeftOutAtMost)
+{
+  // A controller that lacks, on each connection, the first optional variable asked for: the client leaves one out a
+  // connection, and never connects again at once for a variable it left out before.
+  const std::vector<OutputVariable> required = rtde::requiredOutputs();
+  std::vector<std::string> optional;
+  for (const OutputVariable variable : rtde::defaultOutputRecipe())
+  {
+    if (std::find(required.begin(), required.end(), variable) == required.end())
+    {
+      optional.push_back(rtde::describe(variable).name);
+    }
+  }
+  ASSERT_FALSE(optional.empty());
+  ScriptedController controller(controllerOfChangingVersions([&](const std::vector<std::string>& names) {
+    for (const std::string& name : optional)
+    {
+      if (contains(names, name))
+      {
+        return std::vector<std::string>{ name };
+      }
+    }
+    return std::vector<std::string>{};
+  }));
+  ClientUnderTest test(controller.port());
+  ASSERT_TRUE(test.states.waitForCount(1)) << test.log.all();
+  EXPECT_EQ(controller.connections(), static_cast<int>(optional.size()) + 1);
+  EXPECT_EQ(test.client->statistics().variables_left_out, optional.size());
+  EXPECT_EQ(test.client->statistics().failed_setups, 0u);
+  std::vector<OutputVariable> active = test.client->activeRecipe();
+  std::vector<OutputVariable> expected = required;
+  std::sort(active.begin(), active.end());
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(active, expected) << "what is left: the required variables";
 }
 
 TEST(RtdeClientStream, AnOptionalVariableTheControllerLacksIsLeftOutOnce)

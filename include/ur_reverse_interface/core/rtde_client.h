@@ -31,7 +31,8 @@ struct RtdeClientConfig
   double frequency = 0.0;
   /// The variables to read; it must hold every rtde::requiredOutputs(). Variables the controller does not know are
   /// left out unless they are required: the client connects again at once without them (logged and counted; the
-  /// guide allows one output recipe per connection) and keeps that recipe for this controller version.
+  /// guide allows one output recipe per connection) and keeps them out for its life, whatever version the robot
+  /// reports later; so it connects again at once no more often than the recipe has variables.
   std::vector<rtde::OutputVariable> outputs = rtde::defaultOutputRecipe();
   std::chrono::milliseconds connect_timeout{ 1000 };
   /// Longest wait for the controller's answer to each setup request.
