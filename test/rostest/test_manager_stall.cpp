@@ -6,6 +6,7 @@
 #include <nodelet/NodeletList.h>
 #include <signal.h>
 
+#include <optional>
 #include <set>
 
 #include "driver_under_test.h"
@@ -18,15 +19,25 @@ using namespace driver_test;
 
 constexpr double STALL_SECONDS = 6.0;
 
-bool driverLoaded(const std::string& manager, const std::string& driver)
+/// Whether @p manager lists @p driver; nothing when it did not answer (a manager just resumed on a loaded machine may
+/// not, for a moment: that is no unload).
+std::optional<bool> driverListed(const std::string& manager, const std::string& driver)
 {
   nodelet::NodeletList list;
   if (!ros::service::call(manager + "/list", list))
   {
-    return false;
+    return std::nullopt;
   }
   return std::find(list.response.nodelets.begin(), list.response.nodelets.end(), driver) !=
          list.response.nodelets.end();
+}
+bool driverLoaded(const std::string& manager, const std::string& driver)
+{
+  return driverListed(manager, driver) == std::optional<bool>(true);
+}
+bool driverUnloaded(const std::string& manager, const std::string& driver)
+{
+  return driverListed(manager, driver) == std::optional<bool>(false);
 }
 
 /// The instances that heartbeat on the bond of @p driver with @p manager (the loader and the manager when it is
@@ -101,8 +112,9 @@ void expectTheDriverSurvivesAStall(const std::string& manager, const std::string
   ASSERT_TRUE(ros::param::get(driver + "/bound_ports/reverse", port_before));
   ASSERT_NO_FATAL_FAILURE(stall(manager));
   // No bond: nothing breaks, the driver is never unloaded. Give a broken bond the time it would need to act.
-  EXPECT_FALSE(waitFor([&] { return !driverLoaded(manager, driver); }, ros::WallDuration(3.0)))
+  EXPECT_FALSE(waitFor([&] { return driverUnloaded(manager, driver); }, ros::WallDuration(3.0)))
       << "the driver was unloaded after the stall";
+  ASSERT_TRUE(waitFor([&] { return driverLoaded(manager, driver); })) << "the manager does not list the driver";
   int port_after = 0;
   ASSERT_TRUE(ros::param::get(driver + "/bound_ports/reverse", port_after));
   EXPECT_EQ(port_after, port_before) << "the same driver instance, with the ports it had";

@@ -125,6 +125,26 @@ protected:
   {
     return tcp_.latest();
   }
+  /// Whether the TCP stands: the newest pose is the one of 0.1 s (of the poses' stamps) before, to within 1e-7 m.
+  bool tcpAtRest()
+  {
+    const std::vector<geometry_msgs::PoseStamped> poses = tcp_.messages();
+    if (poses.empty())
+    {
+      return false;
+    }
+    const geometry_msgs::PoseStamped& newest = poses.back();
+    for (auto earlier = poses.rbegin(); earlier != poses.rend(); ++earlier)
+    {
+      if ((newest.header.stamp - earlier->header.stamp).toSec() >= 0.1)
+      {
+        return std::fabs(newest.pose.position.z - earlier->pose.position.z) < 1e-7 &&
+               std::fabs(newest.pose.position.x - earlier->pose.position.x) < 1e-7 &&
+               std::fabs(newest.pose.position.y - earlier->pose.position.y) < 1e-7;
+      }
+    }
+    return false;
+  }
   bool robotConnected()
   {
     return robot_connected_.latest().data;
@@ -353,9 +373,9 @@ TEST_F(ScriptCommandServices, ToolContactDuringSpeedlStopsTheArmSucceedsAndHolds
   const ros::Time in_contact_seen = ros::Time::now();
 
   // The publisher goes on: the driver refuses (it sends no SPEEDL frame), the robot holds.
-  EXPECT_TRUE(waitFor([&] { return std::fabs(tcpPose().pose.position.z - PLANE_HEIGHT) < 0.0002; }))
-      << "back where the contact began: " << tcpPose().pose.position.z;
+  EXPECT_TRUE(waitFor([&] { return tcpAtRest(); })) << "the arm does not come to rest";
   const double held = tcpPose().pose.position.z;
+  EXPECT_NEAR(held, PLANE_HEIGHT, 0.0002) << "back where the contact began";
   publishTwistUntil(
       -0.05, [] { return false; }, 0.5);
   std::size_t frames_after = 0;
