@@ -88,6 +88,7 @@ add_library(ur_reverse_interface_core
   src/core/reverse_interface.cpp
   src/core/robot_program.cpp
   src/core/robot_server.cpp
+  src/core/robot_state_screen.cpp
   src/core/rtde_client.cpp
   src/core/rtde_protocol.cpp
   src/core/script_command_codec.cpp
@@ -254,6 +255,7 @@ endif()
 if(CATKIN_ENABLE_TESTING)
   set(CORE_TESTS
     test_action_wake_schedule
+    test_log_budget
     test_core_driver
     test_frame_chooser
     test_frames_in_flight
@@ -261,6 +263,7 @@ if(CATKIN_ENABLE_TESTING)
     test_read_timeout
     test_reverse_interface
     test_robot_program
+    test_robot_state_screen
     test_rtde_client
     test_rtde_protocol
     test_script_command_interface

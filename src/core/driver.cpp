@@ -271,6 +271,12 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
   // Joined outside robot_state_mutex_ and servers_mutex_; its thread may be waiting for the latter (a safety change).
   previous.reset();
   last_robot_timestamp_ = -1.0;  // no RTDE thread runs now
+  // A safety stop's end waits for 20 ms of states that allow motion (RobotStateScreen says why): 10 at 500 Hz.
+  const double state_rate = settings.robot_state.frequency > 0.0
+                                ? settings.robot_state.frequency
+                                : 1.0 / std::chrono::duration<double>(config_.step_time).count();
+  state_screen_ =
+      RobotStateScreen(static_cast<uint32_t>(std::max(1.0, std::round(0.02 * state_rate))), safety_stopped_.load());
   if (!settings.robot_state.enabled)
   {
     std::lock_guard<std::mutex> safety_lock(safety_mutex_);
@@ -295,6 +301,12 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
   RtdeClient::Callbacks callbacks;
   callbacks.on_state = [this](const rtde::RobotState& state) { onRobotState(state); };
   callbacks.on_streaming = [this](bool streaming, const std::string& reason) {
+    if (streaming)
+    {
+      state_screen_.onNewStream();
+      std::lock_guard<std::mutex> lock(usable_state_mutex_);
+      latest_usable_state_.reset();
+    }
     if (callbacks_.on_robot_state_stream)
     {
       callbacks_.on_robot_state_stream(streaming, reason);
@@ -318,15 +330,33 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
 
 void Driver::onRobotState(const rtde::RobotState& state)
 {
-  const bool stopped = rtde::inSafetyStop(state);
-  if (state.has(rtde::OutputVariable::SAFETY_MODE) && stopped != safety_stopped_.load())
+  const ScreenedState screened = state_screen_.onState(state);
+  if (screened.safety != SafetyChange::NONE)
   {
-    onSafetyChange(stopped, state.safety_mode);
+    onSafetyChange(screened.safety == SafetyChange::STOPPED, state.safety_mode);
+  }
+  if (!screened.usable())
+  {
+    Counter& refused = screened.refusal == StateRefusal::NON_FINITE ? counters_.robot_states_non_finite
+                                                                    : counters_.robot_states_out_of_order;
+    ++refused;
+    refused_state_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
+      return std::string("ignoring a robot state from RTDE: ") +
+             (screened.refusal == StateRefusal::NON_FINITE
+                  ? "it holds a NaN or infinite value"
+                  : "its timestamp " + formatNumber(state.timestamp) + " s is not after the last one's") +
+             " (not published, followed or paced by)";
+    });
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(usable_state_mutex_);
+    latest_usable_state_ = state;
   }
   paceLoop(state);
   if (callbacks_.on_robot_state)
   {
-    callbacks_.on_robot_state(state);
+    callbacks_.on_robot_state(state, safety_stopped_.load());
   }
 }
 
@@ -370,7 +400,9 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     {
       servers_->loop->releaseMotion(MotionHold::SAFETY_STOP);
     }
-    log(LogLevel::INFO, "the robot's safety mode is " + mode_name + " again: motion commands are accepted");
+    safety_log_throttle_.log(config_.log_handler, LogLevel::INFO, [&] {
+      return "the robot's safety mode is " + mode_name + " again: motion commands are accepted";
+    });
     return;
   }
   ++counters_.safety_stops;
@@ -382,9 +414,10 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     servers_->loop->holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
     abandoned = servers_->loop->abandonTrajectories();
   }
-  log(LogLevel::ERROR, "the robot's safety system stopped it (safety mode " + mode_name +
-                           "): the running command is dropped and motion commands are refused until it is NORMAL or "
-                           "REDUCED again");
+  safety_log_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
+    return "the robot's safety system stopped it (safety mode " + mode_name +
+           "): the running command is dropped and motion commands are refused until it is NORMAL or REDUCED again";
+  });
   if (abandoned > 0)
   {
     failTrajectories(abandoned, "the robot stopped in safety mode " + mode_name + " while the trajectory ran",
@@ -395,7 +428,12 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
 std::optional<rtde::RobotState> Driver::robotState() const
 {
   std::lock_guard<std::mutex> lock(robot_state_mutex_);
-  return rtde_client_ ? rtde_client_->latestState() : std::nullopt;
+  if (!rtde_client_ || !rtde_client_->isStreaming())
+  {
+    return std::nullopt;
+  }
+  std::lock_guard<std::mutex> usable_lock(usable_state_mutex_);
+  return latest_usable_state_;
 }
 
 bool Driver::safetyStopped() const
@@ -1192,7 +1230,11 @@ DriverStatistics Driver::statistics() const
     if (rtde_client_)
     {
       statistics.robot_state = rtde_client_->statistics();
-      statistics.latest_robot_state = rtde_client_->latestState();
+      if (rtde_client_->isStreaming())
+      {
+        std::lock_guard<std::mutex> usable_lock(usable_state_mutex_);
+        statistics.latest_robot_state = latest_usable_state_;
+      }
     }
   }
   return statistics;

@@ -42,7 +42,26 @@ void logTo(const LogHandler& handler, LogLevel level, const std::string& message
   }
 }
 
-LogThrottle::LogThrottle(std::chrono::steady_clock::duration period) : period_(period)
+bool LogBudget::admit(std::chrono::steady_clock::time_point now, uint64_t& suppressed)
+{
+  if (!started_ || now - period_start_ >= period_)
+  {
+    started_ = true;
+    period_start_ = now;
+    emitted_in_period_ = 0;
+  }
+  if (emitted_in_period_ >= burst_)
+  {
+    ++suppressed_;
+    return false;
+  }
+  ++emitted_in_period_;
+  suppressed = suppressed_;
+  suppressed_ = 0;
+  return true;
+}
+
+LogThrottle::LogThrottle(std::chrono::steady_clock::duration period, uint32_t burst) : budget_(period, burst)
 {
 }
 
@@ -50,16 +69,7 @@ bool LogThrottle::admit(uint64_t& suppressed)
 {
   const auto now = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> lock(mutex_);
-  if (emitted_once_ && now - last_emitted_ < period_)
-  {
-    ++suppressed_;
-    return false;
-  }
-  emitted_once_ = true;
-  last_emitted_ = now;
-  suppressed = suppressed_;
-  suppressed_ = 0;
-  return true;
+  return budget_.admit(now, suppressed);
 }
 
 }  // namespace core

@@ -626,9 +626,12 @@ private:
     const LogLevel level = message.level <= static_cast<uint8_t>(rtde::TextMessage::Level::ERROR)     ? LogLevel::ERROR
                            : message.level == static_cast<uint8_t>(rtde::TextMessage::Level::WARNING) ? LogLevel::WARN
                                                                                                       : LogLevel::INFO;
-    logTo(config_.log_handler, level,
-          "RTDE client: the controller says (" + rtde::textMessageLevelName(message.level) + ", " + message.source +
-              "): " + message.message);
+    // Counted and passed on each; logged ten in ten seconds at most: a controller (or a peer) that floods them must
+    // not flood the log.
+    text_message_throttle_.log(config_.log_handler, level, [&] {
+      return "RTDE client: the controller says (" + rtde::textMessageLevelName(message.level) + ", " + message.source +
+             "): " + message.message;
+    });
     if (callbacks_.on_text_message)
     {
       callbacks_.on_text_message(message);
@@ -667,6 +670,7 @@ private:
   bool connect_again_at_once_ = false;
   uint8_t buffer_[4096];
   LogThrottle setup_throttle_{ std::chrono::seconds(10) };
+  LogThrottle text_message_throttle_{ std::chrono::seconds(10), 10 };
   LogThrottle malformed_throttle_;
   LogThrottle unexpected_throttle_;
 

@@ -90,8 +90,8 @@ core::DriverCallbacks ReverseInterfaceNodelet::driverCallbacks()
   callbacks.on_tool_contact_result = [this](core::ToolContactResult result, const std::string& reason) {
     script_command_services_->onToolContactResult(result, reason);
   };
-  callbacks.on_robot_state = [this](const core::rtde::RobotState& state) {
-    publishRobotState(state);
+  callbacks.on_robot_state = [this](const core::rtde::RobotState& state, bool safety_stopped) {
+    publishRobotState(state, safety_stopped);
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
     trajectory_action_->onRobotState(state);
 #endif
@@ -416,7 +416,7 @@ void ReverseInterfaceNodelet::applyPendingConfig()
   }
 }
 
-void ReverseInterfaceNodelet::publishRobotState(const core::rtde::RobotState& state)
+void ReverseInterfaceNodelet::publishRobotState(const core::rtde::RobotState& state, bool safety_stopped)
 {
   const ros::Time now = ros::Time::now();
   joint_state_publisher_.publish(mapping::jointStateOf(state, joint_names_, now));
@@ -427,8 +427,6 @@ void ReverseInterfaceNodelet::publishRobotState(const core::rtde::RobotState& st
   std_msgs::Float64 factor;
   factor.data = core::rtde::speedScalingFactor(state);
   speed_scaling_publisher_.publish(factor);
-  // From the state itself, by the driver's rule: driver_ may be going (its destructor joins this thread).
-  const bool safety_stopped = core::rtde::inSafetyStop(state);
   publishRobotStatus(mapping::robotStatusOf(state, safety_stopped, true, now));
 }
 

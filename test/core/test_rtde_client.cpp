@@ -370,6 +370,30 @@ TEST(RtdeClientSetup, TextMessagesAndStrayPackagesDuringTheSetupDoNotDisturbIt)
   EXPECT_EQ(statistics.frequency, 500.0);
 }
 
+TEST(RtdeClientStream, AFloodOfTextMessagesIsCountedAndPassedOnButLoggedTenInTenSecondsAtMost)
+{
+  constexpr int MESSAGES = 2000;
+  ScriptedController controller([&](ScriptedController::Session& session, int) {
+    ASSERT_TRUE(session.setUp());
+    ASSERT_TRUE(session.start());
+    for (int i = 0; i < MESSAGES; ++i)
+    {
+      session.send(package('M', textPayload("C204A3: a flood, message " + std::to_string(i), "Controller", 0)));
+    }
+    session.send(dataPackage(1, 0.0));
+    session.nextRequest();
+  });
+  const auto started = std::chrono::steady_clock::now();
+  ClientUnderTest test(controller.port());
+  ASSERT_TRUE(test.texts.waitForCount(MESSAGES, 30s));
+  ASSERT_TRUE(test.states.waitForCount(1)) << "the stream goes on";
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  EXPECT_EQ(test.client->statistics().text_messages, static_cast<uint64_t>(MESSAGES));
+  const std::size_t lines = test.log.count("the controller says");
+  EXPECT_GE(lines, 1u);
+  EXPECT_LE(lines, 10 * (static_cast<std::size_t>(seconds / 10.0) + 1)) << "in " << seconds << " s";
+}
+
 TEST(RtdeClientStream, MalformedAndUnexpectedPackagesAreCountedAndTheStreamGoesOn)
 {
   ScriptedController controller([&](ScriptedController::Session& session, int) {

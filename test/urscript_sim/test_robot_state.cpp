@@ -106,3 +106,133 @@ TEST_F(RobotStateTest, TheStreamingLoopFollowsTheRobotsSteps)
       << (cell.driver().statistics().streaming.robot_steps - before) << " of "
       << (cell.controller().stepCount() - steps_before) << " robot steps moved the loop's cycle onto them";
 }
+
+namespace
+{
+/// A driver reading the robot's state from a bare RTDE interface that the test feeds state by state, as a flooding
+/// or broken peer would; with every log line it wrote.
+class FedRobotState : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    RtdeServerConfig rtde_config;
+    rtde_config.port = 0;
+    server_ = std::make_unique<RtdeServer>(rtde_config);
+    core::DriverConfig config;
+    config.step_time = 2ms;
+    config.bind_address = "127.0.0.1";
+    config.log_handler = [this](core::LogLevel, const std::string& message) {
+      std::lock_guard<std::mutex> lock(log_mutex_);
+      log_.push_back(message);
+    };
+    ASSERT_TRUE(core::loadRobotProgramTemplate(ROBOT_PROGRAM_PATH, config.program_template).ok());
+    core::DriverCallbacks callbacks;
+    callbacks.on_robot_state = [this](const core::rtde::RobotState&, bool) { ++states_passed_on_; };
+    driver_ = std::make_unique<core::Driver>(config, callbacks);
+    core::DriverSettings settings = core::DriverSettings::onLoopback(2ms);
+    settings.streaming.realtime_priority = 0;
+    settings.robot_ip = "127.0.0.1";
+    settings.robot_state.enabled = true;
+    settings.robot_state.port = server_->port();
+    settings.robot_state.reconnect_interval = 50ms;
+    ASSERT_TRUE(driver_->configure(settings).ok());
+    ASSERT_TRUE(eventually([&] { return server_->statistics().streaming_clients == 1; }));
+  }
+
+  /// Publishes @p count states made by @p make (given the state's index), then waits until the driver read them all;
+  /// a few hundred at a time, so that the server's buffer for a slow reader never overflows.
+  void feed(int count, const std::function<RobotSnapshot(int)>& make)
+  {
+    for (int i = 0; i < count; ++i)
+    {
+      RobotSnapshot snapshot = make(i);
+      snapshot.step = ++step_;
+      snapshot.time = time_ += 0.002;
+      if (snapshot.time < 0.0)
+      {
+        snapshot.time = 0.0;
+      }
+      server_->publish(snapshot);
+      ++published_;
+      if (published_ % 200 == 0 || i + 1 == count)
+      {
+        ASSERT_TRUE(eventually([&] { return driver_->statistics().robot_state.data_packages >= published_; }))
+            << driver_->statistics().robot_state.data_packages << " of " << published_;
+      }
+    }
+  }
+
+  std::size_t linesWith(const std::string& text) const
+  {
+    std::lock_guard<std::mutex> lock(log_mutex_);
+    return static_cast<std::size_t>(std::count_if(
+        log_.begin(), log_.end(), [&](const std::string& line) { return line.find(text) != std::string::npos; }));
+  }
+
+  std::unique_ptr<RtdeServer> server_;
+  std::unique_ptr<core::Driver> driver_;
+  mutable std::mutex log_mutex_;
+  std::vector<std::string> log_;
+  std::atomic<uint64_t> states_passed_on_{ 0 };
+  uint64_t step_ = 0;
+  double time_ = 0.0;
+  uint64_t published_ = 0;
+};
+}  // namespace
+
+TEST_F(FedRobotState, ASafetyModeFlippingEveryStepIsOneStopWithOneLogLine)
+{
+  const auto started = std::chrono::steady_clock::now();
+  feed(1000, [](int i) {
+    RobotSnapshot snapshot;
+    snapshot.protective_stop = i % 2 == 0;
+    return snapshot;
+  });
+  EXPECT_TRUE(driver_->safetyStopped()) << "no state after it allowed motion for long enough";
+  EXPECT_EQ(driver_->statistics().safety_stops, 1u);
+  EXPECT_EQ(linesWith("safety system stopped it"), 1u);
+  EXPECT_EQ(linesWith("again: motion commands are accepted"), 0u);
+  // The flood's states are all passed on: they are the robot's, and usable.
+  EXPECT_EQ(states_passed_on_.load(), 1000u);
+
+  feed(20, [](int) { return RobotSnapshot{}; });
+  EXPECT_FALSE(driver_->safetyStopped()) << "20 ms of NORMAL";
+  EXPECT_EQ(linesWith("again: motion commands are accepted"), 1u);
+  // And flipping in runs of the release count: a stop and a release each time, at most two lines a second.
+  feed(2000, [](int i) {
+    RobotSnapshot snapshot;
+    snapshot.protective_stop = (i / 10) % 2 == 0;
+    return snapshot;
+  });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  EXPECT_EQ(driver_->statistics().safety_stops, 101u);
+  EXPECT_LE(linesWith("safety system stopped it") + linesWith("again: motion commands are accepted"),
+            2 * (static_cast<std::size_t>(seconds) + 1) + 2)
+      << "in " << seconds << " s";
+}
+
+TEST_F(FedRobotState, StatesWithNaNsOrOutOfOrderAreCountedLoggedAtMostOnceASecondAndNeverPassedOn)
+{
+  const auto started = std::chrono::steady_clock::now();
+  feed(10, [](int) { return RobotSnapshot{}; });
+  ASSERT_TRUE(driver_->robotState().has_value());
+  const double good = driver_->robotState()->actual_q[0];
+  feed(500, [](int) {
+    RobotSnapshot snapshot;
+    snapshot.arm.positions[0] = std::nan("");
+    return snapshot;
+  });
+  // Back in time: 300 states that all end before the last usable one's timestamp (0.02 s).
+  time_ = 0.01 - 0.002 * 300;
+  feed(300, [](int) { return RobotSnapshot{}; });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const core::DriverStatistics statistics = driver_->statistics();
+  EXPECT_EQ(statistics.robot_states_non_finite, 500u);
+  EXPECT_EQ(statistics.robot_states_out_of_order, 300u);
+  EXPECT_EQ(states_passed_on_.load(), 10u) << "only the usable ones";
+  ASSERT_TRUE(driver_->robotState().has_value());
+  EXPECT_EQ(driver_->robotState()->actual_q[0], good) << "the newest usable state, not a NaN";
+  EXPECT_GE(linesWith("ignoring a robot state from RTDE"), 1u);
+  EXPECT_LE(linesWith("ignoring a robot state from RTDE"), static_cast<std::size_t>(seconds) + 2) << seconds << " s";
+}

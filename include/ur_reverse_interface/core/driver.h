@@ -25,6 +25,7 @@
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/reverse_interface.h"
 #include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/robot_state_screen.h"
 #include "ur_reverse_interface/core/rtde_client.h"
 #include "ur_reverse_interface/core/script_command_interface.h"
 #include "ur_reverse_interface/core/script_sender.h"
@@ -166,8 +167,9 @@ struct DriverCallbacks
   /// report (it disconnected, or the servers restarted). Called with the driver's tool contact lock held: results come
   /// in order, each before the next detection can start.
   std::function<void(ToolContactResult result, const std::string& reason)> on_tool_contact_result;
-  /// Every robot state the RTDE interface sent, on the RTDE client's thread; must not block.
-  std::function<void(const rtde::RobotState& state)> on_robot_state;
+  /// Every usable robot state the RTDE interface sent (RobotStateScreen: none with a NaN or infinite value, none out
+  /// of order), on the RTDE client's thread, with whether the driver holds motion for a safety stop; must not block.
+  std::function<void(const rtde::RobotState& state, bool safety_stopped)> on_robot_state;
   /// The robot state stream started (true) or ended (false, with the reason); the client connects again by itself.
   std::function<void(bool streaming, const std::string& reason)> on_robot_state_stream;
 };
@@ -226,6 +228,10 @@ struct DriverStatistics
   /// Times the robot entered a safety stop, and the trajectories that ended with FAILURE because of one.
   Counter safety_stops;
   Counter trajectories_ended_by_safety_stop;
+  /// Robot states not acted on (not published, followed or paced by): a NaN or infinite value, a timestamp not after
+  /// the last usable one.
+  Counter robot_states_non_finite;
+  Counter robot_states_out_of_order;
 };
 
 /**
@@ -325,7 +331,8 @@ public:
   Status cancelToolContact();
   ToolContactState toolContactState() const;
 
-  /// The newest robot state while the RTDE stream runs; nothing otherwise (disabled, not connected, lost).
+  /// The newest usable robot state (RobotStateScreen) of the RTDE stream that runs; nothing otherwise (disabled, not
+  /// connected, lost, none usable yet).
   std::optional<rtde::RobotState> robotState() const;
   /// The robot's safety system holds it (see DriverStatistics::safety_stopped).
   bool safetyStopped() const;
@@ -426,6 +433,14 @@ private:
   std::atomic<bool> pace_streaming_{ true };
   /// The RTDE thread's: the timestamp of the state before, s (-1: none yet).
   double last_robot_timestamp_ = -1.0;
+  /// The RTDE thread's (replaced only while none runs): which states are acted on, and the safety stop's debounce.
+  RobotStateScreen state_screen_{ 1 };
+  /// The newest state the screen let through in the current stream; guards nothing else.
+  mutable std::mutex usable_state_mutex_;
+  std::optional<rtde::RobotState> latest_usable_state_;
+  LogThrottle refused_state_throttle_;
+  /// Safety stops and their ends: each gets through, unless a peer flips them more than twice a second.
+  LogThrottle safety_log_throttle_{ std::chrono::seconds(1), 2 };
   /// When a robot step last aligned the loop (steady clock, ns; 0: never).
   std::atomic<int64_t> last_pacing_ns_{ 0 };
 

@@ -41,7 +41,30 @@ LogHandler stderrLogHandler();
 void logTo(const LogHandler& handler, LogLevel level, const std::string& message);
 
 /**
- * @brief Lets the first of a series of repeated messages through and at most one per period after that.
+ * @brief How many of a series of repeated messages get through: the first @p burst of each period, counted from the
+ *        first of them. No clock inside: the caller passes the times (LogThrottle passes the steady clock's).
+ */
+class LogBudget
+{
+public:
+  explicit LogBudget(std::chrono::steady_clock::duration period, uint32_t burst = 1)
+    : period_(period), burst_(burst == 0 ? 1 : burst)
+  {
+  }
+  /// Whether a message at @p now gets through; if so, @p suppressed is how many were held back since the last one.
+  bool admit(std::chrono::steady_clock::time_point now, uint64_t& suppressed);
+
+private:
+  std::chrono::steady_clock::duration period_;
+  uint32_t burst_;
+  bool started_ = false;
+  std::chrono::steady_clock::time_point period_start_;
+  uint32_t emitted_in_period_ = 0;
+  uint64_t suppressed_ = 0;
+};
+
+/**
+ * @brief Lets the first of a series of repeated messages through and at most one (or @p burst) per period after that.
  *
  * A message that gets through after others were held back carries "(N similar messages suppressed)". The message
  * text is built only when it is emitted, so a suppressed message costs no allocation. Thread-safe.
@@ -49,8 +72,8 @@ void logTo(const LogHandler& handler, LogLevel level, const std::string& message
 class LogThrottle
 {
 public:
-  /// @param period shortest time between two emitted messages.
-  explicit LogThrottle(std::chrono::steady_clock::duration period = std::chrono::seconds(1));
+  /// @param period shortest time between two emitted messages; @param burst how many may go in one period.
+  explicit LogThrottle(std::chrono::steady_clock::duration period = std::chrono::seconds(1), uint32_t burst = 1);
 
   /**
    * @brief Emits the message built by @p make_message through @p handler unless one was emitted within the period.
@@ -76,11 +99,8 @@ public:
 private:
   bool admit(uint64_t& suppressed);
 
-  const std::chrono::steady_clock::duration period_;
   std::mutex mutex_;
-  bool emitted_once_ = false;
-  std::chrono::steady_clock::time_point last_emitted_;
-  uint64_t suppressed_ = 0;
+  LogBudget budget_;
 };
 
 }  // namespace core

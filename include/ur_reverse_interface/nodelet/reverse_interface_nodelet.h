@@ -126,7 +126,7 @@ private:
   void onFrameSent(const core::ReverseFrame& frame);
   void onServersChanged(const core::ServerPorts& ports);
   /// On the RTDE client's thread: joint_states, the TCP transform, speed_scaling_factor, robot_status on change.
-  void publishRobotState(const core::rtde::RobotState& state);
+  void publishRobotState(const core::rtde::RobotState& state, bool safety_stopped);
   void onRobotStateStream(bool streaming);
   void publishRobotStatus(const RobotStatus& status);
   /// Sets (or deletes) the bound_ports parameter after a change; on the status timer's thread.
