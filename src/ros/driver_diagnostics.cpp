@@ -135,6 +135,9 @@ void fillDriverDiagnostics(const core::DriverStatistics& driver, const NodeletSt
   status.add("RTDE unexpected packages", driver.robot_state.unexpected_packages);
   status.add("RTDE timestamp gaps", driver.robot_state.timestamp_gaps);
   status.add("RTDE variables the robot lacks", driver.robot_state.variables_left_out);
+  status.add("RTDE text messages", driver.robot_state.text_messages);
+  status.add("robot states ignored: NaN or infinite", driver.robot_states_non_finite);
+  status.add("robot states ignored: out of order", driver.robot_states_out_of_order);
   if (driver.latest_robot_state)
   {
     const core::rtde::RobotState& state = *driver.latest_robot_state;

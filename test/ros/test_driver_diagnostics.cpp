@@ -165,6 +165,9 @@ TEST(DriverDiagnostics, TheRobotStateShowsAndASafetyStopIsAnError)
   driver.robot_state.data_packages = 1234;
   driver.robot_state.malformed_packages = 2;
   driver.robot_state.variables_left_out = 1;
+  driver.robot_state.text_messages = 5;
+  driver.robot_states_non_finite = 3;
+  driver.robot_states_out_of_order = 4;
   core::rtde::RobotState state;
   state.present = (1u << core::rtde::OUTPUT_VARIABLE_COUNT) - 1;  // every variable, as a default recipe's state
   state.robot_mode = 7;
@@ -182,6 +185,9 @@ TEST(DriverDiagnostics, TheRobotStateShowsAndASafetyStopIsAnError)
   EXPECT_EQ(values["RTDE data packages"], "1234");
   EXPECT_EQ(values["RTDE malformed packages"], "2");
   EXPECT_EQ(values["RTDE variables the robot lacks"], "1");
+  EXPECT_EQ(values["RTDE text messages"], "5");
+  EXPECT_EQ(values["robot states ignored: NaN or infinite"], "3");
+  EXPECT_EQ(values["robot states ignored: out of order"], "4");
   EXPECT_EQ(values["robot mode"], "RUNNING");
   EXPECT_EQ(values["safety mode"], "NORMAL");
   EXPECT_EQ(values["program state (runtime)"], "PLAYING");
