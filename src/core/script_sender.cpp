@@ -457,6 +457,15 @@ Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::s
     reading = !read_result;
   }
   socket.close(ec);
+  // A robot's interface sends its state at once, whatever the client sends; a peer that did not (closed at once, or
+  // never sent) is no robot, and nothing says the program went anywhere.
+  if (read_total < ROBOT_GREETING_BYTES)
+  {
+    return Status::failure("the secondary interface at " + target + " sent " + std::to_string(read_total) +
+                           " bytes of its state within " + std::to_string(timeout.count()) + " ms, not the at least " +
+                           std::to_string(ROBOT_GREETING_BYTES) +
+                           " a robot sends: not a robot's interface, or it closed; the program is not known to run");
+  }
   return Status::success();
 }
 

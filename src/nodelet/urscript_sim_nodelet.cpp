@@ -258,6 +258,8 @@ private:
       }
     };
     core::RobotServer::Callbacks callbacks;
+    // As a controller's does: the robot's state at once, then at 10 Hz (publishState()).
+    callbacks.on_connect = [this](const core::ConnectionInfo& connection) { sendRobotStateMessage(connection.id); };
     callbacks.on_data = [this](const core::ConnectionInfo&, const uint8_t* data, std::size_t size) {
       std::lock_guard<std::mutex> lock(supervisor_mutex_);
       receiving_program_.append(reinterpret_cast<const char*>(data), size);
@@ -522,8 +524,25 @@ private:
     frame_publisher_.publish(message);
   }
 
+  /// A robot state message to the secondary interface's client (@p connection_id; 0: whichever is connected).
+  void sendRobotStateMessage(uint64_t connection_id = 0)
+  {
+    urscript_sim::RobotSnapshot snapshot;
+    snapshot.step = controller_->stepCount();
+    snapshot.time = static_cast<double>(snapshot.step) * controller_->stepTime();
+    snapshot.arm = controller_->armState();
+    snapshot.program = controller_->status().state;
+    snapshot.protective_stop = controller_->isProtectiveStopped();
+    const std::vector<uint8_t> message = urscript_sim::robotStateMessage(snapshot);
+    (void)secondary_interface_->send(message.data(), message.size(), nullptr, connection_id);
+  }
+
   void publishState()
   {
+    if (secondary_interface_ && ++state_ticks_ % 5 == 0)
+    {
+      sendRobotStateMessage();  // 10 Hz on the 50 Hz timer
+    }
     const urscript_sim::ArmState arm = controller_->armState();
     const ros::Time now = ros::Time::now();
     sensor_msgs::JointState joints;
@@ -606,6 +625,7 @@ private:
   urscript_sim::ProgramState ended_state_ = urscript_sim::ProgramState::NOT_STARTED;
 
   std::unique_ptr<core::RobotServer> secondary_interface_;
+  uint64_t state_ticks_ = 0;  // the timer's thread only
   std::string receiving_program_;
   /// A whole program from the secondary interface, waiting to be started; empty when none is.
   std::string received_program_;

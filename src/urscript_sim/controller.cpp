@@ -588,6 +588,80 @@ bool Controller::pushInFreedrive(const JointVector& positions)
   return arm_.pushInFreedrive(positions);
 }
 
+namespace
+{
+/// Appends @p value in network byte order.
+template <typename T>
+void appendBigEndian(std::vector<uint8_t>& bytes, T value)
+{
+  uint8_t raw[sizeof(T)];
+  std::memcpy(raw, &value, sizeof(T));
+  for (std::size_t i = sizeof(T); i > 0; --i)
+  {
+    bytes.push_back(raw[i - 1]);
+  }
+}
+
+/// Writes the size of what was appended since @p start as the int32 at @p start.
+void patchSize(std::vector<uint8_t>& bytes, std::size_t start)
+{
+  const auto size = static_cast<uint32_t>(bytes.size() - start);
+  for (int i = 0; i < 4; ++i)
+  {
+    bytes[start + static_cast<std::size_t>(i)] = static_cast<uint8_t>(size >> (24 - 8 * i));
+  }
+}
+}  // namespace
+
+std::vector<uint8_t> robotStateMessage(const RobotSnapshot& snapshot)
+{
+  constexpr uint8_t ROBOT_STATE = 16;
+  constexpr uint8_t ROBOT_MODE_DATA = 0;
+  constexpr uint8_t JOINT_DATA = 1;
+  constexpr uint8_t ROBOT_MODE_RUNNING = 7;
+  constexpr uint8_t CONTROL_MODE_POSITION = 0;
+  constexpr uint8_t JOINT_MODE_RUNNING = 253;
+  std::vector<uint8_t> bytes;
+  appendBigEndian<int32_t>(bytes, 0);
+  bytes.push_back(ROBOT_STATE);
+
+  const std::size_t mode_start = bytes.size();
+  appendBigEndian<int32_t>(bytes, 0);
+  bytes.push_back(ROBOT_MODE_DATA);
+  appendBigEndian<uint64_t>(bytes, static_cast<uint64_t>(snapshot.time * 1e6));
+  const bool running = snapshot.program == ProgramState::RUNNING;
+  for (const bool flag :
+       { true, true, true, false, snapshot.protective_stop, running, snapshot.program == ProgramState::PAUSED })
+  {
+    bytes.push_back(flag ? 1 : 0);  // real robot connected, enabled, power on, e-stopped, protective stop, ...
+  }
+  bytes.push_back(ROBOT_MODE_RUNNING);
+  bytes.push_back(CONTROL_MODE_POSITION);
+  appendBigEndian<double>(bytes, snapshot.speed_slider);
+  appendBigEndian<double>(bytes, snapshot.protective_stop ? 0.0 : 1.0);
+  appendBigEndian<double>(bytes, 1.0);
+  bytes.push_back(0);
+  patchSize(bytes, mode_start);
+
+  const std::size_t joints_start = bytes.size();
+  appendBigEndian<int32_t>(bytes, 0);
+  bytes.push_back(JOINT_DATA);
+  for (std::size_t j = 0; j < 6; ++j)
+  {
+    appendBigEndian<double>(bytes, snapshot.arm.positions[j]);
+    appendBigEndian<double>(bytes, snapshot.arm.target_positions[j]);
+    appendBigEndian<double>(bytes, snapshot.arm.velocities[j]);
+    for (int i = 0; i < 4; ++i)
+    {
+      appendBigEndian<float>(bytes, 0.0f);  // current, voltage, motor and micro temperature
+    }
+    bytes.push_back(JOINT_MODE_RUNNING);
+  }
+  patchSize(bytes, joints_start);
+  patchSize(bytes, 0);
+  return bytes;
+}
+
 bool requestProgram(const std::string& host, uint16_t port, std::chrono::milliseconds timeout,
                     std::chrono::milliseconds quiet_time, std::string& program, std::string& error)
 {

@@ -671,17 +671,36 @@ TEST_F(DriverTest, EveryFrameSentIsReportedToTheOwner)
   EXPECT_GE(frames_seen_.load(), 2u);
 }
 
+/// How a stand-in for the robot's secondary interface greets a client.
+enum class Greeting
+{
+  ROBOT_STATE,   ///< as a robot does: its state (a robot state message's size of bytes)
+  NOTHING,       ///< never sends
+  CLOSE_AT_ONCE  ///< accepts and closes
+};
+
 /// A stand-in for the robot's secondary interface: records what a client sends.
 class SecondaryInterface
 {
 public:
-  explicit SecondaryInterface(uint16_t port = 0)
+  explicit SecondaryInterface(uint16_t port = 0, Greeting greeting = Greeting::ROBOT_STATE)
   {
     RobotServerConfig config;
     config.bind_address = "127.0.0.1";
     config.port = port;
     config.log_handler = [](LogLevel, const std::string&) {};
     RobotServer::Callbacks callbacks;
+    callbacks.on_connect = [this, greeting](const ConnectionInfo& connection) {
+      if (greeting == Greeting::ROBOT_STATE)
+      {
+        const std::vector<uint8_t> state(303, 0);  // what a robot state message with two sub-packages takes
+        (void)server_->send(state.data(), state.size(), nullptr, connection.id);
+      }
+      else if (greeting == Greeting::CLOSE_AT_ONCE)
+      {
+        server_->drop(connection.id, "a peer that closes at once");
+      }
+    };
     callbacks.on_data = [this](const ConnectionInfo&, const uint8_t* data, std::size_t size) {
       std::lock_guard<std::mutex> lock(mutex_);
       received_.append(reinterpret_cast<const char*>(data), size);
@@ -747,6 +766,33 @@ TEST_F(DriverTest, HeadlessModeRetriesUntilTheSecondaryInterfaceAnswers)
   EXPECT_FALSE(waitUntil([&] { return driver_->statistics().programs_sent_to_robot > 1; }, 200ms))
       << "sent once it arrived, not again";
   EXPECT_EQ(driver_->statistics().failed_program_sends, failures);
+}
+
+TEST_F(DriverTest, HeadlessModeDoesNotTakeAPeerThatNeverSendsItsStateForARobot)
+{
+  for (const Greeting greeting : { Greeting::NOTHING, Greeting::CLOSE_AT_ONCE })
+  {
+    SecondaryInterface peer(0, greeting);
+    DriverConfig config;
+    config.headless_mode = true;
+    config.secondary_interface_port = peer.port();
+    config.secondary_interface_timeout = 200ms;
+    ASSERT_NO_FATAL_FAILURE(makeDriver(config));
+    DriverSettings settings = loopbackSettings();
+    settings.robot_ip = "127.0.0.1";
+    ASSERT_TRUE(driver_->configure(settings).ok());
+    ASSERT_TRUE(waitUntil([&] { return driver_->statistics().failed_program_sends >= 1; }));
+    EXPECT_EQ(driver_->statistics().programs_sent_to_robot, 0u) << "reported as sent";
+    const Status sent = driver_->sendProgramToRobot();
+    ASSERT_FALSE(sent.ok());
+    if (greeting == Greeting::NOTHING)  // one that closes fails the write or the read, whichever its close meets
+    {
+      EXPECT_NE(sent.reason().find("sent 0 bytes of its state within 200 ms, not the at least 79 a robot sends"),
+                std::string::npos)
+          << sent.reason();
+    }
+    driver_.reset();
+  }
 }
 
 TEST(DriverConstruction, RefusesAnEmptyProgramAndAStepTimeNoRobotHas)

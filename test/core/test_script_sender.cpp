@@ -363,7 +363,13 @@ TEST(SecondaryInterface, SendsTheFilledProgramWrappedAsAProgram)
     received.append(reinterpret_cast<const char*>(data), size);
   };
   callbacks.on_disconnect = [&](const ConnectionInfo&, const std::string&) { closed.record(true); };
+  RobotServer* server = nullptr;
+  callbacks.on_connect = [&](const ConnectionInfo& connection) {
+    const std::vector<uint8_t> state(303, 0);  // a robot's interface sends its state at once
+    (void)server->send(state.data(), state.size(), nullptr, connection.id);
+  };
   RobotServer secondary_interface(config, callbacks);
+  server = &secondary_interface;
 
   const Status status = sendProgramToSecondaryInterface("127.0.0.1", testing_helpers::shippedProgramTemplate(),
                                                         settings(), secondary_interface.port());

@@ -264,6 +264,13 @@ private:
 };
 
 /**
+ * @brief What the controller's primary and secondary interfaces send a client on connection and then at 10 Hz: a
+ *        robot state message (type 16) with its robot mode data and joint data sub-packages, as the client interface
+ *        manual describes them (big-endian). A client that sends a program reads at least the first 79 bytes of it.
+ */
+std::vector<uint8_t> robotStateMessage(const RobotSnapshot& snapshot);
+
+/**
  * @brief Fetches the robot program as the External Control URCap does: connects to @p host:@p port, sends
  *        "request_program\n" and reads until the sender has been quiet for @p quiet_time after the first byte.
  * @return false with @p error when the connection fails, nothing arrives within @p timeout or the text does not end
