@@ -188,6 +188,11 @@ void FollowJointTrajectoryServer::log(core::LogLevel level, const std::string& m
   }
 }
 
+void FollowJointTrajectoryServer::logGoal(core::LogLevel level, const std::string& message)
+{
+  goal_log_throttle_.log(log_, level, [&] { return message; });
+}
+
 void FollowJointTrajectoryServer::rejectGoal(GoalHandle& handle, int32_t error_code, mapping::Rejection rejection,
                                              const std::string& message)
 {
@@ -333,8 +338,8 @@ void FollowJointTrajectoryServer::onGoal(GoalHandle handle)
     // The robot replaced its trajectory by this one.
     endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
   }
-  log(core::LogLevel::INFO,
-      "follow_joint_trajectory: executing a goal of " + std::to_string(goal.points.size()) + " points");
+  logGoal(core::LogLevel::INFO,
+          "follow_joint_trajectory: executing a goal of " + std::to_string(goal.points.size()) + " points");
   active_.emplace(std::move(goal));
   woken_ = true;
   wake_.notify_all();
@@ -468,17 +473,17 @@ void FollowJointTrajectoryServer::endActive(uint8_t status, int32_t error_code, 
     case GoalStatus::SUCCEEDED:
       active_->handle.setSucceeded(result, message);
       ++statistics_.succeeded;
-      log(core::LogLevel::INFO, "follow_joint_trajectory: goal succeeded: " + message);
+      logGoal(core::LogLevel::INFO, "follow_joint_trajectory: goal succeeded: " + message);
       break;
     case GoalStatus::PREEMPTED:
       active_->handle.setCanceled(result, message);
       ++statistics_.canceled;
-      log(core::LogLevel::INFO, "follow_joint_trajectory: goal canceled: " + message);
+      logGoal(core::LogLevel::INFO, "follow_joint_trajectory: goal canceled: " + message);
       break;
     default:
       active_->handle.setAborted(result, message);
       ++statistics_.aborted;
-      log(core::LogLevel::ERROR, "follow_joint_trajectory: goal aborted: " + message);
+      logGoal(core::LogLevel::ERROR, "follow_joint_trajectory: goal aborted: " + message);
       break;
   }
   active_.reset();

@@ -155,12 +155,16 @@ private:
   /// Ends the active goal; lock held.
   void endActive(uint8_t status, int32_t error_code, const std::string& message);
   void log(core::LogLevel level, const std::string& message) const;
+  /// A goal's start and end lines: four a second get through (two goals), the rest are counted into the next one, so
+  /// that a client sending goals as fast as it can does not flood the log.
+  void logGoal(core::LogLevel level, const std::string& message);
 
   const Settings settings_;
   const TrajectoryStarter starter_;
   const TrajectoryCanceler canceler_;
   const RejectionCounter reject_;
   const core::LogHandler log_;
+  core::LogThrottle goal_log_throttle_{ std::chrono::seconds(1), 4 };
   core::Driver* driver_ = nullptr;
   std::string no_driver_reason_;
   std::unique_ptr<ActionServer> action_server_;
