@@ -173,12 +173,21 @@ Status Driver::configure(const DriverSettings& settings)
 {
   // All of it before anything changes: a refused value leaves the running servers, the connected robot and the
   // settings in effect as they were.
-  const std::pair<const char*, Status> checks[] = {
-    { "the streaming settings", validateStreamingConfig(settings.streaming, config_.step_time) },
-    { "the robot program settings", validateRobotProgramTuning(settings.program) },
-    { "the robot state settings", validateRobotStateSettings(settings) },
+  struct Check
+  {
+    const char* what;
+    Status status;
+    /// Why nothing runs when the refused settings were the first (nothing in effect to keep).
+    const char* stopped_because;
   };
-  for (const auto& [what, status] : checks)
+  const Check checks[] = {
+    { "the streaming settings", validateStreamingConfig(settings.streaming, config_.step_time),
+      "refused the streaming settings: " },
+    { "the robot program settings", validateRobotProgramTuning(settings.program),
+      "script sender: the robot program is not usable: " },
+    { "the robot state settings", validateRobotStateSettings(settings), "refused the robot state settings: " },
+  };
+  for (const auto& [what, status, stopped_because] : checks)
   {
     if (!status.ok())
     {
@@ -190,7 +199,7 @@ Status Driver::configure(const DriverSettings& settings)
         running = servers_ != nullptr;
         if (!running)
         {
-          start_error_ = refusal;  // nothing in effect: the refusal is why nothing runs
+          start_error_ = stopped_because + status.reason();
         }
       }
       log(LogLevel::ERROR,

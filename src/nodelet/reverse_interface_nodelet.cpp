@@ -352,7 +352,9 @@ void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint
     refuse("streaming settings", streaming, values.str());
   }
   const core::Status program = core::validateRobotProgramTuning(driverSettingsOf(config).program);
-  if (!program.ok())
+  // Before any settings are in effect there is nothing to keep: a robot declared too old, say, must not be served the
+  // defaults' program. The driver refuses them and keeps its servers down with the reason (diagnostics).
+  if (!program.ok() && config_received_)
   {
     config.servoj_gain = kept.servoj_gain;
     config.servoj_lookahead_time = kept.servoj_lookahead_time;
