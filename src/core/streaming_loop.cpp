@@ -101,15 +101,28 @@ void StreamingLoop::notifyLoop(uint64_t sequence)
   wake_.notify_one();
 }
 
-StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived,
-                                                          uint64_t& input_sequence)
+StreamingLoop::Wake StreamingLoop::waitForDeadlineOrInput(std::optional<Clock::time_point> deadline,
+                                                          Clock::time_point& input_arrived, uint64_t& input_sequence)
 {
   std::unique_lock<std::mutex> lock(wake_mutex_);
-  // steady_clock: libstdc++ waits on CLOCK_MONOTONIC with an absolute timeout, like clock_nanosleep.
-  wake_.wait_until(lock, deadline, [&] { return new_input_ || robot_step_pending_ || !running_; });
+  const auto woken = [&] { return new_input_ || robot_step_pending_ || connection_changed_ || !running_; };
+  if (deadline)
+  {
+    // steady_clock: libstdc++ waits on CLOCK_MONOTONIC with an absolute timeout, like clock_nanosleep.
+    wake_.wait_until(lock, *deadline, woken);
+  }
+  else
+  {
+    wake_.wait(lock, woken);
+  }
   if (!running_)
   {
     return Wake::STOPPING;
+  }
+  if (connection_changed_)
+  {
+    connection_changed_ = false;
+    return Wake::CONNECTION_CHANGED;
   }
   if (robot_step_pending_)
   {
@@ -153,20 +166,30 @@ StreamingConfig StreamingLoop::config() const
 
 int StreamingLoop::setRobotConnected(bool connected, uint64_t connection_id)
 {
-  std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
-  if (connected == connected_ && connection_id == connection_id_)
+  int outstanding = 0;
   {
-    return 0;
+    std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
+    if (connected == connected_ && connection_id == connection_id_)
+    {
+      return 0;
+    }
+    connected_ = connected;
+    connection_id_ = connected ? connection_id : 0;
+    setpoint_ = StreamingSetpoint{};
+    action_count_ = 0;
+    reserved_starts_ = 0;
+    holds_[static_cast<std::size_t>(MotionHold::TOOL_CONTACT)] = nullptr;
+    abandoned_trajectories_ = 0;
+    ++connection_epoch_;
+    outstanding = outstanding_trajectories_.exchange(0);
   }
-  connected_ = connected;
-  connection_id_ = connected ? connection_id : 0;
-  setpoint_ = StreamingSetpoint{};
-  action_count_ = 0;
-  reserved_starts_ = 0;
-  holds_[static_cast<std::size_t>(MotionHold::TOOL_CONTACT)] = nullptr;
-  abandoned_trajectories_ = 0;
-  ++connection_epoch_;
-  return outstanding_trajectories_.exchange(0);
+  {
+    // The loop sleeps while no robot is connected: it wakes for the new one.
+    std::lock_guard<std::mutex> lock(wake_mutex_);
+    connection_changed_ = true;
+  }
+  wake_.notify_one();
+  return outstanding;
 }
 
 bool StreamingLoop::robotConnected() const
@@ -628,10 +651,18 @@ void StreamingLoop::run()
                  schedule_.thirdCycleNotBefore(period));
     Clock::time_point input_arrived;
     uint64_t input_sequence = 0;
-    const Wake wake = waitForDeadlineOrInput(deadline, input_arrived, input_sequence);
+    // Without a robot a cycle has nothing to send (no frame, keepalive or deadman): the thread sleeps until one
+    // connects instead of waking at the control rate for nothing.
+    const Wake wake = waitForDeadlineOrInput(
+        input_pending || robotConnected() ? std::optional<Clock::time_point>(deadline) : std::nullopt, input_arrived,
+        input_sequence);
     if (wake == Wake::STOPPING)
     {
       break;
+    }
+    if (wake == Wake::CONNECTION_CHANGED)
+    {
+      continue;
     }
     if (wake == Wake::ROBOT_STEP)
     {

@@ -562,6 +562,36 @@ TEST(StreamingLoopThread, RunsAtItsRateAndStopsPromptly)
   EXPECT_TRUE(waitUntil([&] { return loop.statistics().cycles > cycles; })) << "it can be started again";
 }
 
+TEST(StreamingLoopThread, WithoutARobotTheThreadSleepsUntilOneConnects)
+{
+  // An idle driver (no robot program connected) in a manager shared with other nodelets: a loop that woke at the
+  // control rate for nothing cost most of a per cent of a core.
+  std::atomic<int> wake_ups{ 0 };
+  std::atomic<int> frames{ 0 };
+  StreamingConfig config;
+  config.control_rate = 500;
+  StreamingLoop loop(
+      config, E_SERIES_STEP_TIME, [&](const ReverseFrame&, uint64_t) { return ++frames > 0; },
+      [](LogLevel, const std::string&) {});
+  loop.setCycleObserver([&](Clock::time_point, Clock::time_point) { ++wake_ups; });
+  loop.start();
+  // An absence, so the wait can only make this weaker on a slow machine, never fail it: 100 periods at 500 Hz.
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ(wake_ups.load(), 0) << "cycles without a robot";
+  loop.setRobotConnected(true, 1);
+  EXPECT_TRUE(waitUntil([&] { return frames.load() >= 1; })) << "the first frame to the robot that connected";
+  loop.setRobotConnected(false, 0);
+  const int frames_when_gone = frames.load();
+  std::this_thread::sleep_for(100ms);  // a pass under way when it left
+  const int wake_ups_when_gone = wake_ups.load();
+  std::this_thread::sleep_for(200ms);
+  EXPECT_LE(wake_ups.load(), wake_ups_when_gone + 1) << "cycles after the robot left";
+  EXPECT_LE(frames.load(), frames_when_gone + 1);
+  loop.setRobotConnected(true, 2);
+  EXPECT_TRUE(waitUntil([&] { return frames.load() > frames_when_gone + 1; })) << "and it wakes for the next one";
+  loop.stop();
+}
+
 TEST(SendSchedule, RegularCyclesKeepTheirCadenceWhenWokenSlightlyLate)
 {
   const Clock::time_point start = Clock::now();

@@ -297,9 +297,10 @@ private:
   void applyRealtimeSettings(const StreamingConfig& config);
   enum class Wake
   {
-    DEADLINE,    ///< the deadline passed (the schedule may have moved meanwhile)
-    NEW_INPUT,   ///< input is waiting for a cycle
-    ROBOT_STEP,  ///< the robot's state for a control step arrived (onRobotStep())
+    DEADLINE,            ///< the deadline passed (the schedule may have moved meanwhile)
+    NEW_INPUT,           ///< input is waiting for a cycle
+    ROBOT_STEP,          ///< the robot's state for a control step arrived (onRobotStep())
+    CONNECTION_CHANGED,  ///< a robot connected or left (setRobotConnected())
     STOPPING,
   };
   /// After new input number @p sequence (any thread, input_mutex_ released): wakes the loop thread unless ON_TICK.
@@ -307,7 +308,9 @@ private:
   /// Wakes the loop thread for input number @p sequence, which waits for a cycle.
   void notifyLoop(uint64_t sequence);
   /// Sleeps until @p deadline or new input (then its arrival and the newest input number waiting).
-  Wake waitForDeadlineOrInput(Clock::time_point deadline, Clock::time_point& input_arrived, uint64_t& input_sequence);
+  /// @p deadline empty: no deadline (no robot is connected: nothing to send until one is).
+  Wake waitForDeadlineOrInput(std::optional<Clock::time_point> deadline, Clock::time_point& input_arrived,
+                              uint64_t& input_sequence);
 
   /// The loop thread's alone, like the loop-side state above.
   SendSchedule schedule_{ Clock::time_point{} };
@@ -315,6 +318,7 @@ private:
   /// Wake-up of the loop thread; guards new_input_, new_input_at_, new_input_sequence_ and the robot step.
   std::mutex wake_mutex_;
   bool robot_step_pending_ = false;
+  bool connection_changed_ = false;
   Clock::time_point robot_step_at_;
   std::condition_variable wake_;
   bool new_input_ = false;
