@@ -280,6 +280,10 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
   // Joined outside robot_state_mutex_ and servers_mutex_; its thread may be waiting for the latter (a safety change).
   previous.reset();
   last_robot_timestamp_ = -1.0;  // no RTDE thread runs now
+  {
+    std::lock_guard<std::mutex> lock(usable_state_mutex_);
+    latest_usable_state_.reset();  // the previous client's (maybe another robot's)
+  }
   // A safety stop's end waits for 20 ms of states that allow motion (RobotStateScreen says why): 10 at 500 Hz.
   const double state_rate = settings.robot_state.frequency > 0.0
                                 ? settings.robot_state.frequency
@@ -313,6 +317,9 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
     if (streaming)
     {
       state_screen_.onNewStream();
+    }
+    {
+      // Neither an ended stream's last state nor, in the moment before this call, the next stream's view of it.
       std::lock_guard<std::mutex> lock(usable_state_mutex_);
       latest_usable_state_.reset();
     }
@@ -386,7 +393,8 @@ void Driver::paceLoop(const rtde::RobotState& state)
     return;  // states that came in a burst (the PC read them late): their arrival says nothing of the robot's phase
   }
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (servers_ && std::fabs(settings_.streaming.control_rate * step - 1.0) < 1e-6)
+  // Without a robot program the loop sleeps: a robot step would only wake it for nothing.
+  if (servers_ && std::fabs(settings_.streaming.control_rate * step - 1.0) < 1e-6 && servers_->loop->robotConnected())
   {
     servers_->loop->onRobotStep(now);
     last_pacing_ns_ = now_ns;
@@ -409,7 +417,7 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     {
       servers_->loop->releaseMotion(MotionHold::SAFETY_STOP);
     }
-    safety_log_throttle_.log(config_.log_handler, LogLevel::INFO, [&] {
+    safety_release_log_throttle_.log(config_.log_handler, LogLevel::INFO, [&] {
       return "the robot's safety mode is " + mode_name + " again: motion commands are accepted";
     });
     return;
@@ -423,7 +431,7 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     servers_->loop->holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
     abandoned = servers_->loop->abandonTrajectories();
   }
-  safety_log_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
+  safety_stop_log_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
     return "the robot's safety system stopped it (safety mode " + mode_name +
            "): the running command is dropped and motion commands are refused until it is NORMAL or REDUCED again";
   });

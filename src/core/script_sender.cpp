@@ -416,26 +416,11 @@ Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::s
   }
   program = wrapAsProgram(program);
 
-  io.restart();
-  error_code write_result = asio::error::would_block;
-  asio::async_write(socket, asio::buffer(program),
-                    [&](const error_code& result, std::size_t) { write_result = result; });
-  io.run_for(timeout);
-  if (write_result == asio::error::would_block)
-  {
-    socket.close(ec);
-    io.run();
-    return Status::failure("sending the program to " + target + " timed out after " + std::to_string(timeout.count()) +
-                           " ms");
-  }
-  if (write_result)
-  {
-    return Status::failure("sending the program to " + target + " failed: " + write_result.message());
-  }
-  socket.shutdown(tcp::socket::shutdown_send, ec);
-  // The manual ("Connecting to URControl"): read at least 79 bytes (the robot's first state messages) before closing,
-  // so that TCP closes orderly; closing with unread data resets the connection, and the robot may then drop the
-  // program before running it. Stops early when the robot closes, bounded by the timeout.
+  // A robot's interface sends its state at once, whatever the client sends: read the first 79 bytes of it before
+  // sending anything, so that a peer that is no robot (it closes at once, or never sends) never gets the program, and
+  // a robot's slow greeting never makes a retry send it twice. Reading them also lets TCP close orderly (the manual,
+  // "Connecting to URControl": closing with unread data resets the connection, and the robot may then drop the
+  // program before running it).
   std::array<uint8_t, 512> discard{};
   std::size_t read_total = 0;
   bool reading = true;
@@ -456,16 +441,33 @@ Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::s
     }
     reading = !read_result;
   }
-  socket.close(ec);
-  // A robot's interface sends its state at once, whatever the client sends; a peer that did not (closed at once, or
-  // never sent) is no robot, and nothing says the program went anywhere.
   if (read_total < ROBOT_GREETING_BYTES)
   {
+    socket.close(ec);
     return Status::failure("the secondary interface at " + target + " sent " + std::to_string(read_total) +
                            " bytes of its state within " + std::to_string(timeout.count()) + " ms, not the at least " +
                            std::to_string(ROBOT_GREETING_BYTES) +
-                           " a robot sends: not a robot's interface, or it closed; the program is not known to run");
+                           " a robot sends at once: not a robot's interface, or it closed; nothing was sent");
   }
+
+  io.restart();
+  error_code write_result = asio::error::would_block;
+  asio::async_write(socket, asio::buffer(program),
+                    [&](const error_code& result, std::size_t) { write_result = result; });
+  io.run_for(timeout);
+  if (write_result == asio::error::would_block)
+  {
+    socket.close(ec);
+    io.run();
+    return Status::failure("sending the program to " + target + " timed out after " + std::to_string(timeout.count()) +
+                           " ms");
+  }
+  if (write_result)
+  {
+    return Status::failure("sending the program to " + target + " failed: " + write_result.message());
+  }
+  socket.shutdown(tcp::socket::shutdown_send, ec);
+  socket.close(ec);
   return Status::success();
 }
 

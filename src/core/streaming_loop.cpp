@@ -643,6 +643,9 @@ void StreamingLoop::run()
   // Input that has to wait until the schedule lets it go (the robot had an early frame in this period), and since when.
   bool input_pending = false;
   Clock::time_point input_pending_since;
+  // A robot connected or left: one cycle runs (the first frame to the new one; the inputs and the active mode of one
+  // that left cleared) before the thread may sleep again.
+  bool cycle_after_connection_change = false;
   while (running_)
   {
     const std::chrono::nanoseconds period = periodOf(cycle_inputs_.config.control_rate);
@@ -653,15 +656,21 @@ void StreamingLoop::run()
     uint64_t input_sequence = 0;
     // Without a robot a cycle has nothing to send (no frame, keepalive or deadman): the thread sleeps until one
     // connects instead of waking at the control rate for nothing.
-    const Wake wake = waitForDeadlineOrInput(
-        input_pending || robotConnected() ? std::optional<Clock::time_point>(deadline) : std::nullopt, input_arrived,
-        input_sequence);
+    const bool sleeps = !input_pending && !cycle_after_connection_change && !robotConnected();
+    const Wake wake = waitForDeadlineOrInput(sleeps ? std::nullopt : std::optional<Clock::time_point>(deadline),
+                                             input_arrived, input_sequence);
     if (wake == Wake::STOPPING)
     {
       break;
     }
     if (wake == Wake::CONNECTION_CHANGED)
     {
+      if (sleeps)
+      {
+        // From now on, not from before the sleep: the cycle that runs now is neither late nor one of a burst.
+        schedule_ = SendSchedule(Clock::now());
+      }
+      cycle_after_connection_change = true;
       continue;
     }
     if (wake == Wake::ROBOT_STEP)
@@ -709,6 +718,7 @@ void StreamingLoop::run()
       ++counters_.late_cycles;
     }
     input_pending = false;
+    cycle_after_connection_change = false;
     schedule_.ranAt(now, period);
     cycle(now);
   }

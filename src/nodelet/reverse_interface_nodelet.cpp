@@ -348,13 +348,17 @@ void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint
     config.keepalive_timeout_ms = kept.keepalive_timeout_ms;
     config.command_timeout_ms = kept.command_timeout_ms;
     std::ostringstream values;
-    values << "control_rate " << kept.control_rate << " Hz, robot_receive_timeout_ms " << kept.robot_receive_timeout_ms;
+    values << "control_rate " << kept.control_rate << " Hz, robot_receive_timeout_ms " << kept.robot_receive_timeout_ms
+           << ", keepalive_timeout_ms " << kept.keepalive_timeout_ms << ", command_timeout_ms "
+           << kept.command_timeout_ms;
     refuse("streaming settings", streaming, values.str());
   }
   const core::Status program = core::validateRobotProgramTuning(driverSettingsOf(config).program);
-  // Before any settings are in effect there is nothing to keep: a robot declared too old, say, must not be served the
-  // defaults' program. The driver refuses them and keeps its servers down with the reason (diagnostics).
-  if (!program.ok() && config_received_)
+  // Before any program settings were in effect (none yet, or only refused ones) there is nothing to keep: a robot
+  // declared too old, say, must not be served the defaults' program. The driver refuses them and keeps its servers
+  // down with the reason (diagnostics).
+  const bool program_kept = config_received_ && core::validateRobotProgramTuning(driverSettingsOf(kept).program).ok();
+  if (!program.ok() && program_kept)
   {
     config.servoj_gain = kept.servoj_gain;
     config.servoj_lookahead_time = kept.servoj_lookahead_time;
@@ -365,7 +369,8 @@ void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint
     std::ostringstream values;
     values << "servoj_gain " << kept.servoj_gain << ", servoj_lookahead_time " << kept.servoj_lookahead_time
            << ", speedj_acceleration " << kept.speedj_acceleration << ", speedl_acceleration "
-           << kept.speedl_acceleration << ", max_joint_speed " << kept.max_joint_speed;
+           << kept.speedl_acceleration << ", max_joint_speed " << kept.max_joint_speed << ", robot_software_version '"
+           << kept.robot_software_version << "'";
     refuse("robot program settings", program, values.str());
   }
   const core::Status robot_state = core::validateRobotStateSettings(driverSettingsOf(config));

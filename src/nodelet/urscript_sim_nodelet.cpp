@@ -73,6 +73,7 @@ public:
       supervisor_.join();
     }
     timer_.stop();
+    secondary_server_ = nullptr;  // the server's callbacks and the timer find none from here on
     secondary_interface_.reset();
     if (controller_)
     {
@@ -277,6 +278,7 @@ private:
       supervisor_wake_.notify_all();
     };
     secondary_interface_ = std::make_unique<core::RobotServer>(config, callbacks);
+    secondary_server_ = secondary_interface_.get();  // a client that connected before this gets its state at 10 Hz
     nh.setParam("bound_ports/secondary_interface", static_cast<int>(secondary_interface_->port()));
     NODELET_INFO("secondary interface on port %u: waiting for programs", secondary_interface_->port());
   }
@@ -534,12 +536,16 @@ private:
     snapshot.program = controller_->status().state;
     snapshot.protective_stop = controller_->isProtectiveStopped();
     const std::vector<uint8_t> message = urscript_sim::robotStateMessage(snapshot);
-    (void)secondary_interface_->send(message.data(), message.size(), nullptr, connection_id);
+    core::RobotServer* const server = secondary_server_.load();
+    if (server)
+    {
+      (void)server->send(message.data(), message.size(), nullptr, connection_id);
+    }
   }
 
   void publishState()
   {
-    if (secondary_interface_ && ++state_ticks_ % 5 == 0)
+    if (secondary_server_.load() && ++state_ticks_ % 5 == 0)
     {
       sendRobotStateMessage();  // 10 Hz on the 50 Hz timer
     }
@@ -625,6 +631,8 @@ private:
   urscript_sim::ProgramState ended_state_ = urscript_sim::ProgramState::NOT_STARTED;
 
   std::unique_ptr<core::RobotServer> secondary_interface_;
+  /// The same server for its own callbacks and the timer: set once it is made, cleared before it goes.
+  std::atomic<core::RobotServer*> secondary_server_{ nullptr };
   uint64_t state_ticks_ = 0;  // the timer's thread only
   std::string receiving_program_;
   /// A whole program from the secondary interface, waiting to be started; empty when none is.

@@ -783,6 +783,7 @@ TEST_F(DriverTest, HeadlessModeDoesNotTakeAPeerThatNeverSendsItsStateForARobot)
     ASSERT_TRUE(driver_->configure(settings).ok());
     ASSERT_TRUE(waitUntil([&] { return driver_->statistics().failed_program_sends >= 1; }));
     EXPECT_EQ(driver_->statistics().programs_sent_to_robot, 0u) << "reported as sent";
+    EXPECT_TRUE(peer.received().empty()) << "a peer that is no robot got the program";
     const Status sent = driver_->sendProgramToRobot();
     ASSERT_FALSE(sent.ok());
     if (greeting == Greeting::NOTHING)  // one that closes fails the write or the read, whichever its close meets

@@ -575,20 +575,25 @@ TEST(StreamingLoopThread, WithoutARobotTheThreadSleepsUntilOneConnects)
       [](LogLevel, const std::string&) {});
   loop.setCycleObserver([&](Clock::time_point, Clock::time_point) { ++wake_ups; });
   loop.start();
-  // An absence, so the wait can only make this weaker on a slow machine, never fail it: 100 periods at 500 Hz.
+  // Absences, so the waits can only make this weaker on a slow machine, never fail it: 100 periods at 500 Hz.
   std::this_thread::sleep_for(200ms);
   EXPECT_EQ(wake_ups.load(), 0) << "cycles without a robot";
   loop.setRobotConnected(true, 1);
   EXPECT_TRUE(waitUntil([&] { return frames.load() >= 1; })) << "the first frame to the robot that connected";
+  // Its cycle was due when the robot connected, not when the thread went to sleep 200 ms before.
+  EXPECT_LT(loop.statistics().max_lateness_us, 100000) << "the first cycle counted late by the time slept";
+  ASSERT_TRUE(loop.setRealtimeCommand(ControlMode::SERVOJ, Vector6d{ 0.1, 0, 0, 0, 0, 0 }).ok());
+  ASSERT_TRUE(waitUntil([&] { return loop.activeMode() == ControlMode::SERVOJ; }));
   loop.setRobotConnected(false, 0);
-  const int frames_when_gone = frames.load();
+  EXPECT_TRUE(waitUntil([&] { return loop.activeMode() == ControlMode::UNINITIALIZED; }))
+      << "the mode of a robot that left";
   std::this_thread::sleep_for(100ms);  // a pass under way when it left
   const int wake_ups_when_gone = wake_ups.load();
   std::this_thread::sleep_for(200ms);
-  EXPECT_LE(wake_ups.load(), wake_ups_when_gone + 1) << "cycles after the robot left";
-  EXPECT_LE(frames.load(), frames_when_gone + 1);
+  EXPECT_EQ(wake_ups.load(), wake_ups_when_gone) << "cycles after the robot left";
+  const int frames_when_gone = frames.load();
   loop.setRobotConnected(true, 2);
-  EXPECT_TRUE(waitUntil([&] { return frames.load() > frames_when_gone + 1; })) << "and it wakes for the next one";
+  EXPECT_TRUE(waitUntil([&] { return frames.load() > frames_when_gone; })) << "and it wakes for the next one";
   loop.stop();
 }
 

@@ -86,7 +86,7 @@ TEST_F(RobotStateTest, JointStatesFollowAServojSineStepByStep)
   }
   ASSERT_GT(matched, 500u);
   // On an idle machine about 500 Hz and a median delay under a step; a loaded one drops controller steps and wakes
-  // the processes later. A driver that batched the states (at 50 Hz or below) would fail the delay.
+  // the processes later. A driver that batched the states at 20 Hz or below (a median delay of 25 ms) fails the delay.
   const double rate_hz = static_cast<double>(matched) / (last - first).toSec();
   EXPECT_GT(rate_hz, 200.0) << "one joint state per 2 ms control step";
   std::sort(delays.begin(), delays.end());

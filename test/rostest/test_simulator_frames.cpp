@@ -403,6 +403,10 @@ TEST_F(SimulatorFrames, TheDeadmanStopsSpeedjWithinItsTimeoutAndTheArmMoved)
     }
   }
   ASSERT_LT(first_speedj, zero_speedj);
+  // The one message streams until the 100 ms command timeout: 50 cycles at 500 Hz, so no more than that many SPEEDJ
+  // frames before the zero one, however slow the machine (a loaded one has the driver hold some back, never send
+  // more). A deadman ten times too late would give hundreds.
+  EXPECT_LE(zero_speedj - first_speedj, 60u) << "SPEEDJ frames before the deadman's zero velocity";
   ASSERT_LT(zero_speedj + 1, received.size());
   EXPECT_EQ(received[zero_speedj + 1].mode, 0) << "IDLE right after the zero velocity";
   // The stamps are the simulated controller's read times: about the 100 ms command timeout apart on an idle machine;

@@ -199,7 +199,7 @@ TEST_F(FedRobotState, ASafetyModeFlippingEveryStepIsOneStopWithOneLogLine)
   feed(20, [](int) { return RobotSnapshot{}; });
   EXPECT_FALSE(driver_->safetyStopped()) << "20 ms of NORMAL";
   EXPECT_EQ(linesWith("again: motion commands are accepted"), 1u);
-  // And flipping in runs of the release count: a stop and a release each time, at most two lines a second.
+  // And flipping in runs of the release count: a stop and a release each time, at most two lines of each a second.
   feed(2000, [](int i) {
     RobotSnapshot snapshot;
     snapshot.protective_stop = (i / 10) % 2 == 0;
@@ -208,7 +208,7 @@ TEST_F(FedRobotState, ASafetyModeFlippingEveryStepIsOneStopWithOneLogLine)
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   EXPECT_EQ(driver_->statistics().safety_stops, 101u);
   EXPECT_LE(linesWith("safety system stopped it") + linesWith("again: motion commands are accepted"),
-            2 * (static_cast<std::size_t>(seconds) + 1) + 2)
+            4 * (static_cast<std::size_t>(seconds) + 1))
       << "in " << seconds << " s";
 }
 

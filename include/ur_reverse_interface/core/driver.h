@@ -439,8 +439,10 @@ private:
   mutable std::mutex usable_state_mutex_;
   std::optional<rtde::RobotState> latest_usable_state_;
   LogThrottle refused_state_throttle_;
-  /// Safety stops and their ends: each gets through, unless a peer flips them more than twice a second.
-  LogThrottle safety_log_throttle_{ std::chrono::seconds(1), 2 };
+  /// Safety stops and their ends, each on its own: every one gets through, unless a peer flips them more than twice a
+  /// second (a stop's line is never held back by a release's).
+  LogThrottle safety_stop_log_throttle_{ std::chrono::seconds(1), 2 };
+  LogThrottle safety_release_log_throttle_{ std::chrono::seconds(1), 2 };
   /// When a robot step last aligned the loop (steady clock, ns; 0: never).
   std::atomic<int64_t> last_pacing_ns_{ 0 };
 

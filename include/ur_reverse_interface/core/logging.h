@@ -72,7 +72,8 @@ private:
 class LogThrottle
 {
 public:
-  /// @param period shortest time between two emitted messages; @param burst how many may go in one period.
+  /// @param period the length of a period, counted from its first message; @param burst how many get through in one
+  /// period (1: at least @p period between two).
   explicit LogThrottle(std::chrono::steady_clock::duration period = std::chrono::seconds(1), uint32_t burst = 1);
 
   /**

@@ -105,9 +105,9 @@ private:
  *
  * When @p settings.pc_address is empty, the local address of the connection to the robot is used.
  * @return failure with the reason when the program does not fill, the robot cannot be reached within @p timeout, the
- *         send fails, or the peer did not send the first 79 bytes of its state within @p timeout (a robot's interface
- *         does at once; reading them also lets TCP close orderly). Blocks the caller at most about three times
- *         @p timeout.
+ *         peer did not send the first 79 bytes of its state within @p timeout (a robot's interface does at once; they
+ *         are read before anything is sent, so such a peer gets nothing), or the send fails. Blocks the caller at most
+ *         about three times @p timeout.
  */
 Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::string& program_template,
                                        RobotProgramSettings settings, uint16_t port = DEFAULT_SECONDARY_INTERFACE_PORT,

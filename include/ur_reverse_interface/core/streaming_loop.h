@@ -315,7 +315,8 @@ private:
   /// The loop thread's alone, like the loop-side state above.
   SendSchedule schedule_{ Clock::time_point{} };
 
-  /// Wake-up of the loop thread; guards new_input_, new_input_at_, new_input_sequence_ and the robot step.
+  /// Wake-up of the loop thread; guards new_input_, new_input_at_, new_input_sequence_, the robot step and the
+  /// connection change (set by setRobotConnected(), after input_mutex_ is released).
   std::mutex wake_mutex_;
   bool robot_step_pending_ = false;
   bool connection_changed_ = false;
