@@ -157,10 +157,18 @@ protected:
       ++published_;
       if (published_ % 200 == 0 || i + 1 == count)
       {
-        ASSERT_TRUE(eventually([&] { return driver_->statistics().robot_state.data_packages >= published_; }))
-            << driver_->statistics().robot_state.data_packages << " of " << published_;
+        // Until the driver acted on all of them: every state is passed on or counted as ignored, after the safety
+        // change it brought (the client's package count comes before that).
+        ASSERT_TRUE(eventually([&] { return statesActedOn() >= published_; }))
+            << statesActedOn() << " of " << published_;
       }
     }
+  }
+
+  uint64_t statesActedOn() const
+  {
+    const core::DriverStatistics statistics = driver_->statistics();
+    return states_passed_on_.load() + statistics.robot_states_non_finite + statistics.robot_states_out_of_order;
   }
 
   std::size_t linesWith(const std::string& text) const
