@@ -691,14 +691,21 @@ public:
     config.log_handler = [](LogLevel, const std::string&) {};
     RobotServer::Callbacks callbacks;
     callbacks.on_connect = [this, greeting](const ConnectionInfo& connection) {
+      // A client may connect while the server is still being made (a driver retrying on this port): it gets
+      // nothing, as from an interface that is not up yet, and tries again.
+      RobotServer* const server = server_ptr_.load();
+      if (server == nullptr)
+      {
+        return;
+      }
       if (greeting == Greeting::ROBOT_STATE)
       {
         const std::vector<uint8_t> state(303, 0);  // what a robot state message with two sub-packages takes
-        (void)server_->send(state.data(), state.size(), nullptr, connection.id);
+        (void)server->send(state.data(), state.size(), nullptr, connection.id);
       }
       else if (greeting == Greeting::CLOSE_AT_ONCE)
       {
-        server_->drop(connection.id, "a peer that closes at once");
+        server->drop(connection.id, "a peer that closes at once");
       }
     };
     callbacks.on_data = [this](const ConnectionInfo&, const uint8_t* data, std::size_t size) {
@@ -706,6 +713,11 @@ public:
       received_.append(reinterpret_cast<const char*>(data), size);
     };
     server_ = std::make_unique<RobotServer>(config, callbacks);
+    server_ptr_ = server_.get();
+  }
+  ~SecondaryInterface()
+  {
+    server_ptr_ = nullptr;
   }
   uint16_t port() const
   {
@@ -720,6 +732,7 @@ public:
 private:
   std::mutex mutex_;
   std::string received_;
+  std::atomic<RobotServer*> server_ptr_{ nullptr };
   std::unique_ptr<RobotServer> server_;
 };
 

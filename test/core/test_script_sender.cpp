@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <stdexcept>
@@ -363,10 +364,14 @@ TEST(SecondaryInterface, SendsTheFilledProgramWrappedAsAProgram)
     received.append(reinterpret_cast<const char*>(data), size);
   };
   callbacks.on_disconnect = [&](const ConnectionInfo&, const std::string&) { closed.record(true); };
-  RobotServer* server = nullptr;
+  std::atomic<RobotServer*> server{ nullptr };
   callbacks.on_connect = [&](const ConnectionInfo& connection) {
     const std::vector<uint8_t> state(303, 0);  // a robot's interface sends its state at once
-    (void)server->send(state.data(), state.size(), nullptr, connection.id);
+    RobotServer* const current = server.load();
+    if (current != nullptr)
+    {
+      (void)current->send(state.data(), state.size(), nullptr, connection.id);
+    }
   };
   RobotServer secondary_interface(config, callbacks);
   server = &secondary_interface;
