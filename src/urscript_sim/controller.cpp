@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "big_endian_writer.h"
 #include "interpreter.h"
 #include "ur_reverse_interface/urscript_sim/checker.h"
 
@@ -588,31 +589,6 @@ bool Controller::pushInFreedrive(const JointVector& positions)
   return arm_.pushInFreedrive(positions);
 }
 
-namespace
-{
-/// Appends @p value in network byte order.
-template <typename T>
-void appendBigEndian(std::vector<uint8_t>& bytes, T value)
-{
-  uint8_t raw[sizeof(T)];
-  std::memcpy(raw, &value, sizeof(T));
-  for (std::size_t i = sizeof(T); i > 0; --i)
-  {
-    bytes.push_back(raw[i - 1]);
-  }
-}
-
-/// Writes the size of what was appended since @p start as the int32 at @p start.
-void patchSize(std::vector<uint8_t>& bytes, std::size_t start)
-{
-  const auto size = static_cast<uint32_t>(bytes.size() - start);
-  for (int i = 0; i < 4; ++i)
-  {
-    bytes[start + static_cast<std::size_t>(i)] = static_cast<uint8_t>(size >> (24 - 8 * i));
-  }
-}
-}  // namespace
-
 std::vector<uint8_t> robotStateMessage(const RobotSnapshot& snapshot)
 {
   constexpr uint8_t ROBOT_STATE = 16;
@@ -622,43 +598,44 @@ std::vector<uint8_t> robotStateMessage(const RobotSnapshot& snapshot)
   constexpr uint8_t CONTROL_MODE_POSITION = 0;
   constexpr uint8_t JOINT_MODE_RUNNING = 253;
   std::vector<uint8_t> bytes;
-  appendBigEndian<int32_t>(bytes, 0);
-  bytes.push_back(ROBOT_STATE);
+  Writer message(bytes);
+  message.i32(0);
+  message.u8(ROBOT_STATE);
 
-  const std::size_t mode_start = bytes.size();
-  appendBigEndian<int32_t>(bytes, 0);
-  bytes.push_back(ROBOT_MODE_DATA);
-  appendBigEndian<uint64_t>(bytes, static_cast<uint64_t>(snapshot.time * 1e6));
+  const std::size_t mode_start = message.position();
+  message.i32(0);
+  message.u8(ROBOT_MODE_DATA);
+  message.u64(static_cast<uint64_t>(snapshot.time * 1e6));
   const bool running = snapshot.program == ProgramState::RUNNING;
   for (const bool flag :
        { true, true, true, false, snapshot.protective_stop, running, snapshot.program == ProgramState::PAUSED })
   {
-    bytes.push_back(flag ? 1 : 0);  // real robot connected, enabled, power on, e-stopped, protective stop, ...
+    message.u8(flag ? 1 : 0);  // real robot connected, enabled, power on, e-stopped, protective stop, ...
   }
-  bytes.push_back(ROBOT_MODE_RUNNING);
-  bytes.push_back(CONTROL_MODE_POSITION);
-  appendBigEndian<double>(bytes, snapshot.speed_slider);
-  appendBigEndian<double>(bytes, snapshot.protective_stop ? 0.0 : 1.0);
-  appendBigEndian<double>(bytes, 1.0);
-  bytes.push_back(0);
-  patchSize(bytes, mode_start);
+  message.u8(ROBOT_MODE_RUNNING);
+  message.u8(CONTROL_MODE_POSITION);
+  message.f64(snapshot.speed_slider);
+  message.f64(snapshot.protective_stop ? 0.0 : 1.0);
+  message.f64(1.0);
+  message.u8(0);
+  message.sizeAt(mode_start);
 
-  const std::size_t joints_start = bytes.size();
-  appendBigEndian<int32_t>(bytes, 0);
-  bytes.push_back(JOINT_DATA);
+  const std::size_t joints_start = message.position();
+  message.i32(0);
+  message.u8(JOINT_DATA);
   for (std::size_t j = 0; j < 6; ++j)
   {
-    appendBigEndian<double>(bytes, snapshot.arm.positions[j]);
-    appendBigEndian<double>(bytes, snapshot.arm.target_positions[j]);
-    appendBigEndian<double>(bytes, snapshot.arm.velocities[j]);
+    message.f64(snapshot.arm.positions[j]);
+    message.f64(snapshot.arm.target_positions[j]);
+    message.f64(snapshot.arm.velocities[j]);
     for (int i = 0; i < 4; ++i)
     {
-      appendBigEndian<float>(bytes, 0.0f);  // current, voltage, motor and micro temperature
+      message.f32(0.0f);  // current, voltage, motor and micro temperature
     }
-    bytes.push_back(JOINT_MODE_RUNNING);
+    message.u8(JOINT_MODE_RUNNING);
   }
-  patchSize(bytes, joints_start);
-  patchSize(bytes, 0);
+  message.sizeAt(joints_start);
+  message.sizeAt(0);
   return bytes;
 }
 

@@ -18,6 +18,8 @@
 #include <thread>
 #include <vector>
 
+#include "big_endian_writer.h"
+
 namespace ur_reverse_interface
 {
 namespace urscript_sim
@@ -40,58 +42,6 @@ constexpr std::size_t NAME_LIST_LIMIT = 2048;
 /// joint_mode while a joint runs normally (the controller's JOINT_RUNNING_MODE).
 constexpr int32_t JOINT_RUNNING_MODE = 253;
 constexpr double JOINT_TEMPERATURE = 25.0;
-
-/// Appends big-endian values to a package under construction.
-class Writer
-{
-public:
-  explicit Writer(std::vector<uint8_t>& out) : out_(out)
-  {
-  }
-  void u8(uint8_t value)
-  {
-    out_.push_back(value);
-  }
-  void u32(uint32_t value)
-  {
-    for (int shift = 24; shift >= 0; shift -= 8)
-    {
-      out_.push_back(static_cast<uint8_t>(value >> shift));
-    }
-  }
-  void i32(int32_t value)
-  {
-    u32(static_cast<uint32_t>(value));
-  }
-  void u64(uint64_t value)
-  {
-    for (int shift = 56; shift >= 0; shift -= 8)
-    {
-      out_.push_back(static_cast<uint8_t>(value >> shift));
-    }
-  }
-  void f64(double value)
-  {
-    uint64_t bits = 0;
-    std::memcpy(&bits, &value, sizeof bits);
-    u64(bits);
-  }
-  template <std::size_t N>
-  void f64s(const std::array<double, N>& values)
-  {
-    for (double value : values)
-    {
-      f64(value);
-    }
-  }
-  void text(const std::string& text)
-  {
-    out_.insert(out_.end(), text.begin(), text.end());
-  }
-
-private:
-  std::vector<uint8_t>& out_;
-};
 
 /// Builds one package: the size is filled in when it is done.
 std::vector<uint8_t> package(uint8_t type, const std::function<void(Writer&)>& payload)

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -462,4 +463,54 @@ TEST(RtdeSetup, ARecipeWithoutARequiredVariableIsRefusedAtOnce)
   config = clientConfig(1);
   config.frequency = -5.0;
   EXPECT_THROW(RtdeClient(config, {}), std::invalid_argument);
+}
+
+namespace
+{
+/// The big-endian int32 at @p offset of @p bytes.
+int32_t int32At(const std::vector<uint8_t>& bytes, std::size_t offset)
+{
+  uint32_t value = 0;
+  for (std::size_t i = 0; i < 4; ++i)
+  {
+    value = (value << 8) | bytes.at(offset + i);
+  }
+  return static_cast<int32_t>(value);
+}
+
+/// The big-endian double at @p offset of @p bytes.
+double doubleAt(const std::vector<uint8_t>& bytes, std::size_t offset)
+{
+  uint64_t bits = 0;
+  for (std::size_t i = 0; i < 8; ++i)
+  {
+    bits = (bits << 8) | bytes.at(offset + i);
+  }
+  double value = 0.0;
+  std::memcpy(&value, &bits, sizeof value);
+  return value;
+}
+}  // namespace
+
+TEST(SecondaryInterfaceMessage, ARobotStateMessageHasItsRobotModeAndJointDataAsTheManualLaysThemOut)
+{
+  urscript_sim::RobotSnapshot snapshot;
+  snapshot.time = 1.5;
+  snapshot.program = urscript_sim::ProgramState::RUNNING;
+  snapshot.arm.positions = { 0.1, -1.2, 1.3, -1.4, -1.5, 0.6 };
+  const std::vector<uint8_t> message = urscript_sim::robotStateMessage(snapshot);
+  // Message: size, type 16; robot mode data: size 47, type 0; joint data: size 251 (6 joints of 41 bytes), type 1.
+  ASSERT_EQ(message.size(), 5u + 47u + 251u);
+  EXPECT_EQ(int32At(message, 0), static_cast<int32_t>(message.size()));
+  EXPECT_EQ(message[4], 16);
+  EXPECT_EQ(int32At(message, 5), 47);
+  EXPECT_EQ(message[9], 0);
+  EXPECT_EQ(message[10 + 8 + 5], 1) << "isProgramRunning";
+  EXPECT_EQ(int32At(message, 52), 251);
+  EXPECT_EQ(message[56], 1);
+  for (std::size_t joint = 0; joint < 6; ++joint)
+  {
+    EXPECT_EQ(doubleAt(message, 57 + 41 * joint), snapshot.arm.positions[joint]) << "q_actual of joint " << joint;
+    EXPECT_EQ(message[57 + 41 * joint + 40], 253) << "jointMode RUNNING";
+  }
 }
