@@ -340,7 +340,9 @@ void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint
     ++refused_settings_;
     NODELET_ERROR_STREAM("refused the " << what << ": " << why.reason() << "; keeping " << kept_values);
   };
-  const core::Status streaming = core::validateStreamingConfig(driverSettingsOf(config).streaming, step_time);
+  // Each group's rules look at its own values only, so one check of the settings as asked serves all three.
+  const core::DriverSettings wanted = driverSettingsOf(config);
+  const core::Status streaming = core::validateStreamingConfig(wanted.streaming, step_time);
   if (!streaming.ok())
   {
     config.control_rate = kept.control_rate;
@@ -353,7 +355,7 @@ void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint
            << kept.command_timeout_ms;
     refuse("streaming settings", streaming, values.str());
   }
-  const core::Status program = core::validateRobotProgramTuning(driverSettingsOf(config).program);
+  const core::Status program = core::validateRobotProgramTuning(wanted.program);
   // Before any program settings were in effect (none yet, or only refused ones) there is nothing to keep: a robot
   // declared too old, say, must not be served the defaults' program. The driver refuses them and keeps its servers
   // down with the reason (diagnostics).
@@ -373,7 +375,7 @@ void ReverseInterfaceNodelet::onReconfigure(ReverseInterfaceConfig& config, uint
            << kept.robot_software_version << "'";
     refuse("robot program settings", program, values.str());
   }
-  const core::Status robot_state = core::validateRobotStateSettings(driverSettingsOf(config));
+  const core::Status robot_state = core::validateRobotStateSettings(wanted);
   if (!robot_state.ok())
   {
     config.robot_state = kept.robot_state;
