@@ -279,7 +279,6 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
   }
   // Joined outside robot_state_mutex_ and servers_mutex_; its thread may be waiting for the latter (a safety change).
   previous.reset();
-  last_robot_timestamp_ = -1.0;  // no RTDE thread runs now
   {
     std::lock_guard<std::mutex> lock(usable_state_mutex_);
     latest_usable_state_.reset();  // the previous client's (maybe another robot's)
@@ -369,19 +368,17 @@ void Driver::onRobotState(const rtde::RobotState& state)
     std::lock_guard<std::mutex> lock(usable_state_mutex_);
     latest_usable_state_ = state;
   }
-  paceLoop(state);
+  paceLoop(screened.since_last);
   if (callbacks_.on_robot_state)
   {
     callbacks_.on_robot_state(state, safety_stopped_.load());
   }
 }
 
-void Driver::paceLoop(const rtde::RobotState& state)
+void Driver::paceLoop(std::optional<double> since_last)
 {
   const double step = std::chrono::duration<double>(config_.step_time).count();
-  const double since_last = state.timestamp - last_robot_timestamp_;
-  last_robot_timestamp_ = state.timestamp;
-  if (!pace_streaming_ || !state.has(rtde::OutputVariable::TIMESTAMP) || std::fabs(since_last - step) > 0.1 * step)
+  if (!pace_streaming_ || !since_last || std::fabs(*since_last - step) > 0.1 * step)
   {
     return;  // not one state per step (a lower RTDE rate, skipped packages, the first state)
   }
@@ -393,10 +390,8 @@ void Driver::paceLoop(const rtde::RobotState& state)
     return;  // states that came in a burst (the PC read them late): their arrival says nothing of the robot's phase
   }
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  // Without a robot program the loop sleeps: a robot step would only wake it for nothing.
-  if (servers_ && std::fabs(settings_.streaming.control_rate * step - 1.0) < 1e-6 && servers_->loop->robotConnected())
+  if (servers_ && std::fabs(settings_.streaming.control_rate * step - 1.0) < 1e-6 && servers_->loop->onRobotStep(now))
   {
-    servers_->loop->onRobotStep(now);
     last_pacing_ns_ = now_ns;
   }
 }

@@ -91,6 +91,10 @@ ScreenedState RobotStateScreen::onState(const rtde::RobotState& state)
   }
   else if (state.has(OutputVariable::TIMESTAMP))
   {
+    if (last_timestamp_)
+    {
+      screened.since_last = state.timestamp - *last_timestamp_;
+    }
     last_timestamp_ = state.timestamp;
   }
   if (!state.has(OutputVariable::SAFETY_MODE))

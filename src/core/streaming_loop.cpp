@@ -80,14 +80,19 @@ void StreamingLoop::onNewInput(uint64_t sequence)
   notifyLoop(sequence);
 }
 
-void StreamingLoop::onRobotStep(Clock::time_point at)
+bool StreamingLoop::onRobotStep(Clock::time_point at)
 {
+  if (!connected_for_wake_.load())
+  {
+    return false;
+  }
   {
     std::lock_guard<std::mutex> lock(wake_mutex_);
     robot_step_pending_ = true;
     robot_step_at_ = at;
   }
   wake_.notify_one();
+  return true;
 }
 
 void StreamingLoop::notifyLoop(uint64_t sequence)
@@ -174,6 +179,7 @@ int StreamingLoop::setRobotConnected(bool connected, uint64_t connection_id)
       return 0;
     }
     connected_ = connected;
+    connected_for_wake_ = connected;
     connection_id_ = connected ? connection_id : 0;
     setpoint_ = StreamingSetpoint{};
     action_count_ = 0;
@@ -656,7 +662,7 @@ void StreamingLoop::run()
     uint64_t input_sequence = 0;
     // Without a robot a cycle has nothing to send (no frame, keepalive or deadman): the thread sleeps until one
     // connects instead of waking at the control rate for nothing.
-    const bool sleeps = !input_pending && !cycle_after_connection_change && !robotConnected();
+    const bool sleeps = !input_pending && !cycle_after_connection_change && !connected_for_wake_.load();
     const Wake wake = waitForDeadlineOrInput(sleeps ? std::nullopt : std::optional<Clock::time_point>(deadline),
                                              input_arrived, input_sequence);
     if (wake == Wake::STOPPING)

@@ -66,6 +66,20 @@ TEST(RobotStateScreen, ATimestampNotAfterTheLastUsableOneIsNotActedOnUntilANewSt
   EXPECT_TRUE(screen.onState(stateAt(0.002)).usable()) << "a restarted controller counts from zero";
 }
 
+TEST(RobotStateScreen, AUsableStateSaysHowLongAfterTheUsableOneBeforeItCame)
+{
+  RobotStateScreen screen(10);
+  EXPECT_FALSE(screen.onState(stateAt(1.000)).since_last.has_value()) << "the stream's first";
+  EXPECT_DOUBLE_EQ(screen.onState(stateAt(1.002)).since_last.value_or(-1.0), 0.002);
+  EXPECT_FALSE(screen.onState(stateAt(0.5)).since_last.has_value()) << "out of order: not usable";
+  RobotState nan_joint = stateAt(1.004);
+  nan_joint.actual_q[0] = std::nan("");
+  EXPECT_FALSE(screen.onState(nan_joint).since_last.has_value());
+  EXPECT_DOUBLE_EQ(screen.onState(stateAt(1.006)).since_last.value_or(-1.0), 0.004) << "from the last usable one";
+  screen.onNewStream();
+  EXPECT_FALSE(screen.onState(stateAt(0.002)).since_last.has_value()) << "a new stream's first";
+}
+
 TEST(RobotStateScreen, AStopBeginsAtOnceAndEndsAfterItsReleaseCountOfStatesThatAllowMotion)
 {
   RobotStateScreen screen(10);

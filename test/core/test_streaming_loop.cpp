@@ -939,7 +939,7 @@ TEST(StreamingLoopThread, TheRobotsStepsMoveTheRegularCyclesOntoThem)
   {
     const Clock::time_point step_k = robot_step + k * SLOWEST_PERIOD;
     const std::size_t before = recorder.count();
-    loop.onRobotStep(step_k);
+    ASSERT_TRUE(loop.onRobotStep(step_k)) << "a robot is connected";
     ASSERT_TRUE(waitUntil([&] { return recorder.count() > before; }, 5s));
     // How far the cycle's deadline is from the phase the step asks for, modulo a period: the step's own cycle, or a
     // later one if this thread was slow.

@@ -381,8 +381,9 @@ private:
   /// longer read), else keep it for the next servers. @return failure when the client could not start.
   Status applyRobotStateSettingsLocked(const DriverSettings& settings, bool forget_safety_stop);
   void onRobotState(const rtde::RobotState& state);
-  /// Robot pacing: tells the loop of a robot step when @p state came one control step after the one before.
-  void paceLoop(const rtde::RobotState& state);
+  /// Robot pacing: tells the loop of a robot step when a usable state came @p since_last, one control step, after
+  /// the one before (RobotStateScreen).
+  void paceLoop(std::optional<double> since_last);
   /// The safety state changed to @p stopped (safety mode @p mode): trajectories, the running command and the hold.
   void onSafetyChange(bool stopped, int32_t mode);
   void requestProgramSend();
@@ -431,8 +432,6 @@ private:
   std::deque<uint64_t> trajectory_owners_;
   std::atomic<bool> safety_stopped_{ false };
   std::atomic<bool> pace_streaming_{ true };
-  /// The RTDE thread's: the timestamp of the state before, s (-1: none yet).
-  double last_robot_timestamp_ = -1.0;
   /// The RTDE thread's (replaced only while none runs): which states are acted on, and the safety stop's debounce.
   RobotStateScreen state_screen_{ 1 };
   /// The newest state the screen let through in the current stream; guards nothing else.

@@ -38,6 +38,9 @@ struct ScreenedState
   /// Publish it, follow trajectories by it, pace the streaming loop by it: only when no refusal.
   StateRefusal refusal = StateRefusal::NONE;
   SafetyChange safety = SafetyChange::NONE;
+  /// For a usable state with a timestamp: the robot's time since the usable state before it in this stream, s;
+  /// nothing for the stream's first.
+  std::optional<double> since_last;
   bool usable() const
   {
     return refusal == StateRefusal::NONE;

@@ -210,8 +210,10 @@ public:
    *        regular cycles follow the robot's steps (SendSchedule::alignTo()) instead of the PC's clock alone, which
    *        keeps the cadence between steps and takes over when they stop. Only meaningful when one state comes per
    *        control step and the loop runs at the robot's control rate. Any thread; never blocks on the loop.
+   * @return false, and nothing done, while no robot program is connected: the loop sleeps then, and a step would
+   *         only wake it for nothing.
    */
-  void onRobotStep(Clock::time_point at);
+  bool onRobotStep(Clock::time_point at);
 
   /// Runs one control cycle at @p now: sends queued actions, the setpoint, a deadman frame or a keepalive as due.
   /// For tests with an injected clock: only while the loop thread is not running.
@@ -264,6 +266,8 @@ private:
   /// Places in the action queue held for a trajectory START (reserveTrajectoryStart()).
   std::size_t reserved_starts_ = 0;
   bool connected_ = false;
+  /// connected_ as the loop thread's wait and onRobotStep() read it, without input_mutex_ (written with connected_).
+  std::atomic<bool> connected_for_wake_{ false };
   uint64_t connection_id_ = 0;
   uint64_t sequence_ = 0;
   /// Bumped on every connection change.
