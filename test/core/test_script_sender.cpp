@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <chrono>
 #include <memory>
 #include <stdexcept>
@@ -10,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "secondary_interface_stand_in.h"
 #include "test_helpers.h"
 #include "ur_reverse_interface/core/robot_server.h"
 #include "ur_reverse_interface/core/script_sender.h"
@@ -350,37 +350,12 @@ TEST(ScriptSenderStartup, ABrokenProgramIsAStartupError)
 
 TEST(SecondaryInterface, SendsTheFilledProgramWrappedAsAProgram)
 {
-  // A stand-in for the robot's secondary interface that records what it receives.
-  std::mutex mutex;
-  std::string received;
-  EventRecorder<bool> closed;
-  RobotServerConfig config;
-  config.name = "fake secondary interface";
-  config.bind_address = "127.0.0.1";
-  config.log_handler = [](LogLevel, const std::string&) {};
-  RobotServer::Callbacks callbacks;
-  callbacks.on_data = [&](const ConnectionInfo&, const uint8_t* data, std::size_t size) {
-    std::lock_guard<std::mutex> lock(mutex);
-    received.append(reinterpret_cast<const char*>(data), size);
-  };
-  callbacks.on_disconnect = [&](const ConnectionInfo&, const std::string&) { closed.record(true); };
-  std::atomic<RobotServer*> server{ nullptr };
-  callbacks.on_connect = [&](const ConnectionInfo& connection) {
-    const std::vector<uint8_t> state(303, 0);  // a robot's interface sends its state at once
-    RobotServer* const current = server.load();
-    if (current != nullptr)
-    {
-      (void)current->send(state.data(), state.size(), nullptr, connection.id);
-    }
-  };
-  RobotServer secondary_interface(config, callbacks);
-  server = &secondary_interface;
-
+  SecondaryInterface secondary_interface;
   const Status status = sendProgramToSecondaryInterface("127.0.0.1", testing_helpers::shippedProgramTemplate(),
                                                         settings(), secondary_interface.port());
   ASSERT_TRUE(status.ok()) << status.reason();
-  ASSERT_TRUE(closed.waitForCount(1));
-  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_TRUE(secondary_interface.closed().waitForCount(1));
+  const std::string received = secondary_interface.received();
   std::string body = expectedProgram("127.0.0.1");
   body.pop_back();
   EXPECT_EQ(received, wrapAsProgram(body));
