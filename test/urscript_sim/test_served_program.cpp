@@ -31,6 +31,15 @@ void stream(core::Driver& driver, ControlMode mode, const std::function<Vector6d
   }
 }
 
+/// Waits for the deadman's IDLE and for every joint to stand.
+bool waitForIdleAndRest(ServedProgramCell& cell)
+{
+  return cell.waitForMode(ControlMode::IDLE) && eventually([&] {
+           const auto v = cell.controller().armState().velocities;
+           return std::all_of(v.begin(), v.end(), [](double x) { return std::fabs(x) < 1e-6; });
+         });
+}
+
 /**
  * Streams the speed @p command for @p seconds, waits for the deadman's IDLE and for the arm to stand, and returns the
  * wall time from the first command to the arm at rest, plus a step (0 when it did not come to rest). The arm moved for
@@ -41,11 +50,7 @@ double streamUntilTheArmRests(ServedProgramCell& cell, ControlMode mode, const V
   const auto started = std::chrono::steady_clock::now();
   stream(
       cell.driver(), mode, [&](double) { return command; }, seconds);
-  const bool rests = cell.waitForMode(ControlMode::IDLE) && eventually([&] {
-                       const auto v = cell.controller().armState().velocities;
-                       return std::all_of(v.begin(), v.end(), [](double x) { return std::fabs(x) < 1e-6; });
-                     });
-  if (!rests)
+  if (!waitForIdleAndRest(cell))
   {
     return 0.0;
   }
@@ -177,11 +182,7 @@ TEST_F(ServedProgramTest, PoseReachesTheStreamedPose)
       },
       0.8);
   // 0.3 s of the stream hold the target; a loaded machine may need longer, and the deadman holds the last pose.
-  ASSERT_TRUE(cell.waitForMode(ControlMode::IDLE));
-  ASSERT_TRUE(eventually([&] {
-    const auto v = cell.controller().armState().velocities;
-    return std::all_of(v.begin(), v.end(), [](double x) { return std::fabs(x) < 1e-6; });
-  }));
+  ASSERT_TRUE(waitForIdleAndRest(cell));
   const PoseVector end = cell.controller().armState().tcp_pose;
   EXPECT_NEAR(end[0], target[0], 1e-4);
   EXPECT_NEAR(end[1], target[1], 1e-4);
