@@ -99,6 +99,7 @@ add_library(ur_reverse_interface_core
   src/core/streaming_loop.cpp
   src/core/trajectory_monitor.cpp
   src/core/trajectory_point_interface.cpp
+  src/core/trajectory_start_watch.cpp
 )
 target_include_directories(ur_reverse_interface_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -255,6 +256,7 @@ endif()
 if(CATKIN_ENABLE_TESTING)
   set(CORE_TESTS
     test_action_wake_schedule
+    test_confirmation_watch
     test_log_budget
     test_core_driver
     test_frame_chooser
@@ -272,6 +274,7 @@ if(CATKIN_ENABLE_TESTING)
     test_streaming_loop
     test_trajectory_monitor
     test_trajectory_point_interface
+    test_trajectory_start_watch
   )
   foreach(test_name ${CORE_TESTS})
     # test/gtest_main.cpp provides main(): the test files only define tests.

@@ -71,6 +71,21 @@ Status validateRobotStateSettings(const DriverSettings& settings)
   return Status::success();
 }
 
+Status validateConfirmationTimeout(const DriverSettings& settings)
+{
+  if (settings.confirmation_timeout < MIN_CONFIRMATION_TIMEOUT ||
+      settings.confirmation_timeout > MAX_CONFIRMATION_TIMEOUT)
+  {
+    return Status::failure("the confirmation timeout must be within [" +
+                           std::to_string(MIN_CONFIRMATION_TIMEOUT.count()) + ", " +
+                           std::to_string(MAX_CONFIRMATION_TIMEOUT.count()) +
+                           "] ms (the robot stops the arm before it "
+                           "answers a CANCEL), not " +
+                           std::to_string(settings.confirmation_timeout.count()) + " ms");
+  }
+  return Status::success();
+}
+
 struct Driver::Servers
 {
   // Declared first, destroyed last: the servers' callbacks use it.
@@ -186,6 +201,7 @@ Status Driver::configure(const DriverSettings& settings)
     { "the robot program settings", validateRobotProgramTuning(settings.program),
       "script sender: the robot program is not usable: " },
     { "the robot state settings", validateRobotStateSettings(settings), "refused the robot state settings: " },
+    { "the confirmation timeout", validateConfirmationTimeout(settings), "refused the confirmation timeout: " },
   };
   for (const auto& [what, status, stopped_because] : checks)
   {
@@ -206,6 +222,11 @@ Status Driver::configure(const DriverSettings& settings)
           refusal + (running ? "; the previous settings stay in effect" : "; the servers stay stopped"));
       return status;
     }
+  }
+  {
+    std::lock_guard<std::mutex> worker_lock(worker_mutex_);
+    cancel_watch_.setTimeout(settings.confirmation_timeout);
+    tool_contact_end_watch_.setTimeout(settings.confirmation_timeout);
   }
   // Held for the whole call: the servers and the RTDE client end up on the same, newest settings.
   std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);
@@ -524,6 +545,10 @@ Status Driver::startServersLocked(const DriverSettings& settings)
         [this, raw](TrajectoryResult result) {
           std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
           const StreamingLoop::ResultOwner owner = raw->loop->onTrajectoryResult(result);
+          if (owner != StreamingLoop::ResultOwner::NOBODY)
+          {
+            answerCame(cancel_watch_);
+          }
           if (owner == StreamingLoop::ResultOwner::RUNNING)
           {
             deliverTrajectoryResult(result, "");
@@ -532,7 +557,8 @@ Status Driver::startServersLocked(const DriverSettings& settings)
           if (owner == StreamingLoop::ResultOwner::ABANDONED)
           {
             log(LogLevel::INFO, std::string("the robot reported ") + toString(result) +
-                                    " for a trajectory the driver had ended at a safety stop");
+                                    " for a trajectory the driver had already ended (a safety stop, or a CANCEL it "
+                                    "had not answered in time)");
             return;
           }
           // Counted, not passed on: nothing the PC started is waiting for it.
@@ -673,6 +699,11 @@ void Driver::stopServersLocked(const std::string& why)
 
 void Driver::failTrajectories(int count, const std::string& reason, Counter& counted_in)
 {
+  {
+    // The robot owes nothing more for these (a late result is taken as abandoned, or cannot come).
+    std::lock_guard<std::mutex> worker_lock(worker_mutex_);
+    cancel_watch_.clear();
+  }
   counted_in += static_cast<uint64_t>(count);
   log(LogLevel::WARN, std::to_string(count) + " trajectory(ies) in progress: FAILURE, " + reason);
   for (int i = 0; i < count; ++i)
@@ -817,7 +848,15 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
 
 Status Driver::cancelTrajectory()
 {
-  return withLoop([](StreamingLoop& loop) { return loop.cancelTrajectory(); });
+  return withLoop([this](StreamingLoop& loop) {
+    const int outstanding = loop.outstandingTrajectories();
+    const Status sent = loop.cancelTrajectory();
+    if (sent.ok())
+    {
+      awaitAnswers(cancel_watch_, outstanding);
+    }
+    return sent;
+  });
 }
 
 Status Driver::cancelTrajectoryOf(uint64_t owner)
@@ -1002,6 +1041,7 @@ Status Driver::endToolContactIf(bool also_in_contact)
     if (sent.ok() && tool_contact_state_ == ToolContactState::WATCHING)
     {
       setToolContactState(ToolContactState::ENDING);
+      awaitAnswers(tool_contact_end_watch_, 1);
     }
     else if (sent.ok())
     {
@@ -1047,6 +1087,7 @@ void Driver::onToolContactResult(ToolContactResult result, StreamingLoop& loop)
     });
     return;
   }
+  answerCame(tool_contact_end_watch_);
   if (result == ToolContactResult::SUCCESS)
   {
     // The robot stopped and ignores motion frames; the command that ran must not resume, and no new one is taken until
@@ -1072,10 +1113,19 @@ void Driver::onToolContactResult(ToolContactResult result, StreamingLoop& loop)
 void Driver::toolContactLost(const std::string& reason, StreamingLoop* loop)
 {
   std::lock_guard<std::mutex> lock(tool_contact_mutex_);
+  toolContactLostLocked(reason, loop);
+}
+
+void Driver::toolContactLostLocked(const std::string& reason, StreamingLoop* loop)
+{
   const ToolContactState before = tool_contact_state_;
   if (before == ToolContactState::OFF)
   {
     return;
+  }
+  {
+    std::lock_guard<std::mutex> worker_lock(worker_mutex_);
+    tool_contact_end_watch_.clear();
   }
   log(LogLevel::WARN, std::string("tool contact detection (") + toString(before) + ") ends: " + reason);
   setToolContactState(ToolContactState::OFF);
@@ -1092,6 +1142,59 @@ void Driver::toolContactLost(const std::string& reason, StreamingLoop* loop)
   {
     callbacks_.on_tool_contact_result(ToolContactResult::CANCELED, reason);
   }
+}
+
+void Driver::awaitAnswers(ConfirmationWatch& watch, int answers_owed)
+{
+  {
+    std::lock_guard<std::mutex> lock(worker_mutex_);
+    watch.requested(Clock::now(), answers_owed);
+  }
+  worker_wake_.notify_all();
+}
+
+void Driver::answerCame(ConfirmationWatch& watch)
+{
+  std::lock_guard<std::mutex> lock(worker_mutex_);
+  watch.answered(Clock::now());
+}
+
+void Driver::cancelUnconfirmed()
+{
+  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+  if (!servers_)
+  {
+    return;
+  }
+  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+  // Whatever answers the robot gave meanwhile were taken: what is still outstanding has had none.
+  const int abandoned = servers_->loop->abandonTrajectories();
+  if (abandoned > 0)
+  {
+    counters_.trajectories_cancel_unconfirmed += static_cast<uint64_t>(abandoned);
+    failTrajectories(abandoned,
+                     "the robot did not answer the trajectory CANCEL within " +
+                         std::to_string(settings_.confirmation_timeout.count()) +
+                         " ms (confirmation_timeout): the driver abandoned the trajectory (a CANCEL went to the "
+                         "robot again; a result it still sends is ignored) and the arm may still be moving",
+                     counters_.trajectories_lost);
+  }
+}
+
+void Driver::toolContactEndUnconfirmed()
+{
+  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+  std::lock_guard<std::mutex> lock(tool_contact_mutex_);
+  if (tool_contact_state_ != ToolContactState::ENDING)
+  {
+    return;  // answered meanwhile
+  }
+  ++counters_.tool_contact_ends_unconfirmed;
+  toolContactLostLocked("the robot did not answer the end of tool contact detection within " +
+                            std::to_string(settings_.confirmation_timeout.count()) +
+                            " ms (confirmation_timeout): the driver ended it; a result the robot still sends is "
+                            "ignored",
+                        servers_ ? servers_->loop.get() : nullptr);
 }
 
 void Driver::requestProgramSend()
@@ -1118,6 +1221,13 @@ void Driver::runWorker()
     {
       wake = std::min(wake, next_program_send_);
     }
+    for (const ConfirmationWatch* watch : { &cancel_watch_, &tool_contact_end_watch_ })
+    {
+      if (watch->due())
+      {
+        wake = std::min(wake, *watch->due());
+      }
+    }
     if (wake == Clock::time_point::max())
     {
       worker_wake_.wait(lock);
@@ -1131,6 +1241,20 @@ void Driver::runWorker()
       break;
     }
     const Clock::time_point now = Clock::now();
+    if (cancel_watch_.takeOverdue(now))
+    {
+      lock.unlock();  // lock order: servers_mutex_ and trajectory_results_mutex_ first
+      cancelUnconfirmed();
+      lock.lock();
+      continue;
+    }
+    if (tool_contact_end_watch_.takeOverdue(now))
+    {
+      lock.unlock();  // lock order: servers_mutex_ and tool_contact_mutex_ first
+      toolContactEndUnconfirmed();
+      lock.lock();
+      continue;
+    }
     if (start_retry_due_ && now >= next_start_attempt_)
     {
       start_retry_due_ = false;

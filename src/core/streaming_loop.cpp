@@ -481,7 +481,7 @@ int StreamingLoop::abandonTrajectories(bool results_can_still_come)
     // the trajectory on its own, and its result is still taken as abandoned.
     if (built.ok())
     {
-      (void)queueAction(frame, ControlMode::FORWARD, "trajectory cancel after a safety stop");
+      (void)queueAction(frame, ControlMode::FORWARD, "trajectory cancel of abandoned trajectories");
     }
   }
   return abandoned;

@@ -127,6 +127,15 @@ TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points,
         segment.coefficients[1][j] = T > 0.0 ? (q1[j] - q0[j]) / T : 0.0;
       }
     }
+    bool leaves_start = false;
+    for (std::size_t j = 0; j < 6; ++j)
+    {
+      leaves_start = leaves_start || std::abs(q1[j] - start[j]) > MOVED_POSITION_RAD || qd1[j] != 0.0;
+    }
+    if (departure_time_ < 0.0 && leaves_start)
+    {
+      departure_time_ = time;
+    }
     segments_.push_back(segment);
     time += T;
     q0 = q1;
@@ -134,6 +143,10 @@ TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points,
     qdd0 = qdd1;
   }
   duration_ = time;
+  if (departure_time_ < 0.0)
+  {
+    departure_time_ = duration_;
+  }
   end_.time = duration_;
   end_.positions = q0;
   start_.positions = start;

@@ -21,8 +21,6 @@ constexpr const char* INPUT = "a follow_joint_trajectory goal";
 constexpr double REST_SPEED = 1e-3;
 /// How far (norm, rad) a first point at time 0 may be from the robot's target positions: the robot program's own rule.
 constexpr double FIRST_POINT_TOLERANCE = 0.001;
-/// A target this far (rad) from the plan's start has left it (the wire carries µrad).
-constexpr double MOVED_POSITION = 1e-6;
 
 /// Where the robot program starts a trajectory: its target joint positions (the actual ones without them).
 core::Vector6d startOf(const core::rtde::RobotState& state)
@@ -46,7 +44,7 @@ bool leftStart(const core::rtde::RobotState& state, const core::Vector6d& start)
   const core::Vector6d here = startOf(state);
   for (std::size_t joint = 0; joint < 6; ++joint)
   {
-    if (std::abs(here[joint] - start[joint]) > MOVED_POSITION)
+    if (std::abs(here[joint] - start[joint]) > core::MOVED_POSITION_RAD)
     {
       return true;
     }
@@ -409,7 +407,9 @@ void FollowJointTrajectoryServer::followState(Goal& goal, const core::rtde::Robo
     goal.latest_state = state;
     if (!atRest(state))
     {
-      return;  // the robot still stops the trajectory this one replaces; it starts this one from rest
+      // The robot still stops the trajectory this one replaces; it starts this one from rest.
+      watchStart(goal, state, core::TrajectoryStartStage::ARM_AT_REST);
+      return;
     }
     startMonitor(goal, state);
   }
@@ -422,12 +422,31 @@ void FollowJointTrajectoryServer::followState(Goal& goal, const core::rtde::Robo
     // The plan waits at its start until the robot leaves it: the robot reads START at its next step, reads away the
     // points an ended trajectory left, then starts.
     goal.robot_moving = leftStart(state, goal.monitor->plannedAt(0.0).positions);
+    if (!goal.robot_moving)
+    {
+      watchStart(goal, state, core::TrajectoryStartStage::DEPARTURE, goal.monitor->departureTime());
+    }
   }
   const core::TrajectoryVerdict verdict =
       goal.monitor->onRobotState(state.actual_q, state.actual_qd, state.timestamp,
                                  goal.robot_moving ? core::rtde::speedScalingFactor(state) : 0.0);
   goal.fresh_state = true;
   if (verdict != core::TrajectoryVerdict::RUNNING)
+  {
+    woken_ = true;
+    wake_.notify_all();
+  }
+}
+
+void FollowJointTrajectoryServer::watchStart(Goal& goal, const core::rtde::RobotState& state,
+                                             core::TrajectoryStartStage stage, double planned_departure)
+{
+  if (!goal.start_watch)
+  {
+    goal.start_watch.emplace(settings_.start_timeout);
+  }
+  const bool was_overdue = goal.start_watch->overdue();
+  if (goal.start_watch->onRobotState(state, stage, planned_departure) && !was_overdue)
   {
     woken_ = true;
     wake_.notify_all();
@@ -526,7 +545,7 @@ uint64_t FollowJointTrajectoryServer::settleActiveGoal()
       endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "replaced by a newer goal");
       return 0;
     }
-    else if (goal.cancel_requested)
+    else if (goal.cancel_requested && ended.reason.empty())
     {
       endActive(GoalStatus::PREEMPTED, Result::SUCCESSFUL, "canceled on the robot");
       return 0;
@@ -549,6 +568,13 @@ uint64_t FollowJointTrajectoryServer::settleActiveGoal()
       endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED, ended.reason);
       return 0;
     }
+  }
+  if (goal.start_watch && goal.start_watch->overdue() && !goal.robot_moving)
+  {
+    const uint64_t id = goal.id;
+    endActive(GoalStatus::ABORTED, Result::PATH_TOLERANCE_VIOLATED,
+              goal.start_watch->reason() + "; the trajectory was canceled");
+    return id;
   }
   if (!goal.monitor)
   {

@@ -5,6 +5,7 @@
 #include <std_msgs/Float64.h>
 #include <tf2_eigen/tf2_eigen.h>
 
+#include <cmath>
 #include <pluginlib/class_list_macros.hpp>
 #include <sstream>
 
@@ -142,6 +143,7 @@ void ReverseInterfaceNodelet::onInit()
   action_settings.max_points = max_trajectory_points_;
   action_settings.defaults = FollowJointTrajectoryServer::defaultTolerances(nh, joint_names_, logHandler());
   action_settings.feedback_rate = nh.param<double>("action_monitor_rate", 20.0);
+  action_settings.start_timeout = trajectory_start_timeout_;
   trajectory_action_ = std::make_unique<FollowJointTrajectoryServer>(
       action_settings,
       [this](const std::vector<core::TrajectoryPoint>& points, uint64_t owner) {
@@ -280,6 +282,28 @@ void ReverseInterfaceNodelet::loadStaticParameters()
     realtime_priority_ = 80;
   }
   lock_memory_ = nh.param<bool>("lock_memory", false);
+  const double confirmation_timeout = nh.param<double>(
+      "confirmation_timeout", std::chrono::duration<double>(core::DEFAULT_CONFIRMATION_TIMEOUT).count());
+  core::DriverSettings with_timeout;
+  with_timeout.confirmation_timeout =
+      std::chrono::milliseconds(std::isfinite(confirmation_timeout) && std::abs(confirmation_timeout) < 1e6
+                                    ? std::llround(confirmation_timeout * 1000.0)
+                                    : 0);
+  const core::Status timeout_usable = core::validateConfirmationTimeout(with_timeout);
+  if (!timeout_usable.ok())
+  {
+    NODELET_ERROR_STREAM("confirmation_timeout " << confirmation_timeout << " s: " << timeout_usable.reason()
+                                                 << "; using " << core::DEFAULT_CONFIRMATION_TIMEOUT.count() << " ms");
+    with_timeout.confirmation_timeout = core::DEFAULT_CONFIRMATION_TIMEOUT;
+  }
+  confirmation_timeout_ = with_timeout.confirmation_timeout;
+  trajectory_start_timeout_ = nh.param<double>("trajectory_start_timeout", core::DEFAULT_TRAJECTORY_START_TIMEOUT);
+  if (!std::isfinite(trajectory_start_timeout_) || trajectory_start_timeout_ <= 0.0)
+  {
+    NODELET_ERROR_STREAM("trajectory_start_timeout " << trajectory_start_timeout_ << " s is not a positive time; using "
+                                                     << core::DEFAULT_TRAJECTORY_START_TIMEOUT << " s");
+    trajectory_start_timeout_ = core::DEFAULT_TRAJECTORY_START_TIMEOUT;
+  }
 
   script_file_ = nh.param<std::string>("script_file", "");
   if (script_file_.empty())
@@ -319,6 +343,7 @@ core::DriverSettings ReverseInterfaceNodelet::driverSettingsOf(const ReverseInte
   settings.robot_state.port = static_cast<uint16_t>(config.rtde_port);
   settings.robot_state.frequency = config.robot_state_rate;
   settings.robot_state.pace_streaming = pace_streaming_by_robot_;
+  settings.confirmation_timeout = confirmation_timeout_;
   return settings;
 }
 

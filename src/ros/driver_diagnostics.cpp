@@ -85,6 +85,7 @@ void fillDriverDiagnostics(const core::DriverStatistics& driver, const NodeletSt
   status.add("trajectories started", driver.trajectories_started);
   status.add("refused trajectories", driver.refused_trajectories);
   status.add("trajectories failed without a robot result", driver.trajectories_lost);
+  status.add("trajectory cancels the robot did not answer in time", driver.trajectories_cancel_unconfirmed);
   status.add("trajectory results while none ran", driver.unexpected_trajectory_results);
   status.add("refused connections",
              driver.reverse.server.refused_connections + driver.trajectory.server.refused_connections +
@@ -96,6 +97,7 @@ void fillDriverDiagnostics(const core::DriverStatistics& driver, const NodeletSt
   status.add("refused tool contact requests", driver.refused_tool_contact_requests);
   status.add("motion refused while the tool is in contact", driver.streaming.refused_while_held);
   status.add("tool contact detections ended without a robot result", driver.tool_contacts_lost);
+  status.add("tool contact ends the robot did not answer in time", driver.tool_contact_ends_unconfirmed);
   status.add("tool contact results", driver.script_commands.tool_contact_results);
   status.add("tool contact results while none ran", driver.unexpected_tool_contact_results);
   status.add("malformed tool contact results",

@@ -97,6 +97,9 @@ protected:
     };
     callbacks.on_frame_sent = [this](const ReverseFrame&) { ++frames_seen_; };
     callbacks.on_servers_changed = [this](const ServerPorts& ports) { server_changes_.record(ports.reverse); };
+    callbacks.on_tool_contact_result = [this](ToolContactResult result, const std::string& reason) {
+      tool_contact_results_.record(std::make_pair(result, reason));
+    };
     driver_.reset();
     driver_ = std::make_unique<Driver>(config, callbacks);
   }
@@ -164,6 +167,7 @@ protected:
   EventRecorder<bool> program_states_;
   EventRecorder<ReportedResult> results_;
   EventRecorder<uint16_t> server_changes_;
+  EventRecorder<std::pair<ToolContactResult, std::string>> tool_contact_results_;
   std::atomic<uint64_t> frames_seen_{ 0 };
   /// Frames readUntil() read.
   uint64_t frames_read_ = 0;
@@ -452,6 +456,127 @@ TEST_F(DriverTest, EachResultReachesTheOwnerOfItsTrajectoryAndOnlyTheNewestOwner
   EXPECT_EQ(results_.events()[2].result, TrajectoryResult::FAILURE);
   EXPECT_EQ(results_.events()[2].owner, 33u);
   EXPECT_FALSE(log_.contains("no start was recorded")) << log_.all();
+}
+
+TEST_F(DriverTest, ACancelTheRobotNeverAnswersEndsTheTrajectoryAtTheConfirmationTimeoutAndALateResultIsIgnored)
+{
+  DriverSettings settings = loopbackSettings();
+  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  // A robot that reads every frame and never answers.
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 7).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  const auto canceled_at = std::chrono::steady_clock::now();
+  ASSERT_TRUE(driver_->cancelTrajectory().ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL));
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_GE(std::chrono::steady_clock::now() - canceled_at, MIN_CONFIRMATION_TIMEOUT) << "never before the timeout";
+  const ReportedResult ended = results_.events()[0];
+  EXPECT_EQ(ended.result, TrajectoryResult::FAILURE);
+  EXPECT_EQ(ended.owner, 7u);
+  EXPECT_NE(ended.reason.find("did not answer the trajectory CANCEL within 500 ms"), std::string::npos) << ended.reason;
+  EXPECT_EQ(driver_->statistics().trajectories_cancel_unconfirmed, 1u);
+  EXPECT_EQ(driver_->statistics().trajectories_lost, 1u);
+  EXPECT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL))
+      << "the abandoned trajectory is canceled on the robot again";
+
+  // The robot answers after all: taken as the abandoned trajectory's, passed on to nobody.
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  EXPECT_TRUE(log_.waitFor("had already ended"));
+  EXPECT_EQ(driver_->statistics().unexpected_trajectory_results, 0u);
+  // The next trajectory's result is its own.
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 8).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::SUCCESS));
+  ASSERT_TRUE(results_.waitForCount(2));
+  EXPECT_EQ(results_.events()[1].result, TrajectoryResult::SUCCESS);
+  EXPECT_EQ(results_.events()[1].owner, 8u);
+  EXPECT_EQ(results_.events()[1].reason, "");
+}
+
+TEST_F(DriverTest, ACancelAnsweredInTimeIsNotEndedByTheDriverAndEachAnswerOwedRestartsTheWait)
+{
+  DriverSettings settings = loopbackSettings();
+  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 1).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 2).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_TRUE(driver_->cancelTrajectory().ok());  // owes two answers
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL));
+  // The robot stops the arm (it reads frames meanwhile), then answers for the first trajectory only.
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START, 200ms));
+  const auto first_answer_at = std::chrono::steady_clock::now();
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_EQ(results_.events()[0].reason, "");
+  // The second answer is owed from the first on: without it the driver ends the second trajectory.
+  ASSERT_TRUE(results_.waitForCount(2));
+  EXPECT_GE(std::chrono::steady_clock::now() - first_answer_at, MIN_CONFIRMATION_TIMEOUT)
+      << "the wait for the second answer starts at the first";
+  EXPECT_EQ(results_.events()[1].owner, 2u);
+  EXPECT_NE(results_.events()[1].reason.find("did not answer the trajectory CANCEL"), std::string::npos)
+      << results_.events()[1].reason;
+  // Its answer after all (taken as the abandoned one's, as results come in order).
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_TRUE(log_.waitFor("had already ended"));
+
+  // Answered at once: nothing more happens, however long the driver is watched (four timeouts here).
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 3).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_TRUE(driver_->cancelTrajectory().ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL));
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_TRUE(results_.waitForCount(3));
+  EXPECT_EQ(results_.events()[2].reason, "");
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL, 4 * MIN_CONFIRMATION_TIMEOUT))
+      << "no second CANCEL: nothing was abandoned";
+  EXPECT_EQ(results_.events().size(), 3u);
+  EXPECT_EQ(driver_->statistics().trajectories_cancel_unconfirmed, 1u);
+}
+
+TEST_F(DriverTest, AnEndOfToolContactTheRobotNeverAnswersEndsTheDetectionAtTheConfirmationTimeout)
+{
+  DriverSettings settings = loopbackSettings();
+  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_NO_FATAL_FAILURE(connectReverse());
+  RobotSocket commands;
+  std::string error;
+  ASSERT_TRUE(commands.connect("127.0.0.1", driver_->statistics().script_command_port, EVENT_TIMEOUT, &error)) << error;
+  ASSERT_TRUE(waitUntil([&] { return driver_->scriptCommandConnected(); }));
+  ASSERT_TRUE(driver_->startToolContact().ok());
+  const auto ended_at = std::chrono::steady_clock::now();
+  ASSERT_TRUE(driver_->cancelToolContact().ok());
+  EXPECT_EQ(driver_->toolContactState(), ToolContactState::ENDING);
+  ASSERT_TRUE(tool_contact_results_.waitForCount(1));
+  EXPECT_GE(std::chrono::steady_clock::now() - ended_at, MIN_CONFIRMATION_TIMEOUT) << "never before the timeout";
+  EXPECT_EQ(tool_contact_results_.events()[0].first, ToolContactResult::CANCELED);
+  EXPECT_NE(tool_contact_results_.events()[0].second.find("did not answer the end of tool contact detection within "
+                                                          "500 ms"),
+            std::string::npos)
+      << tool_contact_results_.events()[0].second;
+  EXPECT_EQ(driver_->toolContactState(), ToolContactState::OFF);
+  EXPECT_EQ(driver_->statistics().tool_contact_ends_unconfirmed, 1u);
+  EXPECT_EQ(driver_->statistics().tool_contacts_lost, 1u);
+
+  // The answer after all is counted, not passed on; a new detection can start.
+  const std::vector<uint8_t> late = testing_helpers::bigEndian({ static_cast<int32_t>(ToolContactResult::CANCELED) });
+  ASSERT_TRUE(commands.writeAll(late.data(), late.size()));
+  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().unexpected_tool_contact_results == 1; }));
+  EXPECT_EQ(tool_contact_results_.events().size(), 1u);
+  EXPECT_TRUE(driver_->startToolContact().ok());
+
+  // Answered in time: the robot's answer ends it, not the driver.
+  ASSERT_TRUE(driver_->cancelToolContact().ok());
+  ASSERT_TRUE(commands.writeAll(late.data(), late.size()));
+  ASSERT_TRUE(tool_contact_results_.waitForCount(2));
+  EXPECT_EQ(tool_contact_results_.events()[1].second, "");
+  EXPECT_FALSE(waitUntil([&] { return tool_contact_results_.events().size() > 2; }, 4 * MIN_CONFIRMATION_TIMEOUT));
+  EXPECT_EQ(driver_->statistics().tool_contact_ends_unconfirmed, 1u);
 }
 
 TEST_F(DriverTest, ANewConnectionGetsNothingMeantForThePreviousOne)

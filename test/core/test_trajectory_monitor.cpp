@@ -364,3 +364,27 @@ TEST(TrajectoryMonitor, WithoutAnyRobotStateTheGoalCannotBeChecked)
   EXPECT_EQ(monitor.onRobotFinished(), uri::TrajectoryVerdict::GOAL_TOLERANCE_VIOLATED);
   EXPECT_NE(monitor.reason().find("no robot state"), std::string::npos);
 }
+
+TEST(TrajectoryMonitor, TheDepartureIsWhereThePlanFirstLeavesItsStart)
+{
+  const uri::Vector6d start = with(2, 0.3);
+  // Held at the start for 1.5 s (two segments to the start itself), then away.
+  const std::vector<uri::TrajectoryPoint> held{ uri::TrajectoryPoint::quinticSpline(start, {}, {}, 0.0),
+                                                uri::TrajectoryPoint::quinticSpline(start, {}, {}, 1.0),
+                                                uri::TrajectoryPoint::quinticSpline(start, {}, {}, 0.5),
+                                                uri::TrajectoryPoint::quinticSpline(with(2, 0.8), {}, {}, 2.0) };
+  EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor(held, start, {}).departureTime(), 1.5);
+  EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor(restToRest(with(0, 1.0), 2.0), {}, {}).departureTime(), 0.0);
+  // A point at the start that carries a speed leaves it at once.
+  const std::vector<uri::TrajectoryPoint> moving_through{
+    uri::TrajectoryPoint::quinticSpline(start, with(2, 0.2), {}, 1.0),
+    uri::TrajectoryPoint::quinticSpline(with(2, 0.8), {}, {}, 1.0)
+  };
+  EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor(moving_through, start, {}).departureTime(), 0.0);
+  // A plan that only holds the start leaves it never: the departure is its end, where the robot reports.
+  EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor({ uri::TrajectoryPoint::joint(start, 3.0) }, start, {}).departureTime(), 3.0);
+  // Within a µrad is the start (the wire's resolution).
+  EXPECT_DOUBLE_EQ(
+      uri::TrajectoryMonitor({ uri::TrajectoryPoint::joint(with(2, 0.3 + 5e-7), 3.0) }, start, {}).departureTime(),
+      3.0);
+}

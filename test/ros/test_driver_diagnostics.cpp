@@ -66,6 +66,8 @@ core::DriverStatistics connectedDriver()
   driver.tool_contacts = 4;
   driver.streaming.refused_while_held = 6;
   driver.tool_contacts_lost = 1;
+  driver.trajectories_cancel_unconfirmed = 2;
+  driver.tool_contact_ends_unconfirmed = 3;
   return driver;
 }
 
@@ -101,6 +103,8 @@ TEST(DriverDiagnostics, AConnectedRobotIsOkAndEveryFigureHasItsKey)
   EXPECT_EQ(values.at("refused settings"), "3") << "the nodelet's and the driver's";
   EXPECT_EQ(values.at("trajectories failed without a robot result"), "7");
   EXPECT_EQ(values.at("trajectory results while none ran"), "8");
+  EXPECT_EQ(values.at("trajectory cancels the robot did not answer in time"), "2");
+  EXPECT_EQ(values.at("tool contact ends the robot did not answer in time"), "3");
   EXPECT_EQ(values.at("rejected input: non_finite"), "9");
   EXPECT_EQ(values.count("rejected input: none"), 0u);
   const std::pair<const char*, const char*> read_reports[] = {

@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "ur_reverse_interface/core/confirmation_watch.h"
 #include "ur_reverse_interface/core/counter.h"
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/logging.h"
@@ -85,6 +86,13 @@ struct RobotStateSettings
   }
 };
 
+/// How long the robot program may take to answer a trajectory CANCEL or the END of tool contact, by default: it stops
+/// the arm first (stopj at 4 rad/s^2: under a second from full speed), then answers.
+constexpr std::chrono::milliseconds DEFAULT_CONFIRMATION_TIMEOUT{ 5000 };
+/// The range DriverSettings::confirmation_timeout is taken in.
+constexpr std::chrono::milliseconds MIN_CONFIRMATION_TIMEOUT{ 500 };
+constexpr std::chrono::milliseconds MAX_CONFIRMATION_TIMEOUT{ 60000 };
+
 /// Settings that may change while the driver runs (Driver::configure()).
 struct DriverSettings
 {
@@ -103,6 +111,11 @@ struct DriverSettings
   StreamingConfig streaming;
   /// The robot's state over RTDE; it changes without new servers.
   RobotStateSettings robot_state;
+  /// How long the robot program may take to answer a trajectory CANCEL (each outstanding trajectory's result) or the
+  /// END of tool contact. An answer overdue ends what waits for it on the driver's side, with the reason: every
+  /// outstanding trajectory with FAILURE (abandoned: a CANCEL goes again, and results that still come are taken as
+  /// theirs), the detection with CANCELED. It changes without new servers, from the next request on.
+  std::chrono::milliseconds confirmation_timeout = DEFAULT_CONFIRMATION_TIMEOUT;
 
   /// Whether @p other needs new servers: any setting but the streaming and robot state ones differs.
   bool needsNewServers(const DriverSettings& other) const;
@@ -120,6 +133,9 @@ struct DriverSettings
  *        sends two states within the data timeout, a positive data timeout and reconnect interval.
  */
 Status validateRobotStateSettings(const DriverSettings& settings);
+
+/// Checks confirmation_timeout: within [MIN_CONFIRMATION_TIMEOUT, MAX_CONFIRMATION_TIMEOUT].
+Status validateConfirmationTimeout(const DriverSettings& settings);
 
 /// The ports the servers bound (all 0: the servers stopped).
 struct ServerPorts
@@ -217,6 +233,11 @@ struct DriverStatistics
   Counter tool_contacts;
   Counter tool_contacts_lost;
   Counter unexpected_tool_contact_results;
+  /// Answers the robot did not give within confirmation_timeout: trajectories ended (FAILURE) because their CANCEL was
+  /// not answered, and ends of tool contact (CANCELED) not answered. Also counted in trajectories_lost and
+  /// tool_contacts_lost.
+  Counter trajectories_cancel_unconfirmed;
+  Counter tool_contact_ends_unconfirmed;
   /// The robot's state over RTDE: whether it is read, the client's counters, and the newest state while it streams.
   bool robot_state_enabled = false;
   RtdeClientStatistics robot_state;
@@ -372,6 +393,8 @@ private:
   void onToolContactResult(ToolContactResult result, StreamingLoop& loop);
   /// Ends a detection the robot can no longer report on (CANCELED with @p reason) and the hold of @p loop (if any).
   void toolContactLost(const std::string& reason, StreamingLoop* loop);
+  /// toolContactLost() with tool_contact_mutex_ held.
+  void toolContactLostLocked(const std::string& reason, StreamingLoop* loop);
   /// endToolContact() (@p also_in_contact) or cancelToolContact().
   Status endToolContactIf(bool also_in_contact);
   /// tool_contact_mutex_ held.
@@ -387,6 +410,14 @@ private:
   /// The safety state changed to @p stopped (safety mode @p mode): trajectories, the running command and the hold.
   void onSafetyChange(bool stopped, int32_t mode);
   void requestProgramSend();
+  /// @p watch (cancel_watch_ or tool_contact_end_watch_) waits for @p answers_owed answers from now on.
+  void awaitAnswers(ConfirmationWatch& watch, int answers_owed);
+  /// The robot gave one of the answers @p watch waits for.
+  void answerCame(ConfirmationWatch& watch);
+  /// The worker's: the robot did not answer a CANCEL in time: the outstanding trajectories end.
+  void cancelUnconfirmed();
+  /// The worker's: the robot did not answer the END of tool contact in time: the detection ends.
+  void toolContactEndUnconfirmed();
   void runWorker();
   void log(LogLevel level, const std::string& message) const;
 
@@ -445,7 +476,8 @@ private:
   /// When a robot step last aligned the loop (steady clock, ns; 0: never).
   std::atomic<int64_t> last_pacing_ns_{ 0 };
 
-  /// The worker's schedule; guards what follows. Lock order: servers_mutex_ before worker_mutex_.
+  /// The worker's schedule; guards what follows. Lock order: servers_mutex_, trajectory_results_mutex_ and
+  /// tool_contact_mutex_ before worker_mutex_; nothing is taken while it is held.
   std::mutex worker_mutex_;
   std::condition_variable worker_wake_;
   bool worker_running_ = true;
@@ -453,6 +485,9 @@ private:
   Clock::time_point next_start_attempt_;
   bool program_send_due_ = false;
   Clock::time_point next_program_send_;
+  /// The robot's answers owed to a CANCEL and to an END of tool contact (DriverSettings::confirmation_timeout).
+  ConfirmationWatch cancel_watch_{ DEFAULT_CONFIRMATION_TIMEOUT };
+  ConfirmationWatch tool_contact_end_watch_{ DEFAULT_CONFIRMATION_TIMEOUT };
   std::thread worker_;
 
   /// The counters over the driver's life; statistics() fills in the rest of its snapshot.

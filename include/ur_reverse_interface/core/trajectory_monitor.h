@@ -50,6 +50,9 @@ struct JointSample
 /// joints outside the goal tolerances, is given up on.
 constexpr double ROBOT_END_BACKSTOP_SECONDS = 5.0;
 
+/// How far (rad) a joint's target must be from the plan's start to have left it (the wire carries µrad).
+constexpr double MOVED_POSITION_RAD = 1e-6;
+
 /// Where a monitored trajectory stands.
 enum class TrajectoryVerdict
 {
@@ -100,6 +103,12 @@ public:
   }
   /// The plan at trajectory time @p time (before 0: the start; after the end: the last point at rest).
   JointSample plannedAt(double time) const;
+  /// The trajectory time at which the plan leaves its start (more than MOVED_POSITION_RAD on a joint, or a speed): the
+  /// start of the first segment that ends elsewhere; the duration for a plan that holds the start throughout.
+  double departureTime() const
+  {
+    return departure_time_;
+  }
 
   /**
    * @brief A state of the robot: advances the trajectory time and checks the path tolerances (while the trajectory
@@ -169,6 +178,7 @@ private:
   JointSample start_;
   JointSample end_;
   double duration_ = 0.0;
+  double departure_time_ = -1.0;
   TrajectoryTolerances tolerances_;
   std::vector<std::string> joint_names_;
 

@@ -22,6 +22,7 @@
 #include "ur_reverse_interface/core/driver.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/trajectory_monitor.h"
+#include "ur_reverse_interface/core/trajectory_start_watch.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 #include "ur_reverse_interface/ros/driver_diagnostics.h"
 #include "ur_reverse_interface/ros/follow_joint_trajectory_mapping.h"
@@ -38,8 +39,10 @@ namespace ur_reverse_interface
  * end (or at the planned end where every joint has a goal position tolerance: TrajectoryMonitor); ABORTED with
  * PATH_TOLERANCE_VIOLATED or GOAL_TOLERANCE_VIOLATED (the trajectory is then canceled on the robot), with INVALID_GOAL
  * when the robot program reported FAILURE, and with PATH_TOLERANCE_VIOLATED and the driver's reason when the robot
- * could not finish it (disconnect, safety stop) or another request ended it; CANCELED on a cancel (the trajectory is
- * canceled on the robot).
+ * could not finish it (disconnect, safety stop, a CANCEL it did not answer in time) or another request ended it;
+ * ABORTED with PATH_TOLERANCE_VIOLATED when the robot neither starts it nor reports on it within start_timeout of its
+ * own time while its program plays (TrajectoryStartWatch; the trajectory is canceled on the robot); CANCELED on a
+ * cancel (the trajectory is canceled on the robot, and the goal ends with the robot's answer).
  *
  * Threads: goal and cancel callbacks come on the nodelet's queue; onTrajectoryResult() on a driver thread;
  * onRobotState() on the RTDE client's thread (it only runs the monitor); a thread of its own ends goals, cancels on the
@@ -65,6 +68,10 @@ public:
     core::TrajectoryTolerances defaults;
     /// Feedback messages per second.
     double feedback_rate = 20.0;
+    /// How long (s of robot time while the program plays, beyond the plan's own departure) a started goal's arm may
+    /// stay at rest at its start, or keep moving from what ran before, while the robot reports nothing
+    /// (TrajectoryStartWatch).
+    double start_timeout = core::DEFAULT_TRAJECTORY_START_TIMEOUT;
   };
 
   FollowJointTrajectoryServer(Settings settings, TrajectoryStarter starter, TrajectoryCanceler canceler,
@@ -129,6 +136,8 @@ private:
     std::optional<core::TrajectoryMonitor> monitor;
     /// The robot's target has left the plan's start: the plan's time runs from here.
     bool robot_moving = false;
+    /// Until then: how long the robot has kept the arm still (or not at rest) without a word.
+    std::optional<core::TrajectoryStartWatch> start_watch;
     /// The newest state while there is no monitor yet: a robot that ends the trajectory first is judged on it.
     std::optional<core::rtde::RobotState> latest_state;
     std::optional<RobotResult> robot_result;
@@ -151,6 +160,9 @@ private:
   /// Runs @p goal's monitor on @p state (once it is at rest at its start, and with the plan waiting until the robot
   /// leaves it); lock held.
   void followState(Goal& goal, const core::rtde::RobotState& state);
+  /// Counts @p state into @p goal's start watch while it waits in @p stage; lock held.
+  void watchStart(Goal& goal, const core::rtde::RobotState& state, core::TrajectoryStartStage stage,
+                  double planned_departure = 0.0);
   void rejectGoal(GoalHandle& handle, int32_t error_code, mapping::Rejection rejection, const std::string& message);
   /// Ends the active goal; lock held.
   void endActive(uint8_t status, int32_t error_code, const std::string& message);

@@ -35,6 +35,7 @@
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/spsc_ring.h"
 #include "ur_reverse_interface/core/streaming_loop.h"
+#include "ur_reverse_interface/core/trajectory_start_watch.h"
 #include "ur_reverse_interface/nodelet/script_command_services.h"
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
 #include "ur_reverse_interface/nodelet/follow_joint_trajectory_server.h"
@@ -203,6 +204,9 @@ private:
   std::string tool_frame_;
   bool publish_tcp_transform_ = true;
   bool pace_streaming_by_robot_ = true;
+  /// Parameters confirmation_timeout (the driver's) and trajectory_start_timeout (the action's), read at load.
+  std::chrono::milliseconds confirmation_timeout_ = core::DEFAULT_CONFIRMATION_TIMEOUT;
+  double trajectory_start_timeout_ = core::DEFAULT_TRAJECTORY_START_TIMEOUT;
   /// robot_state asked for while robot_ip is empty (the diagnostics say so).
   std::atomic<bool> robot_state_without_robot_ip_{ false };
   std::mutex robot_status_mutex_;

@@ -1,0 +1,72 @@
+#include "ur_reverse_interface/core/trajectory_start_watch.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "format_number.h"
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+TrajectoryStartWatch::TrajectoryStartWatch(double timeout_s)
+  : timeout_(std::isfinite(timeout_s) && timeout_s > 0.0 ? timeout_s : 0.0)
+{
+}
+
+bool TrajectoryStartWatch::onRobotState(const rtde::RobotState& state, TrajectoryStartStage stage,
+                                        double planned_departure)
+{
+  if (overdue_)
+  {
+    return true;
+  }
+  if (stage != stage_)
+  {
+    stage_ = stage;
+    waited_ = 0.0;
+  }
+  const bool playing = state.has(rtde::OutputVariable::RUNTIME_STATE) &&
+                       state.runtime_state == static_cast<uint32_t>(rtde::RuntimeState::PLAYING);
+  // Counted from the newest time seen: a state that repeats an older time adds nothing (and takes nothing back).
+  const double elapsed = state.timestamp - last_timestamp_;
+  if (!has_state_ && std::isfinite(state.timestamp))
+  {
+    has_state_ = true;
+    last_timestamp_ = state.timestamp;
+  }
+  else if (has_state_ && std::isfinite(elapsed) && elapsed > 0.0)
+  {
+    last_timestamp_ = state.timestamp;
+    if (playing && !rtde::inSafetyStop(state))
+    {
+      const double speed = rtde::speedScalingFactor(state);
+      waited_ += elapsed * (std::isfinite(speed) ? std::clamp(speed, 0.0, 1.0) : 0.0);
+    }
+  }
+
+  const double departure = stage == TrajectoryStartStage::DEPARTURE && std::isfinite(planned_departure)
+                               ? std::max(0.0, planned_departure)
+                               : 0.0;
+  if (waited_ <= departure + timeout_)
+  {
+    return false;
+  }
+  overdue_ = true;
+  const std::string counted = " (robot time while its program played, at the speed it ran)";
+  if (stage == TrajectoryStartStage::ARM_AT_REST)
+  {
+    reason_ = "the arm did not come to rest to start the trajectory within " + formatNumber(timeout_, 4) + " s" +
+              counted + ", and the robot reported no result";
+  }
+  else
+  {
+    reason_ = "the robot did not start the trajectory: its target was still at the start " + formatNumber(timeout_, 4) +
+              " s" + counted + " after the plan left it (at " + formatNumber(departure, 4) +
+              " s), and it reported no result";
+  }
+  return true;
+}
+
+}  // namespace core
+}  // namespace ur_reverse_interface
