@@ -336,6 +336,13 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_trajectory_action_ros ur_reverse_interface_ros_mapping ${catkin_LIBRARIES})
     add_dependencies(test_trajectory_action_ros ${PROJECT_NAME}_generate_messages_cpp urscript_sim_node
                      ur_reverse_interface_urscript_sim_nodelet ur_reverse_interface_driver_nodelet)
+    # A robot that never answers, its RTDE state scripted in the checker (the simulator's RTDE interface).
+    add_rostest_gtest(test_silent_robot_ros test/rostest/silent_robot.test test/rostest/test_silent_robot_ros.cpp)
+    target_include_directories(test_silent_robot_ros SYSTEM PRIVATE ${CATKIN_DEVEL_PREFIX}/include
+                               ${control_msgs_INCLUDE_DIRS})
+    target_link_libraries(test_silent_robot_ros ur_reverse_interface_ros_mapping ur_reverse_interface_robot_client
+                          ur_reverse_interface_urscript_sim ${catkin_LIBRARIES})
+    add_dependencies(test_silent_robot_ros ${PROJECT_NAME}_generate_messages_cpp ur_reverse_interface_driver_nodelet)
   endif()
 
   add_test(NAME urscript_command_line_tools
