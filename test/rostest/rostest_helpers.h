@@ -287,10 +287,37 @@ struct RobotUnderTest
   ros::Publisher commands;
 };
 
-/// A driver reading its simulated robot's state: each test starts with the program connected and the RTDE stream up.
+/**
+ * @brief A driver reading its simulated robot's state: each test starts with the program connected and the RTDE stream
+ *        up.
+ *
+ * The simulated controller's RTDE interface listens on a free port (rtde_port 0), so suites that run at once on one
+ * machine never meet; once it is known (the robot's bound_ports/rtde), the checker loads the driver itself into the
+ * manager its private parameter manager names, with the parameters the launch file put in the driver's namespace.
+ */
 class RobotStateCellTest : public CellTest
 {
 protected:
+  static void SetUpTestSuite()
+  {
+    CellTest::SetUpTestSuite();
+    static bool loaded = false;  // once per checker: its suites share the driver
+    if (loaded)
+    {
+      return;
+    }
+    int rtde_port = 0;
+    ASSERT_TRUE(waitFor([&] { return ros::param::get(robot_ + "/bound_ports/rtde", rtde_port) && rtde_port > 0; },
+                        ros::WallDuration(30.0)))
+        << robot_ << " never bound its RTDE interface";
+    ros::param::set(driver_ + "/rtde_port", rtde_port);
+    ros::NodeHandle private_nh("~");
+    const std::string manager = private_nh.param<std::string>("manager", "/driver_manager");
+    const std::string name = driver_.substr(driver_.rfind('/') + 1);
+    ASSERT_NO_FATAL_FAILURE(loadDriver(manager, name));
+    loaded = true;
+  }
+
   void SetUp() override
   {
     robot_under_test = std::make_unique<RobotUnderTest>(driver_, robot_);
