@@ -240,6 +240,10 @@ if(UR_BUILD_BENCHMARKS)
                         ${catkin_LIBRARIES})
   add_executable(latency_probe_node bench/latency_probe_node.cpp)
   target_link_libraries(latency_probe_node ur_reverse_interface_bench_nodelets)
+  add_executable(nodelet_cpu_node bench/nodelet_cpu_node.cpp)
+  target_include_directories(nodelet_cpu_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+  target_link_libraries(nodelet_cpu_node ur_reverse_interface_ros_mapping ur_reverse_interface_robot_client
+                        ur_reverse_interface_urscript_sim ${catkin_LIBRARIES})
 endif()
 
 if(UR_BUILD_FUZZERS)

@@ -4,8 +4,11 @@
 #      driver's manager and (b) from a node of its own, 10000 commands each, the bare-socket floor interleaved;
 #      bench/neighbour.launch: a neighbour nodelet allocating and publishing at 1 kHz, alone and then in the driver's
 #      manager beside (c) the same probe as (a);
+#      bench/nodelet_cpu.launch: the CPU of a manager with one driver beside a bare manager, idle (no robot) and
+#      streaming SERVOJ at 500 Hz with RTDE at 500 Hz and joint_states published;
 #   2. bench/streaming_bench: core latency, streaming timing at 125/500/1000 Hz idle and loaded, throughput and CPU,
-#      each beside its floor measured in the same run; it also prints the figures of step 1;
+#      each beside its floor measured in the same run; it also prints the figures of step 1 (the nodelet process's
+#      CPU beside the core's);
 #   3. bench/urscript_sim_bench: the URScript simulator's step timing and CPU share while it runs the served program
 #      (e-Series and CB3), beside a bare sleep loop's lateness measured in the same run.
 #   4. bench/command_age_bench: the age of a command when the simulated robot's step first uses it, per new-input
@@ -50,6 +53,12 @@ for with_driver in false true; do
     >"$results/neighbour_launch_$with_driver.log" 2>&1 ||
     echo "neighbour: roslaunch failed, see $results/neighbour_launch_$with_driver.log"
 done
+
+echo "== the nodelet process's CPU: a manager with one driver beside a bare manager, idle and streaming (about 50 s) =="
+rm -f "$results/nodelet_cpu.txt"
+ROS_MASTER_URI=http://127.0.0.1:11399 timeout 600 roslaunch -p 11399 "$repo_root/bench/nodelet_cpu.launch" seconds:=20 \
+  output:="$results/nodelet_cpu.txt" >"$results/nodelet_cpu_launch.log" 2>&1 ||
+  echo "nodelet cpu: roslaunch failed, see $results/nodelet_cpu_launch.log"
 
 prefix="$results/streaming"
 set +e

@@ -659,6 +659,40 @@ int main(int argc, char** argv)
   }
   std::printf("cpu: driver %.2f %% of one core at 500 Hz (idle machine)\n", cpu);
   verdict(cpu <= 5.0, "<= 5 % of one core at 500 Hz");
+  if (!ros_latency_dir.empty())
+  {
+    // The whole nodelet process (bench/nodelet_cpu.launch): a manager with one driver beside a bare manager.
+    std::ifstream file(ros_latency_dir + "/nodelet_cpu.txt");
+    std::string phase;
+    double driver_manager = -1.0;
+    double bare_manager = -1.0;
+    bool idle_seen = false;
+    double idle_driver_manager = -1.0;
+    while (file >> phase)
+    {
+      if (phase[0] == '#' || phase == "action_server")
+      {
+        std::string rest;
+        std::getline(file, rest);
+        continue;
+      }
+      file >> driver_manager >> bare_manager;
+      std::printf("cpu: nodelet process, %-9s manager with the driver %.2f %%, bare manager %.2f %% of one core%s\n",
+                  phase.c_str(), driver_manager, bare_manager,
+                  phase == "streaming" ? " (SERVOJ and RTDE at 500 Hz, joint_states published)" : " (no robot)");
+      if (phase == "idle")
+      {
+        idle_seen = true;
+        idle_driver_manager = driver_manager;
+      }
+    }
+    if (!idle_seen)
+    {
+      std::printf("cpu: nodelet process: no data (bench/nodelet_cpu.launch did not run)\n");
+    }
+    verdict(idle_seen && idle_driver_manager >= 0.0 && idle_driver_manager < 1.0,
+            "nodelet process idle (a manager with one driver, no robot) < 1 % of one core");
+  }
 
   std::printf("\n== targets ==\n");
   for (const std::string& line : verdicts)
