@@ -3,6 +3,7 @@
 
 #include <actionlib/client/simple_action_client.h>
 #include <control_msgs/FollowJointTrajectoryAction.h>
+#include <rosgraph_msgs/Log.h>
 #include <std_msgs/Float64.h>
 #include <std_srvs/Trigger.h>
 #include <trajectory_msgs/JointTrajectory.h>
@@ -329,6 +330,38 @@ TEST_F(TrajectoryActionTest, ANewGoalReplacesTheRunningOne)
   ASSERT_TRUE(other.waitForResult(ros::Duration(10.0)));
   EXPECT_EQ(other.getState(), State::SUCCEEDED) << other.getState().getText();
   EXPECT_NEAR(robot_under_test->positions()[4], start[4], 0.001) << "the replacing goal's motion ran";
+}
+
+TEST_F(TrajectoryActionTest, GoalsSentAsFastAsAClientCanDoNotFloodTheLog)
+{
+  LineRecorder<rosgraph_msgs::Log> goal_lines("/rosout", [](const rosgraph_msgs::Log& message, Lines& lines) {
+    if (message.msg.rfind("follow_joint_trajectory: executing a goal", 0) == 0 ||
+        message.msg.rfind("follow_joint_trajectory: goal ", 0) == 0)
+    {
+      lines.push_back(message.msg);
+    }
+  });
+  // The driver's log reaches this checker: a goal's end line comes through.
+  ASSERT_EQ(sendAndWait(*client, moveBy(0, 0.01, 0.5)), State::SUCCEEDED);
+  ASSERT_TRUE(waitFor([&] { return goal_lines.contains("goal succeeded"); }));
+  const std::size_t before = goal_lines.count();
+
+  // Each goal replaces the one before: unthrottled, two lines a goal. The last one runs long enough to end in a
+  // later second than the burst, so its line gets through with the count of those held back.
+  constexpr int GOALS = 40;
+  const ros::WallTime first_sent = ros::WallTime::now();
+  for (int k = 0; k < GOALS; ++k)
+  {
+    client->sendGoal(moveBy(0, k % 2 == 0 ? 0.01 : -0.01, k + 1 == GOALS ? 1.5 : 0.5));
+  }
+  ASSERT_TRUE(client->waitForResult(ros::Duration(30.0)));
+  EXPECT_EQ(client->getState(), State::SUCCEEDED) << client->getState().getText();
+  EXPECT_TRUE(waitFor([&] { return goal_lines.contains("similar messages suppressed"); }))
+      << "the lines held back are counted in the next one";
+  const double elapsed = (ros::WallTime::now() - first_sent).toSec();
+  const std::size_t lines = goal_lines.count() - before;
+  EXPECT_LE(lines, 4 * (static_cast<std::size_t>(std::ceil(elapsed)) + 1))
+      << lines << " goal lines in " << elapsed << " s; four a second get through";
 }
 
 TEST_F(TrajectoryActionTest, AProtectiveStopAbortsTheGoalWithTheReason)
