@@ -223,11 +223,6 @@ Status Driver::configure(const DriverSettings& settings)
       return status;
     }
   }
-  {
-    std::lock_guard<std::mutex> worker_lock(worker_mutex_);
-    cancel_watch_.setTimeout(settings.confirmation_timeout);
-    tool_contact_end_watch_.setTimeout(settings.confirmation_timeout);
-  }
   // Held for the whole call: the servers and the RTDE client end up on the same, newest settings.
   std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);
   Status result = Status::success();
@@ -241,6 +236,7 @@ Status Driver::configure(const DriverSettings& settings)
         return result;
       }
       settings_ = settings;
+      applyConfirmationTimeout(settings.confirmation_timeout);
     }
     else
     {
@@ -250,6 +246,7 @@ Status Driver::configure(const DriverSettings& settings)
         stopServersLocked(LOST_ON_RESTART);
       }
       settings_ = settings;
+      applyConfirmationTimeout(settings.confirmation_timeout);
       wanted_ = true;
       result = startServersLocked(settings_);
     }
@@ -545,9 +542,10 @@ Status Driver::startServersLocked(const DriverSettings& settings)
         [this, raw](TrajectoryResult result) {
           std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
           const StreamingLoop::ResultOwner owner = raw->loop->onTrajectoryResult(result);
-          if (owner != StreamingLoop::ResultOwner::NOBODY)
+          if (owner == StreamingLoop::ResultOwner::RUNNING)
           {
-            answerCame(cancel_watch_);
+            // An abandoned trajectory's late result answers nothing still owed.
+            answerCame(cancel_watch_, raw->loop->outstandingTrajectories() == 0);
           }
           if (owner == StreamingLoop::ResultOwner::RUNNING)
           {
@@ -849,6 +847,8 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
 Status Driver::cancelTrajectory()
 {
   return withLoop([this](StreamingLoop& loop) {
+    // No result between the count and the CANCEL: the answers owed are those of the trajectories it cancels.
+    std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
     const int outstanding = loop.outstandingTrajectories();
     const Status sent = loop.cancelTrajectory();
     if (sent.ok())
@@ -1077,6 +1077,15 @@ void Driver::onToolContactResult(ToolContactResult result, StreamingLoop& loop)
 {
   // The callback runs under the lock: a result reaches the owner before the next detection can start.
   std::lock_guard<std::mutex> lock(tool_contact_mutex_);
+  if (tool_contact_answers_abandoned_ > 0)
+  {
+    // Answers come in order: this is the one to an END the driver stopped waiting for, not the current detection's.
+    --tool_contact_answers_abandoned_;
+    log(LogLevel::INFO, std::string("the robot reported ") + toString(result) +
+                            " for a tool contact detection the driver had already ended (its end was not answered "
+                            "in time); ignored");
+    return;
+  }
   const ToolContactState before = tool_contact_state_;
   if (before != ToolContactState::WATCHING && before != ToolContactState::ENDING)
   {
@@ -1087,7 +1096,7 @@ void Driver::onToolContactResult(ToolContactResult result, StreamingLoop& loop)
     });
     return;
   }
-  answerCame(tool_contact_end_watch_);
+  answerCame(tool_contact_end_watch_, true);
   if (result == ToolContactResult::SUCCESS)
   {
     // The robot stopped and ignores motion frames; the command that ran must not resume, and no new one is taken until
@@ -1113,6 +1122,7 @@ void Driver::onToolContactResult(ToolContactResult result, StreamingLoop& loop)
 void Driver::toolContactLost(const std::string& reason, StreamingLoop* loop)
 {
   std::lock_guard<std::mutex> lock(tool_contact_mutex_);
+  tool_contact_answers_abandoned_ = 0;  // the connection went: no late answer can come
   toolContactLostLocked(reason, loop);
 }
 
@@ -1153,13 +1163,27 @@ void Driver::awaitAnswers(ConfirmationWatch& watch, int answers_owed)
   worker_wake_.notify_all();
 }
 
-void Driver::answerCame(ConfirmationWatch& watch)
+void Driver::answerCame(ConfirmationWatch& watch, bool nothing_more_owed)
 {
   std::lock_guard<std::mutex> lock(worker_mutex_);
-  watch.answered(Clock::now());
+  if (nothing_more_owed)
+  {
+    watch.clear();
+  }
+  else
+  {
+    watch.answered(Clock::now());
+  }
 }
 
-void Driver::cancelUnconfirmed()
+void Driver::applyConfirmationTimeout(std::chrono::milliseconds timeout)
+{
+  std::lock_guard<std::mutex> lock(worker_mutex_);
+  cancel_watch_.setTimeout(timeout);
+  tool_contact_end_watch_.setTimeout(timeout);
+}
+
+void Driver::cancelUnconfirmed(const ConfirmationWatch::Overdue& overdue)
 {
   std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
   if (!servers_)
@@ -1167,21 +1191,23 @@ void Driver::cancelUnconfirmed()
     return;
   }
   std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-  // Whatever answers the robot gave meanwhile were taken: what is still outstanding has had none.
-  const int abandoned = servers_->loop->abandonTrajectories();
+  // The oldest ones, as many as still owe their answer (one answered meanwhile is no longer outstanding); a
+  // trajectory started after the CANCEL owes nothing and runs on.
+  const int abandoned = servers_->loop->abandonTrajectories(true, overdue.owed);
   if (abandoned > 0)
   {
     counters_.trajectories_cancel_unconfirmed += static_cast<uint64_t>(abandoned);
-    failTrajectories(abandoned,
-                     "the robot did not answer the trajectory CANCEL within " +
-                         std::to_string(settings_.confirmation_timeout.count()) +
-                         " ms (confirmation_timeout): the driver abandoned the trajectory (a CANCEL went to the "
-                         "robot again; a result it still sends is ignored) and the arm may still be moving",
-                     counters_.trajectories_lost);
+    failTrajectories(
+        abandoned,
+        "the robot did not answer the trajectory CANCEL within " +
+            std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(overdue.timeout).count()) +
+            " ms (confirmation_timeout): the driver abandoned the trajectory (a CANCEL went to the "
+            "robot again; a result it still sends is ignored) and the arm may still be moving",
+        counters_.trajectories_lost);
   }
 }
 
-void Driver::toolContactEndUnconfirmed()
+void Driver::toolContactEndUnconfirmed(const ConfirmationWatch::Overdue& overdue)
 {
   std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
   std::lock_guard<std::mutex> lock(tool_contact_mutex_);
@@ -1190,11 +1216,14 @@ void Driver::toolContactEndUnconfirmed()
     return;  // answered meanwhile
   }
   ++counters_.tool_contact_ends_unconfirmed;
-  toolContactLostLocked("the robot did not answer the end of tool contact detection within " +
-                            std::to_string(settings_.confirmation_timeout.count()) +
-                            " ms (confirmation_timeout): the driver ended it; a result the robot still sends is "
-                            "ignored",
-                        servers_ ? servers_->loop.get() : nullptr);
+  // Its answer, should it still come, is taken for this detection, not for the next one.
+  ++tool_contact_answers_abandoned_;
+  toolContactLostLocked(
+      "the robot did not answer the end of tool contact detection within " +
+          std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(overdue.timeout).count()) +
+          " ms (confirmation_timeout): the driver ended it; a result the robot still sends for it is "
+          "ignored",
+      servers_ ? servers_->loop.get() : nullptr);
 }
 
 void Driver::requestProgramSend()
@@ -1241,17 +1270,17 @@ void Driver::runWorker()
       break;
     }
     const Clock::time_point now = Clock::now();
-    if (cancel_watch_.takeOverdue(now))
+    if (const auto overdue = cancel_watch_.takeOverdue(now))
     {
       lock.unlock();  // lock order: servers_mutex_ and trajectory_results_mutex_ first
-      cancelUnconfirmed();
+      cancelUnconfirmed(*overdue);
       lock.lock();
       continue;
     }
-    if (tool_contact_end_watch_.takeOverdue(now))
+    if (const auto overdue = tool_contact_end_watch_.takeOverdue(now))
     {
       lock.unlock();  // lock order: servers_mutex_ and tool_contact_mutex_ first
-      toolContactEndUnconfirmed();
+      toolContactEndUnconfirmed(*overdue);
       lock.lock();
       continue;
     }

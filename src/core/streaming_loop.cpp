@@ -462,12 +462,13 @@ StreamingLoop::ResultOwner StreamingLoop::onTrajectoryResult(TrajectoryResult)
   return ResultOwner::NOBODY;
 }
 
-int StreamingLoop::abandonTrajectories(bool results_can_still_come)
+int StreamingLoop::abandonTrajectories(bool results_can_still_come, int at_most)
 {
   int abandoned = 0;
   {
     std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
-    abandoned = outstanding_trajectories_.exchange(0);
+    abandoned = std::min(outstanding_trajectories_.load(), std::max(0, at_most));
+    outstanding_trajectories_ -= abandoned;
     // Without a way for results to come (the trajectory socket closed), none is waited for, earlier ones neither.
     abandoned_trajectories_ = results_can_still_come ? abandoned_trajectories_ + abandoned : 0;
   }

@@ -127,15 +127,6 @@ TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points,
         segment.coefficients[1][j] = T > 0.0 ? (q1[j] - q0[j]) / T : 0.0;
       }
     }
-    bool leaves_start = false;
-    for (std::size_t j = 0; j < 6; ++j)
-    {
-      leaves_start = leaves_start || std::abs(q1[j] - start[j]) > MOVED_POSITION_RAD || qd1[j] != 0.0;
-    }
-    if (departure_time_ < 0.0 && leaves_start)
-    {
-      departure_time_ = time;
-    }
     segments_.push_back(segment);
     time += T;
     q0 = q1;
@@ -143,16 +134,52 @@ TrajectoryMonitor::TrajectoryMonitor(const std::vector<TrajectoryPoint>& points,
     qdd0 = qdd1;
   }
   duration_ = time;
-  if (departure_time_ < 0.0)
-  {
-    departure_time_ = duration_;
-  }
   end_.time = duration_;
   end_.positions = q0;
   start_.positions = start;
+  departure_time_ = firstTimeAwayFromStart();
   desired_ = plannedAt(0.0);
   // Before the first state the arm is taken to be where the plan starts.
   actual_ = desired_;
+}
+
+double TrajectoryMonitor::firstTimeAwayFromStart() const
+{
+  const auto away = [this](double time) {
+    const JointSample sample = plannedAt(time);
+    for (std::size_t j = 0; j < 6; ++j)
+    {
+      if (std::abs(sample.positions[j] - start_.positions[j]) > MOVED_POSITION_RAD)
+      {
+        return true;
+      }
+    }
+    return false;
+  };
+  // Sampled segment by segment (a segment that leaves and comes back within a sample's length is not seen: the
+  // departure is then later, which only gives the robot more time), then narrowed down between two samples.
+  constexpr int SAMPLES_PER_SEGMENT = 64;
+  double before = 0.0;
+  for (const Segment& segment : segments_)
+  {
+    for (int k = 1; k <= SAMPLES_PER_SEGMENT && segment.duration > 0.0; ++k)
+    {
+      const double time = segment.start_time + segment.duration * k / SAMPLES_PER_SEGMENT;
+      if (!away(time))
+      {
+        before = time;
+        continue;
+      }
+      double after = time;
+      for (int halving = 0; halving < 40; ++halving)
+      {
+        const double middle = 0.5 * (before + after);
+        (away(middle) ? after : before) = middle;
+      }
+      return after;
+    }
+  }
+  return duration_;
 }
 
 const TrajectoryMonitor::Segment* TrajectoryMonitor::segmentAt(double time) const

@@ -9,8 +9,9 @@ namespace ur_reverse_interface
 {
 namespace core
 {
-TrajectoryStartWatch::TrajectoryStartWatch(double timeout_s)
-  : timeout_(std::isfinite(timeout_s) && timeout_s > 0.0 ? timeout_s : 0.0)
+TrajectoryStartWatch::TrajectoryStartWatch(double timeout_s, double leftover_points_s)
+  : timeout_(std::isfinite(timeout_s) && timeout_s > 0.0 ? timeout_s : 0.0),
+    leftover_points_(std::isfinite(leftover_points_s) && leftover_points_s > 0.0 ? leftover_points_s : 0.0)
 {
 }
 
@@ -28,27 +29,23 @@ bool TrajectoryStartWatch::onRobotState(const rtde::RobotState& state, Trajector
   }
   const bool playing = state.has(rtde::OutputVariable::RUNTIME_STATE) &&
                        state.runtime_state == static_cast<uint32_t>(rtde::RuntimeState::PLAYING);
-  // Counted from the newest time seen: a state that repeats an older time adds nothing (and takes nothing back).
-  const double elapsed = state.timestamp - last_timestamp_;
-  if (!has_state_ && std::isfinite(state.timestamp))
+  if (std::isfinite(state.timestamp))
   {
-    has_state_ = true;
-    last_timestamp_ = state.timestamp;
-  }
-  else if (has_state_ && std::isfinite(elapsed) && elapsed > 0.0)
-  {
-    last_timestamp_ = state.timestamp;
-    if (playing && !rtde::inSafetyStop(state))
+    const double elapsed = state.timestamp - last_timestamp_;
+    if (has_state_ && elapsed > 0.0 && playing && !rtde::inSafetyStop(state))
     {
       const double speed = rtde::speedScalingFactor(state);
       waited_ += elapsed * (std::isfinite(speed) ? std::clamp(speed, 0.0, 1.0) : 0.0);
     }
+    // Back in time too: the base for the next state (a clock that started again counts on from here).
+    has_state_ = true;
+    last_timestamp_ = state.timestamp;
   }
 
-  const double departure = stage == TrajectoryStartStage::DEPARTURE && std::isfinite(planned_departure)
-                               ? std::max(0.0, planned_departure)
-                               : 0.0;
-  if (waited_ <= departure + timeout_)
+  const bool departing = stage == TrajectoryStartStage::DEPARTURE;
+  const double departure = departing && std::isfinite(planned_departure) ? std::max(0.0, planned_departure) : 0.0;
+  const double leftover = departing ? leftover_points_ : 0.0;
+  if (waited_ <= departure + leftover + timeout_)
   {
     return false;
   }
@@ -63,6 +60,7 @@ bool TrajectoryStartWatch::onRobotState(const rtde::RobotState& state, Trajector
   {
     reason_ = "the robot did not start the trajectory: its target was still at the start " + formatNumber(timeout_, 4) +
               " s" + counted + " after the plan left it (at " + formatNumber(departure, 4) +
+              " s) and the time to read away a replaced trajectory's points (" + formatNumber(leftover, 4) +
               " s), and it reported no result";
   }
   return true;

@@ -443,7 +443,9 @@ void FollowJointTrajectoryServer::watchStart(Goal& goal, const core::rtde::Robot
 {
   if (!goal.start_watch)
   {
-    goal.start_watch.emplace(settings_.start_timeout);
+    // A replaced trajectory's unread points (up to max_points) come before this one's on the robot's socket.
+    const double step_time = driver_ ? std::chrono::duration<double>(driver_->stepTime()).count() : 0.0;
+    goal.start_watch.emplace(settings_.start_timeout, core::leftoverPointsAllowance(settings_.max_points, step_time));
   }
   const bool was_overdue = goal.start_watch->overdue();
   if (goal.start_watch->onRobotState(state, stage, planned_departure) && !was_overdue)

@@ -19,13 +19,16 @@ TEST(ConfirmationWatch, AnUnansweredRequestIsOverdueAtItsTimeoutAndToldOnce)
 {
   ConfirmationWatch watch(5s);
   EXPECT_FALSE(watch.due().has_value()) << "nothing owed: the worker sleeps";
-  EXPECT_FALSE(watch.takeOverdue(T0 + 1h));
+  EXPECT_FALSE(watch.takeOverdue(T0 + 1h).has_value());
   watch.requested(T0);
   ASSERT_TRUE(watch.due().has_value());
   EXPECT_EQ(*watch.due(), T0 + 5s);
-  EXPECT_FALSE(watch.takeOverdue(T0 + 5s - 1ns));
-  EXPECT_TRUE(watch.takeOverdue(T0 + 5s));
-  EXPECT_FALSE(watch.takeOverdue(T0 + 6s)) << "told once";
+  EXPECT_FALSE(watch.takeOverdue(T0 + 5s - 1ns).has_value());
+  const auto overdue = watch.takeOverdue(T0 + 5s);
+  ASSERT_TRUE(overdue.has_value());
+  EXPECT_EQ(overdue->owed, 1);
+  EXPECT_EQ(overdue->timeout, 5s);
+  EXPECT_FALSE(watch.takeOverdue(T0 + 6s).has_value()) << "told once";
   EXPECT_FALSE(watch.due().has_value());
   EXPECT_EQ(watch.owed(), 0);
 }
@@ -36,7 +39,7 @@ TEST(ConfirmationWatch, AnAnswerInTimeEndsTheWait)
   watch.requested(T0);
   watch.answered(T0 + 4s);
   EXPECT_FALSE(watch.due().has_value());
-  EXPECT_FALSE(watch.takeOverdue(T0 + 1h));
+  EXPECT_FALSE(watch.takeOverdue(T0 + 1h).has_value());
 }
 
 TEST(ConfirmationWatch, ARepeatedRequestDoesNotPutTheFirstAnswerOff)
@@ -45,7 +48,7 @@ TEST(ConfirmationWatch, ARepeatedRequestDoesNotPutTheFirstAnswerOff)
   watch.requested(T0);
   watch.requested(T0 + 3s);
   EXPECT_EQ(*watch.due(), T0 + 5s);
-  EXPECT_TRUE(watch.takeOverdue(T0 + 5s));
+  EXPECT_TRUE(watch.takeOverdue(T0 + 5s).has_value());
 }
 
 TEST(ConfirmationWatch, EachAnswerOwedIsGivenTheTimeoutFromTheAnswerBefore)
@@ -55,16 +58,21 @@ TEST(ConfirmationWatch, EachAnswerOwedIsGivenTheTimeoutFromTheAnswerBefore)
   watch.answered(T0 + 4s);
   ASSERT_TRUE(watch.due().has_value());
   EXPECT_EQ(*watch.due(), T0 + 9s);
-  EXPECT_FALSE(watch.takeOverdue(T0 + 8s));
+  EXPECT_FALSE(watch.takeOverdue(T0 + 8s).has_value());
   watch.answered(T0 + 8s);
   EXPECT_FALSE(watch.due().has_value());
-  EXPECT_FALSE(watch.takeOverdue(T0 + 1h));
+  EXPECT_FALSE(watch.takeOverdue(T0 + 1h).has_value());
 
   // A later request owing more than the one waiting raises what is owed, not the time.
   watch.requested(T0 + 2h, 1);
   watch.requested(T0 + 2h + 1s, 3);
   EXPECT_EQ(watch.owed(), 3);
   EXPECT_EQ(*watch.due(), T0 + 2h + 5s);
+  // One answer of three, then none: the two oldest still owed are what the caller ends.
+  watch.answered(T0 + 2h + 2s);
+  const auto overdue = watch.takeOverdue(T0 + 2h + 7s);
+  ASSERT_TRUE(overdue.has_value());
+  EXPECT_EQ(overdue->owed, 2);
 }
 
 TEST(ConfirmationWatch, AnswersNobodyAskedForAndRequestsOwingNothingChangeNothing)
@@ -87,8 +95,12 @@ TEST(ConfirmationWatch, ClearEndsTheWaitAndANewTimeoutTakesEffectWithTheNextRequ
   watch.requested(T0);
   watch.setTimeout(1s);
   EXPECT_EQ(*watch.due(), T0 + 5s) << "the wait that runs keeps its time";
+  const auto overdue = watch.takeOverdue(T0 + 5s);
+  ASSERT_TRUE(overdue.has_value());
+  EXPECT_EQ(overdue->timeout, 5s) << "and says so";
+  watch.requested(T0 + 1h);
   watch.clear();
-  EXPECT_FALSE(watch.takeOverdue(T0 + 1h));
+  EXPECT_FALSE(watch.takeOverdue(T0 + 2h).has_value());
   watch.requested(T0 + 2h);
   EXPECT_EQ(*watch.due(), T0 + 2h + 1s);
 }

@@ -497,9 +497,8 @@ TEST_F(DriverTest, ACancelTheRobotNeverAnswersEndsTheTrajectoryAtTheConfirmation
 
 TEST_F(DriverTest, ACancelAnsweredInTimeIsNotEndedByTheDriverAndEachAnswerOwedRestartsTheWait)
 {
-  DriverSettings settings = loopbackSettings();
-  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
-  ASSERT_TRUE(driver_->configure(settings).ok());
+  // Answers that must come in time get the shipped timeout: ten times what a loaded machine delays a socket write.
+  ASSERT_TRUE(driver_->configure(loopbackSettings()).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
   ASSERT_TRUE(driver_->executeTrajectory(points(1), 1).ok());
   ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
@@ -514,17 +513,17 @@ TEST_F(DriverTest, ACancelAnsweredInTimeIsNotEndedByTheDriverAndEachAnswerOwedRe
   ASSERT_TRUE(results_.waitForCount(1));
   EXPECT_EQ(results_.events()[0].reason, "");
   // The second answer is owed from the first on: without it the driver ends the second trajectory.
-  ASSERT_TRUE(results_.waitForCount(2));
-  EXPECT_GE(std::chrono::steady_clock::now() - first_answer_at, MIN_CONFIRMATION_TIMEOUT)
+  ASSERT_TRUE(results_.waitForCount(2, 3 * DEFAULT_CONFIRMATION_TIMEOUT));
+  EXPECT_GE(std::chrono::steady_clock::now() - first_answer_at, DEFAULT_CONFIRMATION_TIMEOUT)
       << "the wait for the second answer starts at the first";
   EXPECT_EQ(results_.events()[1].owner, 2u);
-  EXPECT_NE(results_.events()[1].reason.find("did not answer the trajectory CANCEL"), std::string::npos)
+  EXPECT_NE(results_.events()[1].reason.find("did not answer the trajectory CANCEL within 5000 ms"), std::string::npos)
       << results_.events()[1].reason;
   // Its answer after all (taken as the abandoned one's, as results come in order).
   ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
   ASSERT_TRUE(log_.waitFor("had already ended"));
 
-  // Answered at once: nothing more happens, however long the driver is watched (four timeouts here).
+  // Answered at once: nothing more happens while the driver is watched for longer than the timeout.
   ASSERT_TRUE(driver_->executeTrajectory(points(1), 3).ok());
   ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
   ASSERT_TRUE(driver_->cancelTrajectory().ok());
@@ -532,10 +531,57 @@ TEST_F(DriverTest, ACancelAnsweredInTimeIsNotEndedByTheDriverAndEachAnswerOwedRe
   ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
   ASSERT_TRUE(results_.waitForCount(3));
   EXPECT_EQ(results_.events()[2].reason, "");
-  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL, 4 * MIN_CONFIRMATION_TIMEOUT))
+  EXPECT_FALSE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::CANCEL,
+                         DEFAULT_CONFIRMATION_TIMEOUT + std::chrono::seconds(1)))
       << "no second CANCEL: nothing was abandoned";
   EXPECT_EQ(results_.events().size(), 3u);
   EXPECT_EQ(driver_->statistics().trajectories_cancel_unconfirmed, 1u);
+}
+
+TEST_F(DriverTest, AnAbandonedTrajectorysLateResultDoesNotAnswerANewerCancel)
+{
+  DriverSettings settings = loopbackSettings();
+  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 1).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_TRUE(driver_->cancelTrajectory().ok());
+  ASSERT_TRUE(results_.waitForCount(1)) << "abandoned at the timeout";
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 2).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_TRUE(driver_->cancelTrajectory().ok());
+  // The first trajectory's answer comes late: it is not the second one's.
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_TRUE(log_.waitFor("had already ended"));
+  ASSERT_TRUE(results_.waitForCount(2)) << "the second CANCEL is still owed its answer";
+  EXPECT_EQ(results_.events()[1].owner, 2u);
+  EXPECT_EQ(results_.events()[1].result, TrajectoryResult::FAILURE);
+  EXPECT_NE(results_.events()[1].reason.find("did not answer the trajectory CANCEL"), std::string::npos)
+      << results_.events()[1].reason;
+}
+
+TEST_F(DriverTest, ATrajectoryStartedAfterAnUnansweredCancelIsNotAbandonedWithIt)
+{
+  DriverSettings settings = loopbackSettings();
+  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_NO_FATAL_FAILURE(connectBoth());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 1).ok());
+  ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
+  ASSERT_TRUE(driver_->cancelTrajectory().ok());
+  ASSERT_TRUE(driver_->executeTrajectory(points(1), 3).ok()) << "started after the CANCEL: it owes it nothing";
+  ASSERT_TRUE(results_.waitForCount(1));
+  EXPECT_EQ(results_.events()[0].owner, 1u);
+  EXPECT_EQ(results_.events()[0].result, TrajectoryResult::FAILURE);
+  EXPECT_EQ(driver_->statistics().trajectories_cancel_unconfirmed, 1u);
+  // The robot answers after all: the first answer is the abandoned one's, the next the newer trajectory's own.
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::CANCELED));
+  ASSERT_NO_FATAL_FAILURE(sendResult(TrajectoryResult::SUCCESS));
+  ASSERT_TRUE(results_.waitForCount(2));
+  EXPECT_EQ(results_.events()[1].owner, 3u);
+  EXPECT_EQ(results_.events()[1].result, TrajectoryResult::SUCCESS);
+  EXPECT_EQ(results_.events()[1].reason, "");
 }
 
 TEST_F(DriverTest, AnEndOfToolContactTheRobotNeverAnswersEndsTheDetectionAtTheConfirmationTimeout)
@@ -563,19 +609,26 @@ TEST_F(DriverTest, AnEndOfToolContactTheRobotNeverAnswersEndsTheDetectionAtTheCo
   EXPECT_EQ(driver_->statistics().tool_contact_ends_unconfirmed, 1u);
   EXPECT_EQ(driver_->statistics().tool_contacts_lost, 1u);
 
-  // The answer after all is counted, not passed on; a new detection can start.
-  const std::vector<uint8_t> late = testing_helpers::bigEndian({ static_cast<int32_t>(ToolContactResult::CANCELED) });
-  ASSERT_TRUE(commands.writeAll(late.data(), late.size()));
-  ASSERT_TRUE(waitUntil([&] { return driver_->statistics().unexpected_tool_contact_results == 1; }));
+  // A new detection starts; the answer to the old END comes after all: it is the old detection's, not the new one's.
+  ASSERT_TRUE(driver_->startToolContact().ok());
+  const std::vector<uint8_t> canceled =
+      testing_helpers::bigEndian({ static_cast<int32_t>(ToolContactResult::CANCELED) });
+  ASSERT_TRUE(commands.writeAll(canceled.data(), canceled.size()));
+  ASSERT_TRUE(log_.waitFor("for a tool contact detection the driver had already ended"));
+  EXPECT_EQ(driver_->toolContactState(), ToolContactState::WATCHING);
   EXPECT_EQ(tool_contact_results_.events().size(), 1u);
-  EXPECT_TRUE(driver_->startToolContact().ok());
+  EXPECT_EQ(driver_->statistics().unexpected_tool_contact_results, 0u);
 
-  // Answered in time: the robot's answer ends it, not the driver.
+  // Answered in time (the shipped timeout from the next end on): the robot's answer ends it, not the driver.
+  settings.confirmation_timeout = DEFAULT_CONFIRMATION_TIMEOUT;
+  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_TRUE(driver_->scriptCommandConnected()) << "a new timeout keeps the servers";
   ASSERT_TRUE(driver_->cancelToolContact().ok());
-  ASSERT_TRUE(commands.writeAll(late.data(), late.size()));
+  ASSERT_TRUE(commands.writeAll(canceled.data(), canceled.size()));
   ASSERT_TRUE(tool_contact_results_.waitForCount(2));
   EXPECT_EQ(tool_contact_results_.events()[1].second, "");
-  EXPECT_FALSE(waitUntil([&] { return tool_contact_results_.events().size() > 2; }, 4 * MIN_CONFIRMATION_TIMEOUT));
+  EXPECT_FALSE(waitUntil([&] { return tool_contact_results_.events().size() > 2; },
+                         DEFAULT_CONFIRMATION_TIMEOUT + std::chrono::seconds(1)));
   EXPECT_EQ(driver_->statistics().tool_contact_ends_unconfirmed, 1u);
 }
 

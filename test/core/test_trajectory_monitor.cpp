@@ -365,7 +365,7 @@ TEST(TrajectoryMonitor, WithoutAnyRobotStateTheGoalCannotBeChecked)
   EXPECT_NE(monitor.reason().find("no robot state"), std::string::npos);
 }
 
-TEST(TrajectoryMonitor, TheDepartureIsWhereThePlanFirstLeavesItsStart)
+TEST(TrajectoryMonitor, TheDepartureIsWhereThePlanFirstLeavesItsStartByMoreThanAMicroradian)
 {
   const uri::Vector6d start = with(2, 0.3);
   // Held at the start for 1.5 s (two segments to the start itself), then away.
@@ -373,17 +373,31 @@ TEST(TrajectoryMonitor, TheDepartureIsWhereThePlanFirstLeavesItsStart)
                                                 uri::TrajectoryPoint::quinticSpline(start, {}, {}, 1.0),
                                                 uri::TrajectoryPoint::quinticSpline(start, {}, {}, 0.5),
                                                 uri::TrajectoryPoint::quinticSpline(with(2, 0.8), {}, {}, 2.0) };
-  EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor(held, start, {}).departureTime(), 1.5);
-  EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor(restToRest(with(0, 1.0), 2.0), {}, {}).departureTime(), 0.0);
+  const uri::TrajectoryMonitor held_monitor(held, start, {});
+  EXPECT_GT(held_monitor.departureTime(), 1.5);
+  EXPECT_LT(held_monitor.departureTime(), 1.6) << "0.5 rad in 2 s passes a microradian within 0.1 s";
+  // The plan itself says when: a microradian from the start at the departure, within one just before it.
+  const auto distance = [&](const uri::TrajectoryMonitor& monitor, double time) {
+    return std::abs(monitor.plannedAt(time).positions[2] - start[2]);
+  };
+  EXPECT_NEAR(distance(held_monitor, held_monitor.departureTime()), uri::MOVED_POSITION_RAD, 1e-9);
+  EXPECT_LE(distance(held_monitor, held_monitor.departureTime() - 1e-6), uri::MOVED_POSITION_RAD);
+
+  // A slow start: 1e-4 rad in 60 s passes a microradian only seconds in (a quintic from rest: ~t^3).
+  const uri::TrajectoryMonitor slow(restToRest(with(2, 0.3 + 1e-4), 60.0), start, {});
+  EXPECT_GT(slow.departureTime(), 5.0);
+  EXPECT_LT(slow.departureTime(), 10.0);
+  EXPECT_NEAR(distance(slow, slow.departureTime()), uri::MOVED_POSITION_RAD, 1e-9);
+
   // A point at the start that carries a speed leaves it at once.
   const std::vector<uri::TrajectoryPoint> moving_through{
     uri::TrajectoryPoint::quinticSpline(start, with(2, 0.2), {}, 1.0),
     uri::TrajectoryPoint::quinticSpline(with(2, 0.8), {}, {}, 1.0)
   };
-  EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor(moving_through, start, {}).departureTime(), 0.0);
+  EXPECT_LT(uri::TrajectoryMonitor(moving_through, start, {}).departureTime(), 0.05);
   // A plan that only holds the start leaves it never: the departure is its end, where the robot reports.
   EXPECT_DOUBLE_EQ(uri::TrajectoryMonitor({ uri::TrajectoryPoint::joint(start, 3.0) }, start, {}).departureTime(), 3.0);
-  // Within a µrad is the start (the wire's resolution).
+  // Within a microradian is the start (the wire's resolution).
   EXPECT_DOUBLE_EQ(
       uri::TrajectoryMonitor({ uri::TrajectoryPoint::joint(with(2, 0.3 + 5e-7), 3.0) }, start, {}).departureTime(),
       3.0);

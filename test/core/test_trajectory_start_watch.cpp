@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "ur_reverse_interface/core/trajectory_start_watch.h"
@@ -145,22 +147,50 @@ TEST(TrajectoryStartWatch, ANewStageStartsTheCountAgain)
   EXPECT_FALSE(std::isnan(feed(watch, time, 0.5, TrajectoryStartStage::DEPARTURE, 0.0, asIs)));
 }
 
-TEST(TrajectoryStartWatch, TimestampsThatStandStillOrGoBackCountNothing)
+TEST(TrajectoryStartWatch, ATimestampThatStandsStillCountsNothingAndOneBackInTimeIsTheNewBase)
 {
   TrajectoryStartWatch watch(0.5);
   EXPECT_FALSE(watch.onRobotState(playing(10.0), TrajectoryStartStage::DEPARTURE));
   for (int k = 0; k < 1000; ++k)
   {
     EXPECT_FALSE(watch.onRobotState(playing(10.0), TrajectoryStartStage::DEPARTURE));
-    EXPECT_FALSE(watch.onRobotState(playing(9.0), TrajectoryStartStage::DEPARTURE));
   }
   EXPECT_FALSE(watch.onRobotState(playing(std::nan("")), TrajectoryStartStage::DEPARTURE));
   EXPECT_DOUBLE_EQ(watch.waited(), 0.0);
-  // Time counts from the newest timestamp seen: back at it counts nothing, beyond it counts.
-  EXPECT_FALSE(watch.onRobotState(playing(9.4), TrajectoryStartStage::DEPARTURE));
-  EXPECT_FALSE(watch.onRobotState(playing(10.3), TrajectoryStartStage::DEPARTURE));
+  // A stream whose clock started again (the controller restarted): counted on from its new time, at once.
+  EXPECT_FALSE(watch.onRobotState(playing(2.0), TrajectoryStartStage::DEPARTURE));
+  EXPECT_DOUBLE_EQ(watch.waited(), 0.0);
+  EXPECT_FALSE(watch.onRobotState(playing(2.3), TrajectoryStartStage::DEPARTURE));
   EXPECT_NEAR(watch.waited(), 0.3, 1e-9);
-  EXPECT_TRUE(watch.onRobotState(playing(10.6), TrajectoryStartStage::DEPARTURE));
+  EXPECT_TRUE(watch.onRobotState(playing(2.6), TrajectoryStartStage::DEPARTURE));
+}
+
+TEST(TrajectoryStartWatch, TheRobotIsGivenTheTimeToReadAwayTheLeftoverPointsOfAReplacedTrajectory)
+{
+  // A replaced trajectory of up to 10000 points: the program reads away 10 a step, 8 s on a CB3.
+  const double leftover = leftoverPointsAllowance(10000, 0.008);
+  EXPECT_DOUBLE_EQ(leftover, 8.0);
+  EXPECT_DOUBLE_EQ(leftoverPointsAllowance(10001, 0.002), 1001 * 0.002);
+  TrajectoryStartWatch watch(1.0, leftover);
+  double time = 0.0;
+  EXPECT_TRUE(std::isnan(feed(watch, time, 9.4, TrajectoryStartStage::DEPARTURE, 0.5, asIs)));
+  const double overdue_at = feed(watch, time, 1.0, TrajectoryStartStage::DEPARTURE, 0.5, asIs);
+  ASSERT_FALSE(std::isnan(overdue_at));
+  EXPECT_NEAR(overdue_at, 0.5 + 8.0 + 1.0, 2 * STEP);
+  EXPECT_NE(watch.reason().find("read away a replaced trajectory's points (8 s)"), std::string::npos) << watch.reason();
+  // Only the wait for the departure: an arm that does not come to rest is not reading points.
+  TrajectoryStartWatch not_at_rest(1.0, leftover);
+  time = 0.0;
+  EXPECT_NEAR(feed(not_at_rest, time, 3.0, TrajectoryStartStage::ARM_AT_REST, 0.0, asIs), 1.0, 2 * STEP);
+}
+
+TEST(TrajectoryStartWatch, TheRobotProgramReadsAwayAsManyPointsAStepAsTheAllowanceCounts)
+{
+  std::ifstream file(ROBOT_PROGRAM_PATH);
+  ASSERT_TRUE(file) << ROBOT_PROGRAM_PATH;
+  const std::string program((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(program.find("\nREADS_PER_STEP = " + std::to_string(ROBOT_PROGRAM_DISCARDS_PER_STEP) + "\n"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -82,6 +82,9 @@ private:
 };
 
 constexpr double START_TIMEOUT = 1.0;
+constexpr int MAX_POINTS = 1000;
+/// core::leftoverPointsAllowance(MAX_POINTS, 2 ms): 100 steps.
+constexpr double LEFTOVER_POINTS_ALLOWANCE = 0.2;
 constexpr double CONFIRMATION_TIMEOUT = 0.5;
 const ros::Duration RESULT_WAIT(30.0);
 
@@ -98,6 +101,7 @@ protected:
     driver_nh.setParam("realtime_priority", 0);
     driver_nh.setParam("robot_receive_timeout_ms", 200);
     driver_nh.setParam("trajectory_start_timeout", START_TIMEOUT);
+    driver_nh.setParam("max_trajectory_points", MAX_POINTS);
     driver_nh.setParam("confirmation_timeout", CONFIRMATION_TIMEOUT);
     ros::NodeHandle private_nh("~");
     loadDriver(private_nh.param<std::string>("manager", "/manager"), "driver");
@@ -153,9 +157,12 @@ protected:
 
 TEST_F(SilentRobotTest, AGoalTheRobotNeitherStartsNorReportsOnIsAbortedWithTheReasonAndCanceled)
 {
+  const ros::WallTime sent_at = ros::WallTime::now();
   trajectory_client_.sendGoal(moveGoal());
   ASSERT_TRUE(readTrajectoryControl(core::TrajectoryControlMessage::START));
   ASSERT_TRUE(trajectory_client_.waitForResult(RESULT_WAIT)) << "the goal is held for ever";
+  // The scripted robot's clock is this checker's: never before the timeout (plus what leftover points may take).
+  EXPECT_GE((ros::WallTime::now() - sent_at).toSec(), START_TIMEOUT + LEFTOVER_POINTS_ALLOWANCE);
   EXPECT_EQ(trajectory_client_.getState(), GoalState::ABORTED) << trajectory_client_.getState().toString();
   const auto result = trajectory_client_.getResult();
   EXPECT_EQ(result->error_code, FollowJointTrajectoryResult::PATH_TOLERANCE_VIOLATED);

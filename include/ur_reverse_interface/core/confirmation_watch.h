@@ -20,8 +20,9 @@ namespace core
  * A request owes a number of answers (a CANCEL: one per trajectory outstanding when it was sent). The first request
  * starts the wait; another while it runs may owe more answers, but does not move the time (the first answer owed is
  * still the first request's). Each answer starts the wait again from that answer while more are owed, and ends it with
- * the last: a robot that answers is given the time for each answer. Overdue is told once (takeOverdue()): the caller
- * ends what waits, and the watch is idle again.
+ * the last: a robot that answers is given the time for each answer. Overdue is told once (takeOverdue()), with the
+ * answers still owed (the oldest requested ones: answers come in order) and the time the wait had: the caller ends
+ * what waits for them, and the watch is idle again.
  */
 class ConfirmationWatch
 {
@@ -51,6 +52,7 @@ public:
     }
     if (owed_ == 0)
     {
+      wait_timeout_ = timeout_;
       due_ = now + timeout_;
     }
     owed_ = std::max(owed_, answers_owed);
@@ -64,6 +66,7 @@ public:
       return;
     }
     --owed_;
+    wait_timeout_ = timeout_;
     due_ = owed_ > 0 ? std::optional<Clock::time_point>(now + timeout_) : std::nullopt;
   }
 
@@ -84,19 +87,30 @@ public:
     return owed_;
   }
 
+  /// An answer the robot did not give in time.
+  struct Overdue
+  {
+    /// The answers still owed then.
+    int owed = 0;
+    /// The time the robot had for the answer.
+    Clock::duration timeout{};
+  };
+
   /// Whether the next answer is overdue at @p now; when it is, the watch is cleared (it is told once).
-  bool takeOverdue(Clock::time_point now)
+  std::optional<Overdue> takeOverdue(Clock::time_point now)
   {
     if (!due_ || now < *due_)
     {
-      return false;
+      return std::nullopt;
     }
+    const Overdue overdue{ owed_, wait_timeout_ };
     clear();
-    return true;
+    return overdue;
   }
 
 private:
   Clock::duration timeout_;
+  Clock::duration wait_timeout_{};
   int owed_ = 0;
   std::optional<Clock::time_point> due_;
 };

@@ -412,12 +412,14 @@ private:
   void requestProgramSend();
   /// @p watch (cancel_watch_ or tool_contact_end_watch_) waits for @p answers_owed answers from now on.
   void awaitAnswers(ConfirmationWatch& watch, int answers_owed);
-  /// The robot gave one of the answers @p watch waits for.
-  void answerCame(ConfirmationWatch& watch);
-  /// The worker's: the robot did not answer a CANCEL in time: the outstanding trajectories end.
-  void cancelUnconfirmed();
+  /// The robot gave one of the answers @p watch waits for; @p nothing_more_owed: nothing is left to answer.
+  void answerCame(ConfirmationWatch& watch, bool nothing_more_owed);
+  /// From the next wait on, the robot has @p timeout for an answer.
+  void applyConfirmationTimeout(std::chrono::milliseconds timeout);
+  /// The worker's: the robot did not answer a CANCEL in time: the trajectories that still owe their answer end.
+  void cancelUnconfirmed(const ConfirmationWatch::Overdue& overdue);
   /// The worker's: the robot did not answer the END of tool contact in time: the detection ends.
-  void toolContactEndUnconfirmed();
+  void toolContactEndUnconfirmed(const ConfirmationWatch::Overdue& overdue);
   void runWorker();
   void log(LogLevel level, const std::string& message) const;
 
@@ -439,6 +441,9 @@ private:
   /// realtime command path never takes it: motion is held in the streaming loop (holdMotion()).
   mutable std::mutex tool_contact_mutex_;
   ToolContactState tool_contact_state_ = ToolContactState::OFF;
+  /// Answers to ENDs the driver stopped waiting for, still to come on this connection (taken first: results come in
+  /// order); under tool_contact_mutex_.
+  int tool_contact_answers_abandoned_ = 0;
   /// tool_contact_state_ for readers that must not wait for a send (statistics, activeMode()).
   std::atomic<ToolContactState> tool_contact_state_view_{ ToolContactState::OFF };
 

@@ -11,6 +11,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -183,9 +184,10 @@ public:
    *        socket closed): they no longer count as outstanding, a CANCEL is queued for the robot (it ends them there,
    *        whenever it reads it), and their late results are taken as ABANDONED while @p results_can_still_come
    *        (false: none can come, so none is waited for, earlier abandoned ones neither).
+   * @param at_most only the oldest this many (results come in the order of their STARTs).
    * @return how many there were.
    */
-  int abandonTrajectories(bool results_can_still_come = true);
+  int abandonTrajectories(bool results_can_still_come = true, int at_most = std::numeric_limits<int>::max());
   /// Queues FREEDRIVE START (true) or STOP (false); NOOP keepalives follow while active.
   Status setFreedrive(bool active);
   /// Queues IDLE: no motion.

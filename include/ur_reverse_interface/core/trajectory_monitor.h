@@ -103,8 +103,8 @@ public:
   }
   /// The plan at trajectory time @p time (before 0: the start; after the end: the last point at rest).
   JointSample plannedAt(double time) const;
-  /// The trajectory time at which the plan leaves its start (more than MOVED_POSITION_RAD on a joint, or a speed): the
-  /// start of the first segment that ends elsewhere; the duration for a plan that holds the start throughout.
+  /// The trajectory time at which the plan's positions first leave its start by more than MOVED_POSITION_RAD on a joint
+  /// (what the robot's target must do to have left it); the duration for a plan that holds the start throughout.
   double departureTime() const
   {
     return departure_time_;
@@ -172,6 +172,7 @@ private:
   /// reason; empty when all are within.
   std::string firstViolation(const JointTolerances& limits, const JointSample& target, const char* which) const;
   TrajectoryVerdict checkGoal();
+  double firstTimeAwayFromStart() const;
   const Segment* segmentAt(double time) const;
 
   std::vector<Segment> segments_;

@@ -5,6 +5,8 @@
  */
 #pragma once
 
+#include <cmath>
+#include <cstddef>
 #include <string>
 
 #include "ur_reverse_interface/core/rtde_protocol.h"
@@ -15,6 +17,17 @@ namespace core
 {
 /// How long (s, robot time beyond the planned departure) a started trajectory may keep the arm still by default.
 constexpr double DEFAULT_TRAJECTORY_START_TIMEOUT = 5.0;
+
+/// Points of an ended trajectory the robot program reads away per control step before it starts the next one (its
+/// READS_PER_STEP).
+constexpr int ROBOT_PROGRAM_DISCARDS_PER_STEP = 10;
+
+/// The robot time the robot program may take, at most, to read away the points a replaced trajectory left unread
+/// (up to @p max_points of them) before it starts the next, s.
+inline double leftoverPointsAllowance(std::size_t max_points, double step_time_s)
+{
+  return std::ceil(static_cast<double>(max_points) / ROBOT_PROGRAM_DISCARDS_PER_STEP) * step_time_s;
+}
 
 /// What a started trajectory waits for before its arm follows the plan.
 enum class TrajectoryStartStage
@@ -34,14 +47,17 @@ enum class TrajectoryStartStage
  * The wait is counted in the robot's time (the RTDE timestamps), and only what the robot could have used to move:
  * time while its program is PLAYING and it is in no safety stop, scaled by the speed it runs at (speed scaling times
  * the speed slider, as the plan is). A paused program, a safety stop or a slider at 0 stop the count, so a goal waits
- * for them as long as they last. The limit: @p timeout after the plan's own departure (ARM_AT_REST: after the wait
- * began). A change of stage starts the count again. Once overdue it stays overdue.
+ * for them as long as they last. The limit: the timeout after the plan's own departure, plus the time the robot may
+ * take to read away the points of a trajectory it replaced (DEPARTURE), or the timeout after the wait began
+ * (ARM_AT_REST). A change of stage starts the count again. A timestamp before the one before (a stream whose clock
+ * started again) is taken as the new base: nothing is counted for it. Once overdue it stays overdue.
  */
 class TrajectoryStartWatch
 {
 public:
   /// @param timeout_s the robot time beyond the planned departure the robot may take, s (> 0; else 0 is taken).
-  explicit TrajectoryStartWatch(double timeout_s);
+  /// @param leftover_points_s what DEPARTURE allows besides for leftover points (leftoverPointsAllowance()), s.
+  explicit TrajectoryStartWatch(double timeout_s, double leftover_points_s = 0.0);
 
   /**
    * @brief A usable robot state while the trajectory waits in @p stage.
@@ -68,6 +84,7 @@ public:
 
 private:
   double timeout_;
+  double leftover_points_;
   bool has_state_ = false;
   double last_timestamp_ = 0.0;
   TrajectoryStartStage stage_ = TrajectoryStartStage::ARM_AT_REST;

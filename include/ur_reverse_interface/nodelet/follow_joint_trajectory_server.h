@@ -41,7 +41,8 @@ namespace ur_reverse_interface
  * when the robot program reported FAILURE, and with PATH_TOLERANCE_VIOLATED and the driver's reason when the robot
  * could not finish it (disconnect, safety stop, a CANCEL it did not answer in time) or another request ended it;
  * ABORTED with PATH_TOLERANCE_VIOLATED when the robot neither starts it nor reports on it within start_timeout of its
- * own time while its program plays (TrajectoryStartWatch; the trajectory is canceled on the robot); CANCELED on a
+ * own time while its program plays, beyond the plan's departure and the time to read away a replaced trajectory's
+ * points (TrajectoryStartWatch; the trajectory is canceled on the robot); CANCELED on a
  * cancel (the trajectory is canceled on the robot, and the goal ends with the robot's answer).
  *
  * Threads: goal and cancel callbacks come on the nodelet's queue; onTrajectoryResult() on a driver thread;
