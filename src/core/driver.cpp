@@ -79,8 +79,7 @@ Status validateConfirmationTimeout(const DriverSettings& settings)
     return Status::failure("the confirmation timeout must be within [" +
                            std::to_string(MIN_CONFIRMATION_TIMEOUT.count()) + ", " +
                            std::to_string(MAX_CONFIRMATION_TIMEOUT.count()) +
-                           "] ms (the robot stops the arm before it "
-                           "answers a CANCEL), not " +
+                           "] ms (the robot stops the arm before it answers a CANCEL), not " +
                            std::to_string(settings.confirmation_timeout.count()) + " ms");
   }
   return Status::success();
@@ -544,11 +543,8 @@ Status Driver::startServersLocked(const DriverSettings& settings)
           const StreamingLoop::ResultOwner owner = raw->loop->onTrajectoryResult(result);
           if (owner == StreamingLoop::ResultOwner::RUNNING)
           {
-            // An abandoned trajectory's late result answers nothing still owed.
+            // Only a running trajectory's result answers a CANCEL (an abandoned one's answers nothing still owed).
             answerCame(cancel_watch_, raw->loop->outstandingTrajectories() == 0);
-          }
-          if (owner == StreamingLoop::ResultOwner::RUNNING)
-          {
             deliverTrajectoryResult(result, "");
             return;
           }
