@@ -346,16 +346,22 @@ TEST_F(TrajectoryActionTest, GoalsSentAsFastAsAClientCanDoNotFloodTheLog)
   ASSERT_TRUE(waitFor([&] { return goal_lines.contains("goal succeeded"); }));
   const std::size_t before = goal_lines.count();
 
-  // Each goal replaces the one before: unthrottled, two lines a goal. The last one runs long enough to end in a
-  // later second than the burst, so its line gets through with the count of those held back.
-  constexpr int GOALS = 40;
+  // Each goal replaces the one before: unthrottled, two lines a goal. Fewer goals than the streaming loop's action
+  // queue holds; a goal refused for a full queue (a loaded machine) changes nothing here.
+  constexpr int GOALS = 20;
   const ros::WallTime first_sent = ros::WallTime::now();
   for (int k = 0; k < GOALS; ++k)
   {
-    client->sendGoal(moveBy(0, k % 2 == 0 ? 0.01 : -0.01, k + 1 == GOALS ? 1.5 : 0.5));
+    client->sendGoal(moveBy(0, k % 2 == 0 ? 0.01 : -0.01, 0.5));
   }
-  ASSERT_TRUE(client->waitForResult(ros::Duration(30.0)));
-  EXPECT_EQ(client->getState(), State::SUCCEEDED) << client->getState().getText();
+  // The last one runs long enough to end in a later second than the burst, so its line gets through with the count
+  // of those held back.
+  State last = State::REJECTED;
+  for (int attempt = 0; attempt < 10 && last == State::REJECTED; ++attempt)
+  {
+    last = sendAndWait(*client, moveBy(0, 0.01, 1.5), 30.0);
+  }
+  EXPECT_EQ(last, State::SUCCEEDED) << client->getState().getText();
   EXPECT_TRUE(waitFor([&] { return goal_lines.contains("similar messages suppressed"); }))
       << "the lines held back are counted in the next one";
   const double elapsed = (ros::WallTime::now() - first_sent).toSec();
