@@ -48,6 +48,11 @@ TEST(TwoRobots, DiagnosticsTellTheDriversApartByHardwareId)
         std::lock_guard<std::mutex> lock(raw->mutex);
         for (const auto& status : message->status)
         {
+          if (status.message == "Node starting up")
+          {
+            // diagnostic_updater's placeholder when a task is added, published without the hardware id.
+            continue;
+          }
           for (const std::string& driver : drivers)
           {
             if (status.name.find(driver.substr(1)) != std::string::npos)
