@@ -25,6 +25,22 @@ double rampTowards(double current, double target, double max_change)
   const double change = std::max(-max_change, std::min(max_change, target - current));
   return current + change;
 }
+
+/// Moves elements @p first to @p first + 2 of @p current towards @p target, by at most @p max_change (norm).
+void rampVectorTowards(PoseVector& current, const PoseVector& target, std::size_t first, double max_change)
+{
+  double squared = 0.0;
+  for (std::size_t i = first; i < first + 3; ++i)
+  {
+    squared += (target[i] - current[i]) * (target[i] - current[i]);
+  }
+  const double distance = std::sqrt(squared);
+  const double fraction = distance <= max_change ? 1.0 : std::max(0.0, max_change) / distance;
+  for (std::size_t i = first; i < first + 3; ++i)
+  {
+    current[i] += (target[i] - current[i]) * fraction;
+  }
+}
 }  // namespace
 
 ArmSimulator::ArmSimulator(ArmModel model, const JointVector& initial_positions) : model_(std::move(model))
@@ -108,12 +124,11 @@ std::string ArmSimulator::step(double step_time)
       state_.target_positions = positions;
       break;
     case MotionCommand::Kind::TWIST: {
+      // speedl's a and aRot bound the tool's linear and angular acceleration (vectors): each part of the twist moves
+      // straight towards its target, so the tool keeps its direction while it speeds up or slows down.
       PoseVector twist = state_.tcp_twist;
-      for (std::size_t i = 0; i < 3; ++i)
-      {
-        twist[i] = rampTowards(twist[i], command.twist[i], command.acceleration * step_time);
-        twist[i + 3] = rampTowards(twist[i + 3], command.twist[i + 3], command.rotational_acceleration * step_time);
-      }
+      rampVectorTowards(twist, command.twist, 0, command.acceleration * step_time);
+      rampVectorTowards(twist, command.twist, 3, command.rotational_acceleration * step_time);
       JointVector joint_velocities{};
       if (!jointVelocitiesForTwist(model_, positions, twist, joint_velocities, state_.tcp_offset))
       {

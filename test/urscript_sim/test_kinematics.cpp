@@ -7,6 +7,7 @@
 #include <random>
 #include <vector>
 
+#include "ur_reverse_interface/urscript_sim/arm.h"
 #include "ur_reverse_interface/urscript_sim/kinematics.h"
 
 namespace ur_reverse_interface
@@ -678,6 +679,46 @@ TEST(Jacobian, SingularConfigurationsGiveFalse)
   EXPECT_TRUE(allFinite(qd));
 }
 
+}  // namespace
+}  // namespace urscript_sim
+}  // namespace ur_reverse_interface
+
+namespace ur_reverse_interface
+{
+namespace urscript_sim
+{
+namespace
+{
+TEST(ArmSimulatorTwist, SpeedlAccelerationBoundsTheToolsLinearAccelerationAsAVectorSoItsDirectionHolds)
+{
+  ArmSimulator arm(ArmModel::ur5e(), JointVector{ 0.0, -1.57, 1.57, -1.57, -1.57, 0.0 });
+  MotionCommand speed_up;
+  speed_up.kind = MotionCommand::Kind::TWIST;
+  speed_up.twist = PoseVector{ 0.03, 0.0, 0.05, 0.0, 0.0, 0.0 };
+  speed_up.acceleration = 0.5;
+  speed_up.rotational_acceleration = 0.5;
+  const double step = 0.002;
+  const double target_speed = std::hypot(0.03, 0.05);
+  for (int k = 1; k <= 100; ++k)
+  {
+    arm.command(speed_up);
+    ASSERT_EQ(arm.step(step), "");
+    const PoseVector& twist = arm.state().tcp_twist;
+    EXPECT_NEAR(twist[0] / twist[2], 0.6, 1e-9) << "step " << k << ": the commanded direction all the way";
+    EXPECT_NEAR(std::hypot(twist[0], twist[1], twist[2]), std::min(target_speed, 0.5 * step * k), 1e-9)
+        << "step " << k << ": the speed grows at a (m/s^2) along it";
+  }
+  MotionCommand slow_down = speed_up;
+  slow_down.twist = PoseVector{};
+  for (int k = 1; k <= 10; ++k)
+  {
+    arm.command(slow_down);
+    ASSERT_EQ(arm.step(step), "");
+    const PoseVector& twist = arm.state().tcp_twist;
+    EXPECT_NEAR(twist[0] / twist[2], 0.6, 1e-9) << "slowing down, step " << k;
+    EXPECT_NEAR(std::hypot(twist[0], twist[1], twist[2]), target_speed - 0.5 * step * k, 1e-9);
+  }
+}
 }  // namespace
 }  // namespace urscript_sim
 }  // namespace ur_reverse_interface
