@@ -136,6 +136,9 @@ protected:
     settings.robot_state.enabled = true;
     settings.robot_state.port = server_->port();
     settings.robot_state.reconnect_interval = 50ms;
+    // The test feeds at its own pace and waits between batches: a stream that timed out meanwhile would reconnect
+    // and lose the states sent during that (a stressed run saw 5 of 10 arrive).
+    settings.robot_state.data_timeout = 60s;
     ASSERT_TRUE(driver_->configure(settings).ok());
     ASSERT_TRUE(eventually([&] { return server_->statistics().streaming_clients == 1; }));
   }
