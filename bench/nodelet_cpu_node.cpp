@@ -10,11 +10,9 @@
 // print beside its core figure, and exits.
 
 #include <ros/master.h>
-#include <ros/network.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
 #include <unistd.h>
-#include <xmlrpcpp/XmlRpc.h>
 
 #include <atomic>
 #include <chrono>
@@ -25,6 +23,7 @@
 #include <thread>
 #include <vector>
 
+#include "../test/rostest/node_pid.h"
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
@@ -35,38 +34,7 @@ namespace
 using namespace ur_reverse_interface;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-
-/// The pid of ROS node @p node_name of this master (asked through its XML-RPC getPid, so nodes of the same name under
-/// other masters on the machine do not count), -1 when it cannot be told.
-int pidOfNode(const std::string& node_name)
-{
-  XmlRpc::XmlRpcValue lookup;
-  lookup[0] = ros::this_node::getName();
-  lookup[1] = node_name;
-  XmlRpc::XmlRpcValue response;
-  XmlRpc::XmlRpcValue uri;
-  if (!ros::master::execute("lookupNode", lookup, response, uri, true) ||
-      uri.getType() != XmlRpc::XmlRpcValue::TypeString)
-  {
-    return -1;
-  }
-  std::string host;
-  uint32_t port = 0;
-  if (!ros::network::splitURI(static_cast<std::string>(uri), host, port))
-  {
-    return -1;
-  }
-  XmlRpc::XmlRpcClient client(host.c_str(), static_cast<int>(port), "/");
-  XmlRpc::XmlRpcValue caller;
-  caller[0] = ros::this_node::getName();
-  XmlRpc::XmlRpcValue answer;
-  if (!client.execute("getPid", caller, answer) || answer.getType() != XmlRpc::XmlRpcValue::TypeArray ||
-      answer.size() < 3 || answer[2].getType() != XmlRpc::XmlRpcValue::TypeInt)
-  {
-    return -1;
-  }
-  return static_cast<int>(answer[2]);
-}
+using rostest_helpers::nodePid;
 
 /// utime + stime of process @p pid (all its threads), s; -1 when it cannot be read.
 double cpuSeconds(int pid)
@@ -157,8 +125,8 @@ int main(int argc, char** argv)
   // The driver is up once its servers bound their ports.
   const int reverse_port = boundPort(driver, "reverse");
   const int trajectory_port = boundPort(driver, "trajectory");
-  const int driver_pid = pidOfNode(private_nh.param<std::string>("driver_manager", "/driver_manager"));
-  const int bare_pid = pidOfNode(private_nh.param<std::string>("bare_manager", "/bare_manager"));
+  const int driver_pid = nodePid(private_nh.param<std::string>("driver_manager", "/driver_manager"));
+  const int bare_pid = nodePid(private_nh.param<std::string>("bare_manager", "/bare_manager"));
   if (reverse_port <= 0 || trajectory_port <= 0 || driver_pid <= 0 || bare_pid <= 0)
   {
     std::fprintf(stderr, "nodelet_cpu: no driver (ports %d, %d) or no managers (pids %d, %d)\n", reverse_port,
