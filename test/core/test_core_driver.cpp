@@ -75,6 +75,14 @@ DriverSettings loopbackSettings()
   return settings;
 }
 
+/// loopbackSettings() with the shortest confirmation timeout: for a robot that never answers.
+DriverSettings shortestConfirmationTimeout()
+{
+  DriverSettings settings = loopbackSettings();
+  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
+  return settings;
+}
+
 /// A driver on free loopback ports and the two sockets of a robot program that connects to it.
 class DriverTest : public ::testing::Test
 {
@@ -460,9 +468,7 @@ TEST_F(DriverTest, EachResultReachesTheOwnerOfItsTrajectoryAndOnlyTheNewestOwner
 
 TEST_F(DriverTest, ACancelTheRobotNeverAnswersEndsTheTrajectoryAtTheConfirmationTimeoutAndALateResultIsIgnored)
 {
-  DriverSettings settings = loopbackSettings();
-  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
-  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_TRUE(driver_->configure(shortestConfirmationTimeout()).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
   // A robot that reads every frame and never answers.
   ASSERT_TRUE(driver_->executeTrajectory(points(1), 7).ok());
@@ -540,9 +546,7 @@ TEST_F(DriverTest, ACancelAnsweredInTimeIsNotEndedByTheDriverAndEachAnswerOwedRe
 
 TEST_F(DriverTest, AnAbandonedTrajectorysLateResultDoesNotAnswerANewerCancel)
 {
-  DriverSettings settings = loopbackSettings();
-  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
-  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_TRUE(driver_->configure(shortestConfirmationTimeout()).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
   ASSERT_TRUE(driver_->executeTrajectory(points(1), 1).ok());
   ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
@@ -563,9 +567,7 @@ TEST_F(DriverTest, AnAbandonedTrajectorysLateResultDoesNotAnswerANewerCancel)
 
 TEST_F(DriverTest, ATrajectoryStartedAfterAnUnansweredCancelIsNotAbandonedWithIt)
 {
-  DriverSettings settings = loopbackSettings();
-  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
-  ASSERT_TRUE(driver_->configure(settings).ok());
+  ASSERT_TRUE(driver_->configure(shortestConfirmationTimeout()).ok());
   ASSERT_NO_FATAL_FAILURE(connectBoth());
   ASSERT_TRUE(driver_->executeTrajectory(points(1), 1).ok());
   ASSERT_TRUE(readUntil(ControlMode::FORWARD, TrajectoryControlMessage::START));
@@ -586,8 +588,7 @@ TEST_F(DriverTest, ATrajectoryStartedAfterAnUnansweredCancelIsNotAbandonedWithIt
 
 TEST_F(DriverTest, AnEndOfToolContactTheRobotNeverAnswersEndsTheDetectionAtTheConfirmationTimeout)
 {
-  DriverSettings settings = loopbackSettings();
-  settings.confirmation_timeout = MIN_CONFIRMATION_TIMEOUT;
+  DriverSettings settings = shortestConfirmationTimeout();
   ASSERT_TRUE(driver_->configure(settings).ok());
   ASSERT_NO_FATAL_FAILURE(connectReverse());
   RobotSocket commands;
