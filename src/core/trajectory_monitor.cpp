@@ -160,8 +160,32 @@ double TrajectoryMonitor::firstTimeAwayFromStart() const
   // departure is then later, which only gives the robot more time), then narrowed down between two samples.
   constexpr int SAMPLES_PER_SEGMENT = 64;
   double before = 0.0;
+  // A segment that holds the start (its polynomial the start itself) cannot leave it: a long hold of many points costs
+  // no sampling (the monitor is made on the robot state's thread).
+  const auto holds_start = [this](const Segment& segment) {
+    for (std::size_t j = 0; j < 6; ++j)
+    {
+      if (std::abs(segment.coefficients[0][j] - start_.positions[j]) > MOVED_POSITION_RAD)
+      {
+        return false;
+      }
+      for (std::size_t order = 1; order < 6; ++order)
+      {
+        if (segment.coefficients[order][j] != 0.0)
+        {
+          return false;
+        }
+      }
+    }
+    return true;
+  };
   for (const Segment& segment : segments_)
   {
+    if (holds_start(segment))
+    {
+      before = segment.start_time + segment.duration;
+      continue;
+    }
     for (int k = 1; k <= SAMPLES_PER_SEGMENT && segment.duration > 0.0; ++k)
     {
       const double time = segment.start_time + segment.duration * k / SAMPLES_PER_SEGMENT;
