@@ -314,7 +314,7 @@ if(CATKIN_ENABLE_TESTING)
       URSCRIPT_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/urscript_sim/corpus")
   endforeach()
 
-  foreach(test_name test_command_mapping test_driver_diagnostics test_robot_state_mapping)
+  foreach(test_name test_command_mapping test_driver_diagnostics test_robot_state_mapping test_spsc_ring)
     catkin_add_gtest(${test_name} test/ros/${test_name}.cpp test/gtest_main.cpp)
     target_link_libraries(${test_name} ur_reverse_interface_ros_mapping)
   endforeach()

@@ -4,17 +4,16 @@
 // each command's number rides in its last joint target. The age of a command is the time from its making to the end
 // of the control step whose read first returned it. Measured for:
 //   floor:    the command written straight to the robot's reverse socket by the publisher (no driver);
-//   on tick:  core::Driver, the streaming thread sends only at its regular cycles (NewInputHandling::ON_TICK);
 //   wake:     core::Driver, new input wakes the streaming thread, which sends at once where the schedule allows (the
-//             driver's design; a third, in which the publisher's thread ran the cycle itself, measured no better and
-//             was removed: doc/threading.md has the figures);
+//             driver's design; two others were measured and removed: the streaming thread sending new input only at
+//             its regular cycles, and the publisher's thread running the cycle itself; bench/RESULTS.md has the
+//             figures);
 //   paced:    wake, with the robot's state read over RTDE from the simulator and the regular cycles moved onto the
 //             robot's steps (robot_state.pace_streaming, the driver's default where robot_ip is set).
 // Prints p50/p99/mean of the age and the commands the robot never read (superseded within one step: not an error),
-// then the design rule: the simplest of on tick and wake whose mean age is within a quarter of a step of the best on
-// every robot (one design serves both), and that its p99 is at most floor p99 + 100 us on each (PASS/FAIL; exit
-// status 1 on FAIL). The paced row is printed beside them, with its own p99 against the same target (for
-// information: pacing is about one frame per robot step, bench/robot_pacing_bench, not about the age).
+// then the target: wake's p99 at most floor p99 + 100 us on each robot (PASS/FAIL; exit status 1 on FAIL). The paced
+// row is printed beside it, with its own p99 against the same target (for information: pacing is about one frame per
+// robot step, bench/robot_pacing_bench, not about the age).
 // Usage: command_age_bench [--seconds S] (default 20 per e-Series phase, four times that per CB3 phase: as many
 //        commands) [--realtime-priority P] (default 80; 0: normal scheduling)
 
@@ -141,7 +140,7 @@ private:
 class DriverPath : public CommandPath
 {
 public:
-  DriverPath(int step_ms, core::NewInputHandling handling, int realtime_priority, bool paced)
+  DriverPath(int step_ms, int realtime_priority, bool paced)
   {
     core::DriverConfig config;
     config.step_time = std::chrono::milliseconds(step_ms);
@@ -151,7 +150,6 @@ public:
     driver_ = std::make_unique<core::Driver>(config);
     core::DriverSettings settings = core::DriverSettings::onLoopback(config.step_time);
     settings.streaming.realtime_priority = realtime_priority;
-    settings.streaming.new_input_handling = handling;
     if (paced)
     {
       sim::RtdeServerConfig rtde_config;
@@ -402,22 +400,16 @@ int main(int argc, char** argv)
   struct Design
   {
     const char* name;
-    core::NewInputHandling handling;
     bool paced;
   };
-  // Simplest first: the rule keeps the first that is good enough. The last, paced, is the kept design with the robot
-  // pacing on: beside the others, not a candidate of the rule.
-  const Design designs[] = { { "on tick", core::NewInputHandling::ON_TICK, false },
-                             { "wake", core::NewInputHandling::WAKE_LOOP_THREAD, false },
-                             { "paced", core::NewInputHandling::WAKE_LOOP_THREAD, true } };
-  constexpr std::size_t CANDIDATES = 2;
+  // The first is the one the target is for; the second is the same design with the robot pacing on, for information.
+  const Design designs[] = { { "wake", false }, { "paced", true } };
   bool all_pass = true;
   struct Robot
   {
     int step_ms;
     double floor_p99;
-    std::vector<bool> within_a_quarter_step;  ///< per design
-    std::vector<double> p99;                  ///< per design
+    std::vector<double> p99;  ///< per design
   };
   std::vector<Robot> robots;
   std::printf(
@@ -442,7 +434,7 @@ int main(int argc, char** argv)
       floor.add(measure(direct, step_ms, slice_seconds, 1000u + round, [&] { direct.idle(); }));
       for (std::size_t d = 0; d < std::size(designs); ++d)
       {
-        DriverPath path(step_ms, designs[d].handling, realtime_priority, designs[d].paced);
+        DriverPath path(step_ms, realtime_priority, designs[d].paced);
         results[d].add(measure(path, step_ms, slice_seconds, 1000u + round));
         streaming_thread = path.streamingThread();
       }
@@ -461,45 +453,21 @@ int main(int argc, char** argv)
     const Ages& paced = results.back();
     std::printf("  paced: %lu of %lu robot steps moved the streaming thread's cycles onto them\n",
                 static_cast<unsigned long>(paced.paced_steps), static_cast<unsigned long>(paced.robot_steps));
-    double best_mean = INFINITY;
-    for (std::size_t d = 0; d < CANDIDATES; ++d)
-    {
-      best_mean = std::min(best_mean, results[d].mean());
-    }
-    const double quarter_step_us = 250.0 * step_ms;
-    Robot robot{ step_ms, floor.percentile(0.99), {}, {} };
+    Robot robot{ step_ms, floor.percentile(0.99), {} };
     for (std::size_t d = 0; d < std::size(designs); ++d)
     {
-      robot.within_a_quarter_step.push_back(results[d].mean() <= best_mean + quarter_step_us);
       robot.p99.push_back(results[d].percentile(0.99));
     }
-    std::printf("  within a quarter step (%.0f us) of the best mean (%.0f us):", quarter_step_us, best_mean);
-    for (std::size_t d = 0; d < CANDIDATES; ++d)
-    {
-      std::printf(" %s %s", designs[d].name, robot.within_a_quarter_step[d] ? "yes" : "no");
-    }
-    std::printf("\n");
     robots.push_back(robot);
   }
-  // One design serves every robot: the simplest that is within a quarter step of the best mean on all of them.
-  std::size_t chosen = CANDIDATES - 1;
-  for (std::size_t d = 0; d < CANDIDATES; ++d)
-  {
-    if (std::all_of(robots.begin(), robots.end(), [d](const Robot& robot) { return robot.within_a_quarter_step[d]; }))
-    {
-      chosen = d;
-      break;
-    }
-  }
-  std::printf("\nthe simplest design within a quarter step of the best mean on every robot: %s\n",
-              designs[chosen].name);
+  std::printf("\n");
   for (const Robot& robot : robots)
   {
     const double target = robot.floor_p99 + 100.0;
-    const bool pass = robot.p99[chosen] <= target;
+    const bool pass = robot.p99.front() <= target;
     all_pass = all_pass && pass;
-    std::printf("%s %s: p99 %.0f us vs floor p99 + 100 us = %.0f us\n", pass ? "PASS" : "FAIL",
-                robot.step_ms == 2 ? "e-Series" : "CB3", robot.p99[chosen], target);
+    std::printf("%s %s: %s p99 %.0f us vs floor p99 + 100 us = %.0f us\n", pass ? "PASS" : "FAIL",
+                robot.step_ms == 2 ? "e-Series" : "CB3", designs[0].name, robot.p99.front(), target);
     std::printf("  (paced, for information: p99 %.0f us, %s the target)\n", robot.p99.back(),
                 robot.p99.back() <= target ? "within" : "above");
   }

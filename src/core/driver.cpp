@@ -778,6 +778,7 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
       return Status::failure("the robot program is not connected to both sockets (reverse: " + yesNo(reverse) +
                              ", trajectory: " + yesNo(trajectory) + ")");
     }
+    std::list<uint64_t> owner_record{ owner };
     // Its place first: points whose START never follows would wait in the robot's socket for the next trajectory.
     uint64_t reverse_connection = 0;
     const Status reserved = loop.reserveTrajectoryStart(reverse_connection);
@@ -793,16 +794,7 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
       return Status::failure("the robot program reconnected while the trajectory was being sent; nothing was sent");
     }
     // The points go before START: the robot reads them only after the START frame, which announces their number.
-    Status written = Status::success();
-    try
-    {
-      written = servers_->trajectory_interface->sendTrajectoryPoints(points, trajectory_connection);
-    }
-    catch (const std::exception& error)
-    {
-      // Out of memory, or a log handler that throws: the reserved place must not stay taken.
-      written = Status::failure(std::string("the points could not be sent: ") + error.what());
-    }
+    const Status written = servers_->trajectory_interface->sendTrajectoryPoints(points, trajectory_connection);
     if (!written.ok())
     {
       loop.releaseTrajectoryStart(reverse_connection);
@@ -810,25 +802,13 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
     }
     Status started = Status::success();
     {
-      // Its result can come as soon as START is sent; the lock keeps it waiting until the owner is recorded. Recorded
-      // first, so that a failed allocation queues nothing.
+      // Its result can come as soon as START is sent; the lock keeps it waiting until the owner is recorded, which
+      // cannot fail: its record was allocated before anything was reserved or sent.
       std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-      bool recorded = false;
-      try
+      started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
+      if (started.ok())
       {
-        trajectory_owners_.push_back(owner);
-        recorded = true;
-        started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
-      }
-      catch (const std::exception& error)
-      {
-        // Out of memory, or a log handler that throws on the refusal: the place must not stay taken.
-        loop.releaseTrajectoryStart(reverse_connection);
-        started = Status::failure(std::string("the START could not be queued: ") + error.what());
-      }
-      if (!started.ok() && recorded)
-      {
-        trajectory_owners_.pop_back();
+        trajectory_owners_.splice(trajectory_owners_.end(), owner_record);
       }
     }
     if (!started.ok())

@@ -30,15 +30,24 @@ LogHandler stderrLogHandler()
   };
 }
 
-void logTo(const LogHandler& handler, LogLevel level, const std::string& message)
+void logTo(const LogHandler& handler, LogLevel level, const std::string& message) noexcept
 {
-  if (handler)
+  if (!handler)
+  {
+    std::fprintf(stderr, "[%s] %s\n", toString(level), message.c_str());
+    return;
+  }
+  try
   {
     handler(level, message);
   }
-  else
+  catch (const std::exception& error)
   {
-    stderrLogHandler()(level, message);
+    std::fprintf(stderr, "[%s] %s (the log handler threw: %s)\n", toString(level), message.c_str(), error.what());
+  }
+  catch (...)
+  {
+    std::fprintf(stderr, "[%s] %s (the log handler threw)\n", toString(level), message.c_str());
   }
 }
 

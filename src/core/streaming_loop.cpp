@@ -37,7 +37,6 @@ StreamingLoop::StreamingLoop(StreamingConfig config, std::chrono::milliseconds s
     throw std::invalid_argument("streaming loop: needs a positive step time and a frame writer");
   }
   cycle_inputs_.config = config;
-  new_input_handling_ = config.new_input_handling;
 }
 
 StreamingLoop::~StreamingLoop()
@@ -72,10 +71,6 @@ void StreamingLoop::onNewInput(uint64_t sequence)
   if (!running_)
   {
     return;  // cycle() is the caller's (tests with an injected clock); start() sends the latest input anyway
-  }
-  if (new_input_handling_ == NewInputHandling::ON_TICK)
-  {
-    return;  // the next regular cycle sends it
   }
   notifyLoop(sequence);
 }
@@ -159,7 +154,6 @@ Status StreamingLoop::setConfig(const StreamingConfig& config)
   }
   std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
   config_ = config;
-  new_input_handling_ = config.new_input_handling;
   return Status::success();
 }
 

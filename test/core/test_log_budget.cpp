@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+#include <string>
+
 #include "ur_reverse_interface/core/logging.h"
 
 namespace ur_reverse_interface
@@ -48,6 +51,31 @@ TEST(LogBudget, ABurstGetsThroughEachPeriodAndAFloodOfAMinuteGivesSixtyOfThem)
   EXPECT_EQ(emitted, 60) << "ten in each of six periods";
   EXPECT_EQ(reported + static_cast<uint64_t>(emitted), 60000u - (10000u - 10u))
       << "every held-back message is reported by a later one, but those after the last";
+}
+
+static_assert(noexcept(logTo(LogHandler(), LogLevel::INFO, std::string())), "logTo() lets nothing through");
+
+TEST(LogTo, AHandlerThatThrowsDoesNotReachTheCallerAndTheMessageGoesToStderr)
+{
+  const LogHandler throwing = [](LogLevel, const std::string&) { throw std::runtime_error("disk full"); };
+  testing::internal::CaptureStderr();
+  EXPECT_NO_THROW(logTo(throwing, LogLevel::ERROR, "the robot program disconnected"));
+  EXPECT_NO_THROW(logTo([](LogLevel, const std::string&) { throw 7; }, LogLevel::WARN, "behind"));
+  const std::string written = testing::internal::GetCapturedStderr();
+  EXPECT_NE(written.find("[ERROR] the robot program disconnected (the log handler threw: disk full)\n"),
+            std::string::npos)
+      << written;
+  EXPECT_NE(written.find("[WARN] behind (the log handler threw)\n"), std::string::npos) << written;
+}
+
+TEST(LogTo, AHandlerThatWorksGetsEveryMessageAndNothingGoesToStderr)
+{
+  std::string received;
+  testing::internal::CaptureStderr();
+  logTo([&](LogLevel level, const std::string& message) { received += std::string(toString(level)) + " " + message; },
+        LogLevel::INFO, "connected");
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+  EXPECT_EQ(received, "INFO connected");
 }
 
 }  // namespace

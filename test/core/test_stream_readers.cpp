@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "ur_reverse_interface/core/request_line_reader.h"
-#include "ur_reverse_interface/core/trajectory_result_reader.h"
+#include "ur_reverse_interface/core/result_stream_reader.h"
 
 namespace ur_reverse_interface
 {

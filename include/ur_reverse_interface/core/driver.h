@@ -9,8 +9,8 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <functional>
+#include <list>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -466,7 +466,7 @@ private:
   std::mutex trajectory_results_mutex_;
   /// The owners of the started trajectories whose result has not been delivered, the oldest first; under
   /// trajectory_results_mutex_.
-  std::deque<uint64_t> trajectory_owners_;
+  std::list<uint64_t> trajectory_owners_;
   std::atomic<bool> safety_stopped_{ false };
   std::atomic<bool> pace_streaming_{ true };
   /// The RTDE thread's (replaced only while none runs): which states are acted on, and the safety stop's debounce.

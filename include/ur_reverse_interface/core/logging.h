@@ -30,15 +30,17 @@ const char* toString(LogLevel level);
  * @brief Receives every log message of the core.
  *
  * It is called from the core's internal threads as well as from the caller's thread, so it must be thread-safe.
- * The nodelet forwards it to rosconsole.
+ * What it throws does not reach the core: logTo() catches it and writes the message to stderr instead, so a failing
+ * handler cannot end a core thread or unwind a half-done step. The nodelet forwards it to rosconsole.
  */
 using LogHandler = std::function<void(LogLevel level, const std::string& message)>;
 
 /// A handler that writes "[LEVEL] message" lines to stderr. Thread-safe.
 LogHandler stderrLogHandler();
 
-/// Calls @p handler, or stderrLogHandler() when @p handler is empty.
-void logTo(const LogHandler& handler, LogLevel level, const std::string& message);
+/// Calls @p handler, or writes to stderr as stderrLogHandler() does when @p handler is empty. Never throws: a message
+/// whose handler throws goes to stderr with what the handler threw.
+void logTo(const LogHandler& handler, LogLevel level, const std::string& message) noexcept;
 
 /**
  * @brief How many of a series of repeated messages get through: the first @p burst of each period, counted from the

@@ -13,9 +13,9 @@ namespace ur_reverse_interface
 namespace core
 {
 /**
- * @brief A mutex (std::Lockable) with PTHREAD_PRIO_INHERIT: while a SCHED_FIFO thread waits for it, the holder runs
- *        at the waiter's priority, so a normally scheduled holder that the scheduler preempted cannot keep the
- *        realtime thread waiting for a time slice (priority inversion).
+ * @brief A mutex (BasicLockable: lock and unlock, for std::lock_guard and std::unique_lock) with PTHREAD_PRIO_INHERIT:
+ * while a SCHED_FIFO thread waits for it, the holder runs at the waiter's priority, so a normally scheduled holder that
+ * the scheduler preempted cannot keep the realtime thread waiting for a time slice (priority inversion).
  *
  * Where the kernel has no priority-inheritance futexes (pthread_mutex_init fails with PTHREAD_PRIO_INHERIT), it is a
  * plain mutex; hasPriorityInheritance() tells. Like std::mutex, lock() throws std::system_error when the mutex cannot
@@ -61,10 +61,6 @@ public:
     {
       throw std::system_error(result, std::generic_category(), "pthread_mutex_lock");
     }
-  }
-  bool try_lock()
-  {
-    return pthread_mutex_trylock(&mutex_) == 0;
   }
   void unlock()
   {

@@ -13,16 +13,6 @@ namespace ur_reverse_interface
 {
 namespace core
 {
-/// When the loop thread sends new input (a setpoint, an action). Only the loop thread ever sends; a third design, in
-/// which the thread that gave the input ran the cycle itself, was measured no better (doc/threading.md) and removed.
-enum class NewInputHandling
-{
-  /// At the regular cycles only: new input waits for the next tick (for comparison in bench/command_age_bench).
-  ON_TICK,
-  /// New input wakes the loop thread, which sends it at once where the schedule (SendSchedule) allows.
-  WAKE_LOOP_THREAD,
-};
-
 /// Settings of the streaming loop; may change at runtime (StreamingLoop::setConfig()).
 struct StreamingConfig
 {
@@ -43,8 +33,6 @@ struct StreamingConfig
   /// Off by default: mlockall locks the whole process, every other nodelet of a shared manager included, and makes
   /// their allocations fail under a normal user's memlock limit. An opt-in for a manager that runs the driver alone.
   bool lock_memory = false;
-  /// Who sends new input, and when.
-  NewInputHandling new_input_handling = NewInputHandling::WAKE_LOOP_THREAD;
 };
 
 /// The read timeout the robot gets with realtime frames (robot_receive_timeout as resolveReadTimeout() clamps it to

@@ -59,7 +59,7 @@ struct StreamingStatistics
 /// the middle of the robot's step: the frame has arrived when the next step reads it, however late (within half a
 /// period) the robot's state reached the PC. Every bit of the lead adds to a command's mean age at the robot
 /// (bench/command_age_bench, paced row); a 1 ms lead on CB3 saved 3 ms of it but let 2 % of the robot's steps go
-/// without a new frame (bench/robot_pacing_bench --step-ms 8, doc/threading.md).
+/// without a new frame (bench/robot_pacing_bench --step-ms 8, bench/RESULTS.md).
 constexpr std::chrono::nanoseconds robotPacingLead(std::chrono::nanoseconds period)
 {
   return period / 2;
@@ -309,7 +309,7 @@ private:
     CONNECTION_CHANGED,  ///< a robot connected or left (setRobotConnected())
     STOPPING,
   };
-  /// After new input number @p sequence (any thread, input_mutex_ released): wakes the loop thread unless ON_TICK.
+  /// After new input number @p sequence (any thread, input_mutex_ released): wakes the loop thread.
   void onNewInput(uint64_t sequence);
   /// Wakes the loop thread for input number @p sequence, which waits for a cycle.
   void notifyLoop(uint64_t sequence);
@@ -338,7 +338,6 @@ private:
   RealtimeStatus realtime_status_;
 
   std::atomic<bool> running_{ false };
-  std::atomic<NewInputHandling> new_input_handling_{ NewInputHandling::WAKE_LOOP_THREAD };
   std::thread thread_;
 };
 

@@ -33,7 +33,6 @@
 #include "ur_reverse_interface/RobotStatus.h"
 #include "ur_reverse_interface/core/driver.h"
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/spsc_ring.h"
 #include "ur_reverse_interface/core/streaming_loop.h"
 #include "ur_reverse_interface/core/trajectory_start_watch.h"
 #include "ur_reverse_interface/nodelet/script_command_services.h"
@@ -43,6 +42,7 @@
 #include "ur_reverse_interface/ros/command_mapping.h"
 #include "ur_reverse_interface/ros/driver_diagnostics.h"
 #include "ur_reverse_interface/ros/inline_callback_queue.h"
+#include "ur_reverse_interface/ros/spsc_ring.h"
 
 namespace ur_reverse_interface
 {
@@ -222,7 +222,7 @@ private:
 
   // Monitoring of sent frames: the streaming thread produces, the status timer consumes.
   std::atomic<bool> monitor_frames_{ false };
-  core::SpscRing<MonitoredFrame, 4096> sent_frames_;
+  mapping::SpscRing<MonitoredFrame, 4096> sent_frames_;
   std::atomic<uint64_t> monitor_overflows_{ 0 };
   int32_t published_mode_ = -100;
 

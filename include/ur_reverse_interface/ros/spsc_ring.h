@@ -1,6 +1,7 @@
 /**
  * @file spsc_ring.h
- * @brief A bounded, lock-free queue for exactly one producer thread and one consumer thread.
+ * @brief A bounded, lock-free queue for exactly one producer thread and one consumer thread (the nodelet's record of
+ *        the frames the core sent, filled on the streaming thread and read on a ROS timer).
  */
 #pragma once
 
@@ -11,7 +12,7 @@
 
 namespace ur_reverse_interface
 {
-namespace core
+namespace mapping
 {
 /**
  * @brief Fixed-capacity single-producer single-consumer ring buffer. push() and pop() never block or allocate.
@@ -52,9 +53,10 @@ public:
 
 private:
   std::array<T, Capacity> buffer_{};
-  std::atomic<uint64_t> head_{ 0 };
-  std::atomic<uint64_t> tail_{ 0 };
+  /// On cache lines of their own: the producer writes one and the consumer the other.
+  alignas(64) std::atomic<uint64_t> head_{ 0 };
+  alignas(64) std::atomic<uint64_t> tail_{ 0 };
 };
 
-}  // namespace core
+}  // namespace mapping
 }  // namespace ur_reverse_interface
