@@ -12,7 +12,7 @@ namespace core
 {
 namespace
 {
-// Where the arguments start (PROTOCOL.md, "Script command socket"); field 0 is the command.
+// Where the arguments start (doc/protocol.md, section 7); field 0 is the command.
 constexpr std::size_t FIRST_ARGUMENT = 1;
 constexpr std::size_t PAYLOAD_COG = 2;
 constexpr std::size_t PAYLOAD_INERTIA = 5;

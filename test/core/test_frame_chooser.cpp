@@ -94,7 +94,7 @@ TEST_F(FrameChooserTest, KeepsAnIdleRobotAliveEveryQuarterOfTheKeepaliveTimeout)
 
 TEST_F(FrameChooserTest, StreamsTheSetpointWithTheRealtimeReadTimeoutEveryCycle)
 {
-  inputs_.config.robot_receive_timeout = 1ms;  // raised to the step time, as PROTOCOL.md says
+  inputs_.config.robot_receive_timeout = 1ms;  // raised to the step time, as doc/protocol.md says
   setSetpoint(ControlMode::SERVOJ, POSITIONS, 0ms);
   for (const auto at : { 0ms, 2ms, 4ms })
   {

@@ -202,7 +202,7 @@ struct TrajectoryPoint
 Status durationToWire(double duration_s, int32_t& wire_microseconds);
 
 /**
- * @brief Builds the 21 fields of a trajectory point (layout in PROTOCOL.md).
+ * @brief Builds the 21 fields of a trajectory point (layout in doc/protocol.md, section 5).
  * @return failure, leaving @p fields unchanged, for an unknown type, an unrepresentable value, a negative velocity,
  *         acceleration, blend radius or duration, or data in a member the point's type does not use.
  */

@@ -1,6 +1,6 @@
 /**
  * @file protocol.h
- * @brief Constants and enumerations of the reverse-interface wire protocol (see PROTOCOL.md).
+ * @brief Constants and enumerations of the reverse-interface wire protocol (doc/protocol.md).
  *
  * Every value here is part of the contract with the robot program in `urscript/`. The script sender
  * fills the robot program's constants from these, so there is exactly one copy of each number.
@@ -126,7 +126,7 @@ enum class TrajectoryResult : int32_t
   FAILURE = 2,
 };
 
-/// Field 0 of a script command: what the robot program's script command thread runs (PROTOCOL.md).
+/// Field 0 of a script command: what the robot program's script command thread runs (doc/protocol.md, section 7).
 enum class ScriptCommand : int32_t
 {
   ZERO_FTSENSOR = 0,              ///< zero_ftsensor()

@@ -1,6 +1,6 @@
 /**
  * @file read_timeout.h
- * @brief The read-timeout policy of PROTOCOL.md: what goes into field 0 of a reverse frame.
+ * @brief The read-timeout policy of doc/protocol.md (section 3): what goes into field 0 of a reverse frame.
  */
 #pragma once
 

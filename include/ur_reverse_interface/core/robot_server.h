@@ -91,9 +91,9 @@ enum class SendResult
 /**
  * @brief A TCP server that serves exactly one robot at a time.
  *
- * Rules (PROTOCOL.md): while a robot is connected, a new connection from the same address replaces the old one (a
- * restarted robot program is never locked out); a connection from any other address is closed at once and logged.
- * With robot_ip set, no other address may connect at all. After a disconnect the server keeps listening.
+ * Rules (doc/protocol.md, section 2): while a robot is connected, a new connection from the same address replaces the
+ * old one (a restarted robot program is never locked out); a connection from any other address is closed at once and
+ * logged. With robot_ip set, no other address may connect at all. After a disconnect the server keeps listening.
  *
  * Connections are accepted and read on one internal thread (Boost.Asio). send() runs on the caller's thread and may be
  * called from any thread. Accepted sockets use TCP_NODELAY; sends never raise SIGPIPE.

@@ -1,7 +1,7 @@
 /**
  * @file script_command_codec.h
- * @brief Encoding of the script command socket's commands (28 x int32, PROTOCOL.md) and which robots run them.
- *        No I/O.
+ * @brief Encoding of the script command socket's commands (28 x int32, doc/protocol.md section 7) and which robots run
+ * them. No I/O.
  *
  * Every function is pure and thread-safe. Values are scaled like the reverse frame's, round(value * MULT_JOINTSTATE),
  * unless a field says otherwise; fields a command does not use are 0. Invalid input (NaN, infinity, a value out of its

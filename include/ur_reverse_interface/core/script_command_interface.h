@@ -90,7 +90,7 @@ public:
   ScriptCommandInterface(const ScriptCommandInterface&) = delete;
   ScriptCommandInterface& operator=(const ScriptCommandInterface&) = delete;
 
-  /// @name The commands (PROTOCOL.md, "Script command socket"); the arguments as in script_command_codec.h.
+  /// @name The commands (doc/protocol.md, section 7); the arguments as in script_command_codec.h.
   /// @{
   Status zeroFtSensor();
   Status setPayload(double mass, const Vector3d& center_of_gravity);
