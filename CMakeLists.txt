@@ -99,6 +99,7 @@ add_library(ur_reverse_interface_core
   src/core/spline_speed.cpp
   src/core/streaming_config.cpp
   src/core/streaming_loop.cpp
+  src/core/trajectory_execution.cpp
   src/core/trajectory_monitor.cpp
   src/core/trajectory_point_interface.cpp
   src/core/trajectory_start_watch.cpp
@@ -290,6 +291,7 @@ if(CATKIN_ENABLE_TESTING)
     test_spline_speed
     test_stream_readers
     test_streaming_loop
+    test_trajectory_execution
     test_trajectory_monitor
     test_trajectory_point_interface
     test_trajectory_start_watch

@@ -139,11 +139,14 @@ void ReverseInterfaceNodelet::onInit()
       });
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
   FollowJointTrajectoryServer::Settings action_settings;
-  action_settings.joint_names = joint_names_;
-  action_settings.max_points = max_trajectory_points_;
-  action_settings.defaults = FollowJointTrajectoryServer::defaultTolerances(nh, joint_names_, logHandler());
+  action_settings.execution.joint_names = joint_names_;
+  action_settings.execution.max_points = max_trajectory_points_;
+  action_settings.execution.start_timeout = trajectory_start_timeout_;
+  action_settings.execution.step_time = std::chrono::duration<double>(driver_config_.step_time).count();
+  action_settings.defaults = mapping::defaultTrajectoryTolerances(
+      [&nh](const std::string& name, double fallback) { return nh.param<double>(name, fallback); }, joint_names_,
+      logHandler());
   action_settings.feedback_rate = nh.param<double>("action_monitor_rate", 20.0);
-  action_settings.start_timeout = trajectory_start_timeout_;
   action_settings.start_tolerance = trajectory_start_tolerance_;
   trajectory_action_ = std::make_unique<FollowJointTrajectoryServer>(
       action_settings,

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "ur_reverse_interface/core/trajectory_execution.h"
+
 namespace ur_reverse_interface
 {
 namespace mapping
@@ -188,6 +190,59 @@ GoalMapping startAtTheArm(std::vector<core::TrajectoryPoint>& points, const core
   }
   first.positions = target;
   return GoalMapping{};
+}
+
+GoalMapping checkGoalAgainstRobotState(std::vector<core::TrajectoryPoint>& points,
+                                       const std::optional<core::rtde::RobotState>& state, double tolerance,
+                                       const std::vector<std::string>& joint_names)
+{
+  if (!state)
+  {
+    return refused(Result::INVALID_GOAL, Rejection::NO_ROBOT,
+                   "the robot's state is not read (robot_state off, robot_ip empty, or its RTDE stream is down); the "
+                   "action checks its tolerances against it");
+  }
+  const std::string missing = core::missingGoalVariables(*state);
+  if (!missing.empty())
+  {
+    return refused(Result::INVALID_GOAL, Rejection::NO_ROBOT,
+                   "the robot's state lacks " + missing +
+                       " (its controller does not offer them); the action follows the trajectory by them");
+  }
+  const std::string refusal = core::goalStartRefusal(points, *state);
+  if (!refusal.empty())
+  {
+    return refused(Result::INVALID_GOAL, Rejection::OUT_OF_RANGE, refusal);
+  }
+  return startAtTheArm(points, state->actual_q, core::trajectoryStartOf(*state), tolerance, joint_names);
+}
+
+core::TrajectoryTolerances defaultTrajectoryTolerances(const ParameterReader& read_parameter,
+                                                       const std::vector<std::string>& joint_names,
+                                                       const core::LogHandler& log)
+{
+  const auto read = [&](const std::string& name, double fallback) {
+    const double value = read_parameter(name, fallback);
+    if (std::isfinite(value) && value >= 0.0)
+    {
+      return value;
+    }
+    core::logTo(log, core::LogLevel::ERROR,
+                "follow_joint_trajectory: parameter " + name + " is " + std::to_string(value) +
+                    "; it is >= 0 (0: not checked). Using " + std::to_string(fallback));
+    return fallback;
+  };
+  core::TrajectoryTolerances tolerances;
+  tolerances.goal_time = read("constraints/goal_time", 0.0);
+  const double stopped_velocity = read("constraints/stopped_velocity_tolerance", 0.01);
+  for (std::size_t joint = 0; joint < 6 && joint < joint_names.size(); ++joint)
+  {
+    const std::string prefix = "constraints/" + joint_names[joint] + "/";
+    tolerances.path.position[joint] = read(prefix + "trajectory", 0.0);
+    tolerances.goal.position[joint] = read(prefix + "goal", 0.0);
+    tolerances.goal.velocity[joint] = stopped_velocity;
+  }
+  return tolerances;
 }
 
 control_msgs::FollowJointTrajectoryFeedback feedbackOf(const core::TrajectoryMonitor& monitor,

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -258,4 +260,77 @@ TEST(FollowJointTrajectoryMapping, AFirstPointAtTimeZeroWithinTheToleranceOfTheA
   std::vector<core::TrajectoryPoint> timed{ core::TrajectoryPoint::cubicSpline(too_far, {}, 0.5) };
   EXPECT_TRUE(mapping::startAtTheArm(timed, actual, target, 0.01, JOINTS).ok());
   EXPECT_EQ(timed[0].positions, too_far);
+}
+
+namespace
+{
+/// A state with every variable a goal is followed by, the arm at rest at @p q (target and actual).
+core::rtde::RobotState restingAt(const core::Vector6d& q)
+{
+  using core::rtde::OutputVariable;
+  core::rtde::RobotState state;
+  state.target_q = state.actual_q = q;
+  for (OutputVariable variable : { OutputVariable::TIMESTAMP, OutputVariable::TARGET_Q, OutputVariable::TARGET_QD,
+                                   OutputVariable::ACTUAL_Q, OutputVariable::ACTUAL_QD, OutputVariable::SPEED_SCALING,
+                                   OutputVariable::TARGET_SPEED_FRACTION, OutputVariable::RUNTIME_STATE })
+  {
+    state.present |= 1u << static_cast<unsigned>(variable);
+  }
+  return state;
+}
+}  // namespace
+
+TEST(FollowJointTrajectoryMapping, AGoalIsCheckedAgainstTheRobotsStateBeforeItStarts)
+{
+  const core::Vector6d arm{ 0.1, -1.5, 1.5, -1.5, -1.5, 0.0 };
+  std::vector<core::TrajectoryPoint> points{ core::TrajectoryPoint::cubicSpline(arm, {}, 0.0),
+                                             core::TrajectoryPoint::cubicSpline({}, {}, 1.0) };
+  const mapping::GoalMapping unread = mapping::checkGoalAgainstRobotState(points, std::nullopt, 0.01, JOINTS);
+  EXPECT_EQ(unread.error_code, FollowJointTrajectoryResult::INVALID_GOAL);
+  EXPECT_EQ(unread.result.rejection, mapping::Rejection::NO_ROBOT);
+  EXPECT_NE(unread.result.message.find("the robot's state is not read"), std::string::npos);
+
+  core::rtde::RobotState old_controller = restingAt(arm);
+  old_controller.present &= ~(1u << static_cast<unsigned>(core::rtde::OutputVariable::TARGET_SPEED_FRACTION));
+  const mapping::GoalMapping lacking = mapping::checkGoalAgainstRobotState(points, old_controller, 0.01, JOINTS);
+  EXPECT_EQ(lacking.result.rejection, mapping::Rejection::NO_ROBOT);
+  EXPECT_NE(lacking.result.message.find("lacks target_speed_fraction"), std::string::npos) << lacking.result.message;
+
+  core::rtde::RobotState moving = restingAt(arm);
+  moving.target_qd[2] = 0.2;
+  const mapping::GoalMapping while_moving = mapping::checkGoalAgainstRobotState(points, moving, 0.01, JOINTS);
+  EXPECT_EQ(while_moving.error_code, FollowJointTrajectoryResult::INVALID_GOAL);
+  EXPECT_EQ(while_moving.result.rejection, mapping::Rejection::OUT_OF_RANGE);
+  EXPECT_NE(while_moving.result.message.find("the arm moves"), std::string::npos);
+
+  core::rtde::RobotState resting = restingAt(arm);
+  resting.target_q[0] = 0.1002;
+  ASSERT_TRUE(mapping::checkGoalAgainstRobotState(points, resting, 0.01, JOINTS).ok());
+  EXPECT_EQ(points[0].positions, resting.target_q) << "a time-0 point starts at the robot's target";
+}
+
+TEST(FollowJointTrajectoryMapping, DefaultTolerancesComeFromTheConstraintsParametersAndABadOneIsLogged)
+{
+  const std::map<std::string, double> parameters{
+    { "constraints/goal_time", 0.6 },
+    { "constraints/stopped_velocity_tolerance", 0.05 },
+    { "constraints/" + JOINTS[0] + "/goal", 0.02 },
+    { "constraints/" + JOINTS[1] + "/trajectory", 0.1 },
+    { "constraints/" + JOINTS[2] + "/goal", -1.0 },
+  };
+  std::vector<std::string> logged;
+  const core::TrajectoryTolerances tolerances = mapping::defaultTrajectoryTolerances(
+      [&](const std::string& name, double fallback) {
+        const auto found = parameters.find(name);
+        return found == parameters.end() ? fallback : found->second;
+      },
+      JOINTS, [&](core::LogLevel, const std::string& message) { logged.push_back(message); });
+  EXPECT_DOUBLE_EQ(tolerances.goal_time, 0.6);
+  EXPECT_DOUBLE_EQ(tolerances.goal.position[0], 0.02);
+  EXPECT_DOUBLE_EQ(tolerances.path.position[1], 0.1);
+  EXPECT_DOUBLE_EQ(tolerances.goal.position[2], 0.0) << "the default, for a negative value";
+  EXPECT_DOUBLE_EQ(tolerances.goal.velocity[5], 0.05);
+  EXPECT_DOUBLE_EQ(tolerances.path.position[5], 0.0);
+  ASSERT_EQ(logged.size(), 1u);
+  EXPECT_NE(logged[0].find("constraints/" + JOINTS[2] + "/goal"), std::string::npos) << logged[0];
 }

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/trajectory_execution.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
 namespace ur_reverse_interface
@@ -19,16 +20,13 @@ namespace ur_reverse_interface
 namespace mapping
 {
 /// What the ROS shell counts itself, beside the core's DriverStatistics.
-/// The follow_joint_trajectory action's goals (FollowJointTrajectoryServer), for diagnostics.
-struct TrajectoryActionStatistics
+/// The follow_joint_trajectory action's goals (FollowJointTrajectoryServer; core::GoalCounts: accepted, succeeded,
+/// aborted, canceled), for diagnostics.
+struct TrajectoryActionStatistics : core::GoalCounts
 {
   /// Built (control_msgs found) and offered.
   bool available = false;
-  uint64_t accepted = 0;
   uint64_t rejected = 0;
-  uint64_t succeeded = 0;
-  uint64_t aborted = 0;
-  uint64_t canceled = 0;
   bool goal_active = false;
 };
 

@@ -11,10 +11,14 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/rtde_protocol.h"
 #include "ur_reverse_interface/core/trajectory_monitor.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
@@ -80,6 +84,29 @@ GoalMapping mapFollowJointTrajectoryGoal(const control_msgs::FollowJointTrajecto
  */
 GoalMapping startAtTheArm(std::vector<core::TrajectoryPoint>& points, const core::Vector6d& actual,
                           const core::Vector6d& target, double tolerance, const std::vector<std::string>& joint_names);
+
+/**
+ * @brief The action's rules against the robot's state, for a goal that mapped: the state must be read (@p state), hold
+ *        every variable a goal is followed by (core::missingGoalVariables()), and a first point at time 0 needs the
+ *        arm at rest (core::goalStartRefusal()) and within @p tolerance of it (startAtTheArm(), which moves the point
+ *        onto the robot's target).
+ * @return ok, or INVALID_GOAL with NO_ROBOT (no state, or one that lacks variables) or OUT_OF_RANGE and the reason.
+ */
+GoalMapping checkGoalAgainstRobotState(std::vector<core::TrajectoryPoint>& points,
+                                       const std::optional<core::rtde::RobotState>& state, double tolerance,
+                                       const std::vector<std::string>& joint_names);
+
+/// Reads a parameter: its value, or @p fallback where it is not set.
+using ParameterReader = std::function<double(const std::string& name, double fallback)>;
+
+/**
+ * @brief The tolerances a goal falls back on, from the constraints/... parameters as joint_trajectory_controller
+ *        names them (goal_time, stopped_velocity_tolerance, JOINT/trajectory, JOINT/goal; 0: not checked); a negative
+ *        or non-finite one is logged through @p log and its default used.
+ */
+core::TrajectoryTolerances defaultTrajectoryTolerances(const ParameterReader& read,
+                                                       const std::vector<std::string>& joint_names,
+                                                       const core::LogHandler& log);
 
 /// The action's feedback for @p monitor's latest state: desired, actual, error = desired - actual (positions and
 /// velocities; desired accelerations too), each with time_from_start = the trajectory time.
