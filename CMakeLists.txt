@@ -171,13 +171,14 @@ target_link_libraries(ur_reverse_interface_driver_nodelet PUBLIC ur_reverse_inte
 add_dependencies(ur_reverse_interface_driver_nodelet ${PROJECT_NAME}_gencfg
                  ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 
-add_library(ur_reverse_interface_urscript_sim_nodelet src/nodelet/urscript_sim_nodelet.cpp)
+add_library(ur_reverse_interface_urscript_sim_nodelet src/urscript_sim/nodelet/urscript_sim_nodelet.cpp)
 target_include_directories(ur_reverse_interface_urscript_sim_nodelet SYSTEM PUBLIC ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(ur_reverse_interface_urscript_sim_nodelet PUBLIC ur_reverse_interface_urscript_sim
                       ur_reverse_interface_ros_mapping ur_reverse_interface_core ${catkin_LIBRARIES})
 add_dependencies(ur_reverse_interface_urscript_sim_nodelet ${PROJECT_NAME}_generate_messages_cpp)
 
-add_executable(urscript_sim_node src/nodelet/urscript_sim_node.cpp)
+add_executable(urscript_sim_node src/urscript_sim/nodelet/urscript_sim_node.cpp)
+target_include_directories(urscript_sim_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(urscript_sim_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
 target_link_libraries(urscript_sim_node ${catkin_LIBRARIES})
 
@@ -187,6 +188,7 @@ target_link_libraries(demo_client ur_reverse_interface_ros_mapping ${catkin_LIBR
 add_dependencies(demo_client ${PROJECT_NAME}_generate_messages_cpp)
 
 add_executable(reverse_interface_node src/nodelet/reverse_interface_node.cpp)
+target_include_directories(reverse_interface_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(reverse_interface_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
 target_link_libraries(reverse_interface_node ${catkin_LIBRARIES})
 

@@ -1,7 +1,7 @@
 // A plain node that runs the ReverseInterfaceNodelet in-process, for cells that do not use a nodelet manager.
 // Parameters, topics and services are the nodelet's, in this node's private namespace.
 
-#include "nodelet_node.h"
+#include "ur_reverse_interface/ros/nodelet_node.h"
 
 int main(int argc, char** argv)
 {

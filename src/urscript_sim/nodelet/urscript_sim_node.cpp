@@ -1,7 +1,7 @@
 // The simulated URScript controller as a plain node (its own process), e.g. to pause the driver's process without
 // pausing the robot.
 
-#include "nodelet_node.h"
+#include "ur_reverse_interface/ros/nodelet_node.h"
 
 int main(int argc, char** argv)
 {

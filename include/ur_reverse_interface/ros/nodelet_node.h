@@ -1,4 +1,4 @@
-// Internal: the main() of a plain node that runs one of the nodelets in-process.
+// The main() of a plain node that runs one of this package's nodelets in-process (the driver's and the simulator's).
 #pragma once
 
 #include <nodelet/loader.h>
