@@ -22,19 +22,34 @@ const char* toString(LogLevel level)
   return "INVALID";
 }
 
+namespace
+{
+/// "[LEVEL] message", with @p note and @p detail in parentheses after it when a note is given (no allocation: it is
+/// also written while an exception is handled). One fprintf call per line keeps lines from different threads whole.
+void writeToStderr(LogLevel level, const std::string& message, const char* note = nullptr,
+                   const char* detail = "") noexcept
+{
+  if (note)
+  {
+    std::fprintf(stderr, "[%s] %s (%s%s)\n", toString(level), message.c_str(), note, detail);
+  }
+  else
+  {
+    std::fprintf(stderr, "[%s] %s\n", toString(level), message.c_str());
+  }
+}
+}  // namespace
+
 LogHandler stderrLogHandler()
 {
-  return [](LogLevel level, const std::string& message) {
-    // One fprintf call per line keeps lines from different threads whole.
-    std::fprintf(stderr, "[%s] %s\n", toString(level), message.c_str());
-  };
+  return [](LogLevel level, const std::string& message) { writeToStderr(level, message); };
 }
 
 void logTo(const LogHandler& handler, LogLevel level, const std::string& message) noexcept
 {
   if (!handler)
   {
-    std::fprintf(stderr, "[%s] %s\n", toString(level), message.c_str());
+    writeToStderr(level, message);
     return;
   }
   try
@@ -43,11 +58,11 @@ void logTo(const LogHandler& handler, LogLevel level, const std::string& message
   }
   catch (const std::exception& error)
   {
-    std::fprintf(stderr, "[%s] %s (the log handler threw: %s)\n", toString(level), message.c_str(), error.what());
+    writeToStderr(level, message, "the log handler threw: ", error.what());
   }
   catch (...)
   {
-    std::fprintf(stderr, "[%s] %s (the log handler threw)\n", toString(level), message.c_str());
+    writeToStderr(level, message, "the log handler threw");
   }
 }
 

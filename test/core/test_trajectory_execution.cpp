@@ -112,8 +112,7 @@ protected:
   /// Accepts goal @p id to start at once and reports its start as @p sent.
   void startNow(uint64_t id, TrajectoryTolerances tolerances = {}, const Status& sent = Status::success())
   {
-    std::optional<TrajectoryStartRequest> start;
-    take(execution_.accept(id, motion(), tolerances, std::nullopt, start));
+    const std::optional<TrajectoryStartRequest> start = accept(id, std::nullopt, tolerances);
     ASSERT_TRUE(start.has_value());
     ASSERT_EQ(start->goal, id);
     ASSERT_EQ(start->points.size(), 1u);
@@ -143,6 +142,22 @@ protected:
                      plannedSpeed(since + STEP));
     });
     feed(4 * STEP, [&](double) { return stateAt(robot_time_, TARGET + position_error); });
+  }
+
+  /// The robot's (or the driver's) result for goal @p id, and the caller's thread settling after it.
+  void report(uint64_t id, TrajectoryResult result, const std::string& reason = "")
+  {
+    take(execution_.onTrajectoryResult(id, result, reason));
+    settle();
+  }
+
+  /// Accepts goal @p id to start at @p start_at (at once without it); returns the start it asks for.
+  std::optional<TrajectoryStartRequest> accept(uint64_t id, std::optional<double> start_at = std::nullopt,
+                                               TrajectoryTolerances tolerances = {})
+  {
+    std::optional<TrajectoryStartRequest> start;
+    take(execution_.accept(id, motion(), tolerances, start_at, start));
+    return start;
   }
 
   void settle(double now = 0.0)
@@ -188,8 +203,7 @@ TEST_F(TrajectoryExecutionTest, AGoalTheRobotRunsAndEndsSucceeds)
   EXPECT_EQ(execution_.phase(), ActionGoalPhase::RUNNING);
   robotFollowsThePlan();
   EXPECT_EQ(events_.size(), 1u) << "nothing ends it before the robot does (no goal tolerances)";
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   ASSERT_EQ(events_.size(), 2u);
   expectEnded(last(), 1, GoalOutcome::SUCCEEDED, GoalError::NONE, "within the goal tolerances");
   EXPECT_TRUE(cancels_.empty());
@@ -214,8 +228,7 @@ TEST_F(TrajectoryExecutionTest, FeedbackHasAMonitorOncePerFreshRobotState)
 
 TEST_F(TrajectoryExecutionTest, AGoalStampedAheadIsAcceptedAtOnceAndStartsAtItsTime)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, 50.0, start));
+  std::optional<TrajectoryStartRequest> start = accept(1, 50.0);
   EXPECT_FALSE(start.has_value());
   ASSERT_EQ(events_.size(), 1u);
   EXPECT_EQ(last().kind, Kind::ACCEPTED);
@@ -231,15 +244,13 @@ TEST_F(TrajectoryExecutionTest, AGoalStampedAheadIsAcceptedAtOnceAndStartsAtItsT
   take(execution_.startSent(1, Status::success()));
   EXPECT_EQ(execution_.phase(), ActionGoalPhase::RUNNING);
   robotFollowsThePlan();
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   expectEnded(last(), 1, GoalOutcome::SUCCEEDED, GoalError::NONE, "within the goal tolerances");
 }
 
 TEST_F(TrajectoryExecutionTest, ADelayedGoalTheDriverCannotStartIsAbortedWithInvalidGoal)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, 5.0, start));
+  accept(1, 5.0);
   settle(5.0);
   take(execution_.startSent(1, Status::failure("the robot program is not connected")));
   expectEnded(last(), 1, GoalOutcome::ABORTED, GoalError::INVALID_GOAL,
@@ -249,8 +260,7 @@ TEST_F(TrajectoryExecutionTest, ADelayedGoalTheDriverCannotStartIsAbortedWithInv
 
 TEST_F(TrajectoryExecutionTest, ADelayedGoalCanceledWhileItsStartIsSentHasWhatStartedCanceledOnTheRobot)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, 5.0, start));
+  accept(1, 5.0);
   settle(5.0);
   ASSERT_EQ(starts_.size(), 1u);
   take(execution_.cancel(1));
@@ -275,8 +285,7 @@ TEST_F(TrajectoryExecutionTest, MissingTheGoalToleranceOnceTheRobotEndedAbortsWi
   startNow(1, goalTolerance(0.01));
   robotFollowsThePlan(0.05);
   EXPECT_EQ(events_.size(), 1u) << "without a goal time the robot's end is awaited";
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   ASSERT_EQ(events_.size(), 2u);
   EXPECT_EQ(last().kind, Kind::ENDED);
   EXPECT_EQ(last().outcome, GoalOutcome::ABORTED);
@@ -315,8 +324,7 @@ TEST_F(TrajectoryExecutionTest, AClientsCancelGoesToTheRobotAndItsAnswerEndsTheG
   take(execution_.cancel(1));
   EXPECT_EQ(cancels_, std::vector<uint64_t>{ 1 });
   EXPECT_EQ(events_.size(), 1u) << "the goal waits for the robot's answer";
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::CANCELED, ""));
-  settle();
+  report(1, TrajectoryResult::CANCELED);
   expectEnded(last(), 1, GoalOutcome::CANCELED, GoalError::NONE, "canceled on the robot");
   take(execution_.cancel(1));
   EXPECT_EQ(cancels_.size(), 1u) << "a cancel for an ended goal does nothing";
@@ -326,8 +334,7 @@ TEST_F(TrajectoryExecutionTest, ACancelTheRobotCannotAnswerEndsTheGoalWithTheDri
 {
   startNow(1);
   take(execution_.cancel(1));
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::FAILURE, "the robot did not answer the CANCEL in 1 s"));
-  settle();
+  report(1, TrajectoryResult::FAILURE, "the robot did not answer the CANCEL in 1 s");
   expectEnded(last(), 1, GoalOutcome::ABORTED, GoalError::PATH_TOLERANCE_VIOLATED,
               "the robot did not answer the CANCEL in 1 s");
 }
@@ -336,8 +343,7 @@ TEST_F(TrajectoryExecutionTest, ANewGoalReplacesTheRunningOneOnceItsStartIsSent)
 {
   startNow(1, pathTolerance(0.01));
   feed(0.1, [&](double since) { return stateAt(robot_time_, plannedPosition(since), plannedSpeed(since)); });
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(2, motion(), {}, std::nullopt, start));
+  std::optional<TrajectoryStartRequest> start = accept(2);
   ASSERT_TRUE(start.has_value());
   EXPECT_EQ(events_.size(), 1u) << "the running goal is superseded, not ended, while the new start is sent";
   // Meanwhile the robot stops the old trajectory far off its path, and answers CANCELED for it: neither is held
@@ -357,10 +363,8 @@ TEST_F(TrajectoryExecutionTest, ANewGoalReplacesTheRunningOneOnceItsStartIsSent)
 TEST_F(TrajectoryExecutionTest, TheRobotsCancelOfASupersededGoalEndsItReplacedEvenBeforeTheNewStartReturns)
 {
   startNow(1);
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(2, motion(), {}, std::nullopt, start));
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::CANCELED, ""));
-  settle();
+  accept(2);
+  report(1, TrajectoryResult::CANCELED);
   ASSERT_EQ(events_.size(), 2u);
   expectEnded(last(), 1, GoalOutcome::CANCELED, GoalError::NONE, "replaced by a newer goal");
   take(execution_.startSent(2, Status::success()));
@@ -372,8 +376,7 @@ TEST_F(TrajectoryExecutionTest, TheRobotsCancelOfASupersededGoalEndsItReplacedEv
 
 TEST_F(TrajectoryExecutionTest, AResultForAGoalWhoseStartIsBeingSentIsKeptForItsEnd)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, std::nullopt, start));
+  accept(1);
   take(execution_.onRobotState(stateAt(robot_time_, TARGET)));
   const ExecutionEffects answered = execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, "");
   EXPECT_TRUE(answered.wake);
@@ -386,22 +389,19 @@ TEST_F(TrajectoryExecutionTest, AResultForAGoalWhoseStartIsBeingSentIsKeptForIts
 
 TEST_F(TrajectoryExecutionTest, AClientsCancelWhileTheStartIsSentGoesToTheRobotOnceItStarted)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, std::nullopt, start));
+  accept(1);
   take(execution_.cancel(1));
   EXPECT_TRUE(cancels_.empty()) << "nothing to cancel on the robot before its START is queued";
   take(execution_.startSent(1, Status::success()));
   EXPECT_EQ(cancels_, std::vector<uint64_t>{ 1 });
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::CANCELED, ""));
-  settle();
+  report(1, TrajectoryResult::CANCELED);
   expectEnded(last(), 1, GoalOutcome::CANCELED, GoalError::NONE, "canceled on the robot");
 }
 
 TEST_F(TrajectoryExecutionTest, AGoalToStartAtOnceEndsADelayedOneThatStillWaitsWithoutACancel)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, 30.0, start));
-  take(execution_.accept(2, motion(), {}, std::nullopt, start));
+  std::optional<TrajectoryStartRequest> start = accept(1, 30.0);
+  start = accept(2);
   ASSERT_EQ(events_.size(), 2u);
   expectEnded(last(), 1, GoalOutcome::CANCELED, GoalError::NONE, "replaced by a newer goal");
   EXPECT_TRUE(cancels_.empty()) << "nothing of the delayed goal reached the robot";
@@ -412,8 +412,7 @@ TEST_F(TrajectoryExecutionTest, AGoalToStartAtOnceEndsADelayedOneThatStillWaitsW
 TEST_F(TrajectoryExecutionTest, ANewGoalTheDriverRefusesIsRejectedAndTheRunningOneIsJudgedAgain)
 {
   startNow(1, pathTolerance(0.01));
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(2, motion(), {}, std::nullopt, start));
+  accept(2);
   take(execution_.startSent(2, Status::failure("3 actions are already waiting to be sent")));
   ASSERT_EQ(events_.size(), 2u);
   EXPECT_EQ(last().goal, 2u);
@@ -428,8 +427,7 @@ TEST_F(TrajectoryExecutionTest, ANewGoalTheDriverRefusesIsRejectedAndTheRunningO
 TEST_F(TrajectoryExecutionTest, ADelayedGoalEndsTheRunningOneAtOnceAndCancelsItOnTheRobot)
 {
   startNow(1);
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(2, motion(), {}, 30.0, start));
+  accept(2, 30.0);
   ASSERT_EQ(events_.size(), 3u);
   expectEnded(events_[1], 1, GoalOutcome::CANCELED, GoalError::NONE, "replaced by a newer goal");
   EXPECT_EQ(events_[2].goal, 2u);
@@ -458,8 +456,7 @@ TEST_F(TrajectoryExecutionTest, WhatTheRobotReportsDecidesHowTheGoalEnds)
   for (const Case& c : cases)
   {
     startNow(++id);
-    take(execution_.onTrajectoryResult(id, c.result, c.reason));
-    settle();
+    report(id, c.result, c.reason);
     expectEnded(last(), id, GoalOutcome::ABORTED, c.error, c.says);
   }
   EXPECT_TRUE(cancels_.empty());
@@ -526,8 +523,7 @@ TEST_F(TrajectoryExecutionTest, APausedRobotHoldsThePlansTimeSoTheGoalStillSucce
   });
   feed(4 * STEP, [&](double) { return stateAt(robot_time_, TARGET); });
   EXPECT_EQ(events_.size(), 1u) << (events_.size() > 1 ? last().message : "");
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   expectEnded(last(), 1, GoalOutcome::SUCCEEDED, GoalError::NONE, "within the goal tolerances");
 }
 
@@ -549,8 +545,7 @@ TEST_F(TrajectoryExecutionTest, ARobotsEndWhileItsStateIsNotReadCannotBeChecked)
   startNow(1);
   robotFollowsThePlan();
   take(execution_.onRobotStateStream(false));
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   expectEnded(last(), 1, GoalOutcome::ABORTED, GoalError::GOAL_TOLERANCE_VIOLATED, "RTDE stream down");
 }
 
@@ -558,8 +553,7 @@ TEST_F(TrajectoryExecutionTest, ARobotsEndBeforeAnyOfItsStatesCannotBeChecked)
 {
   take(execution_.onRobotStateStream(true));
   startNow(1);
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   expectEnded(last(), 1, GoalOutcome::ABORTED, GoalError::GOAL_TOLERANCE_VIOLATED, "before any of its states");
 }
 
@@ -567,8 +561,7 @@ TEST_F(TrajectoryExecutionTest, AVeryShortTrajectoryEndedBeforeAStateAtRestIsJud
 {
   startNow(1, goalTolerance(0.01));
   feed(0.02, [&](double) { return stateAt(robot_time_, TARGET, 0.01); });  // never at rest: no monitor yet
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   expectEnded(last(), 1, GoalOutcome::SUCCEEDED, GoalError::NONE, "within the goal tolerances");
 }
 
@@ -578,8 +571,7 @@ TEST_F(TrajectoryExecutionTest, AStateStreamThatStopsOnceTheRobotEndedLeavesTheG
   tolerances.goal_time = 5.0;  // the joints may take 5 s beyond the plan to settle
   startNow(1, tolerances);
   robotFollowsThePlan(0.05);
-  take(execution_.onTrajectoryResult(1, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(1, TrajectoryResult::SUCCESS);
   EXPECT_EQ(events_.size(), 1u) << "still settling within the goal time";
   take(execution_.onRobotStateStream(false));
   settle();
@@ -588,8 +580,7 @@ TEST_F(TrajectoryExecutionTest, AStateStreamThatStopsOnceTheRobotEndedLeavesTheG
 
 TEST_F(TrajectoryExecutionTest, ShutdownAbortsAWaitingDelayedGoalWithoutACancel)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, 30.0, start));
+  accept(1, 30.0);
   take(execution_.shutdown());
   expectEnded(last(), 1, GoalOutcome::ABORTED, GoalError::PATH_TOLERANCE_VIOLATED, "the driver shut down");
   EXPECT_TRUE(cancels_.empty());
@@ -605,8 +596,7 @@ TEST_F(TrajectoryExecutionTest, ShutdownAbortsTheRunningGoalAndCancelsIt)
   take(execution_.shutdown());
   expectEnded(last(), 1, GoalOutcome::ABORTED, GoalError::PATH_TOLERANCE_VIOLATED, "the driver shut down");
   EXPECT_EQ(cancels_, std::vector<uint64_t>{ 1 });
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(2, motion(), {}, std::nullopt, start));
+  std::optional<TrajectoryStartRequest> start = accept(2);
   EXPECT_FALSE(start.has_value());
   EXPECT_EQ(last().goal, 2u);
   EXPECT_EQ(last().kind, Kind::REJECTED);
@@ -615,8 +605,7 @@ TEST_F(TrajectoryExecutionTest, ShutdownAbortsTheRunningGoalAndCancelsIt)
 
 TEST_F(TrajectoryExecutionTest, AStartSentWhileTheDriverShutDownIsAbortedAndCanceled)
 {
-  std::optional<TrajectoryStartRequest> start;
-  take(execution_.accept(1, motion(), {}, std::nullopt, start));
+  accept(1);
   take(execution_.shutdown());
   EXPECT_TRUE(events_.empty());
   take(execution_.startSent(1, Status::success()));
@@ -632,8 +621,7 @@ TEST_F(TrajectoryExecutionTest, AResultForAGoalThatEndedAlreadyChangesNothing)
   take(execution_.onOtherTrajectoryStarted());
   const std::size_t before = events_.size();
   take(execution_.onTrajectoryResult(1, TrajectoryResult::CANCELED, ""));
-  take(execution_.onTrajectoryResult(7, TrajectoryResult::SUCCESS, ""));
-  settle();
+  report(7, TrajectoryResult::SUCCESS);
   EXPECT_EQ(events_.size(), before);
 }
 
