@@ -80,6 +80,7 @@ add_library(ur_reverse_interface_core
   src/core/frame_chooser.cpp
   src/core/frame_codec.cpp
   src/core/frames_in_flight.cpp
+  src/core/io_thread.cpp
   src/core/logging.cpp
   src/core/protocol.cpp
   src/core/read_timeout.cpp
@@ -280,6 +281,7 @@ if(CATKIN_ENABLE_TESTING)
     test_core_driver
     test_frame_chooser
     test_frames_in_flight
+    test_io_thread
     test_protocol_and_codec
     test_read_timeout
     test_reverse_interface

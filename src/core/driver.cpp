@@ -1,6 +1,7 @@
 #include "ur_reverse_interface/core/driver.h"
 
 #include <algorithm>
+#include <boost/asio.hpp>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -86,6 +87,24 @@ Status validateConfirmationTimeout(const DriverSettings& settings)
   return Status::success();
 }
 
+/// The driver's timers and its headless program send, on the I/O thread and touched there only.
+struct Driver::Timers
+{
+  explicit Timers(boost::asio::io_context& io)
+    : start_retry(io), cancel_answers(io), end_answers(io), program_send_retry(io)
+  {
+  }
+
+  boost::asio::steady_timer start_retry;
+  /// Due when the robot's answers to a CANCEL are, and its answer to the END of tool contact (ConfirmationWatch).
+  boost::asio::steady_timer cancel_answers;
+  boost::asio::steady_timer end_answers;
+  boost::asio::steady_timer program_send_retry;
+  ProgramSend program_send;
+  /// Set by the destructor: nothing is armed or started any more.
+  bool closed = false;
+};
+
 struct Driver::Servers
 {
   // Declared first, destroyed last: the servers' callbacks use it.
@@ -165,18 +184,23 @@ Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
     throw std::invalid_argument("step_time " + std::to_string(config_.step_time.count()) +
                                 " ms is outside [1, 200] ms");
   }
-  worker_ = std::thread([this] { runWorker(); });
+  io_thread_ = std::make_shared<IoThread>("ur_io", config_.log_handler);
+  timers_ = std::make_unique<Timers>(io_thread_->context());
 }
 
 Driver::~Driver()
 {
-  {
-    std::lock_guard<std::mutex> lock(worker_mutex_);
-    worker_running_ = false;
-  }
-  worker_wake_.notify_all();
-  worker_.join();
+  io_thread_->runAndWait([this] {
+    timers_->closed = true;
+    timers_->start_retry.cancel();
+    timers_->cancel_answers.cancel();
+    timers_->end_answers.cancel();
+    timers_->program_send_retry.cancel();
+    timers_->program_send.cancel("the driver is shutting down");
+  });
   stopServers();
+  // Nothing uses the thread any more: what is still pending there is only the completions of what was closed.
+  io_thread_->stop();
 }
 
 void Driver::log(LogLevel level, const std::string& message) const
@@ -226,6 +250,8 @@ Status Driver::configure(const DriverSettings& settings)
   // Held for the whole call: the servers and the RTDE client end up on the same, newest settings.
   std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);
   Status result = Status::success();
+  bool restart = false;
+  RetiredServers retired;
   {
     std::unique_lock<std::shared_mutex> lock(servers_mutex_);
     if (servers_ && !settings.needsNewServers(settings_))
@@ -243,13 +269,24 @@ Status Driver::configure(const DriverSettings& settings)
       if (servers_)
       {
         log(LogLevel::INFO, "restarting the servers for the new settings; the robot program must reconnect");
-        stopServersLocked(LOST_ON_RESTART);
+        retired = retireServersLocked();
       }
       settings_ = settings;
       applyConfirmationTimeout(settings.confirmation_timeout);
       wanted_ = true;
-      result = startServersLocked(settings_);
+      restart = true;
     }
+  }
+  if (restart)
+  {
+    closeRetiredServers(std::move(retired), LOST_ON_RESTART);
+    RetiredServers failed_start;
+    {
+      std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+      // A start retry may have started them meanwhile, with these settings.
+      result = servers_ ? Status::success() : startServersLocked(settings_, failed_start);
+    }
+    closeFailedStart(std::move(failed_start));
   }
   const Status client = applyRobotStateSettingsLocked(settings, true);
   return result.ok() ? client : result;
@@ -259,18 +296,15 @@ void Driver::stopServers()
 {
   std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);
   DriverSettings without_robot_state;
+  RetiredServers retired;
   {
     std::unique_lock<std::shared_mutex> lock(servers_mutex_);
     without_robot_state = settings_;
-    wanted_ = false;
+    wanted_ = false;  // a start retry that is due finds nothing to start
     start_error_.clear();
-    {
-      std::lock_guard<std::mutex> worker_lock(worker_mutex_);
-      start_retry_due_ = false;
-      program_send_due_ = false;
-    }
-    stopServersLocked(LOST_ON_STOP);
+    retired = retireServersLocked();
   }
+  closeRetiredServers(std::move(retired), LOST_ON_STOP);
   without_robot_state.robot_state.enabled = false;
   // A safety stop seen last still holds the next servers until a fresh state says otherwise.
   (void)applyRobotStateSettingsLocked(without_robot_state, false);
@@ -295,10 +329,10 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
     robot_state_settings_ = settings.robot_state;
     robot_state_ip_ = settings.robot_ip;
   }
-  // Joined outside robot_state_mutex_ and servers_mutex_; its thread may be waiting for the latter (a safety change).
+  // Closed with no lock held but robot_state_config_mutex_ (closing waits for the I/O thread).
   previous.reset();
   {
-    std::lock_guard<std::mutex> lock(usable_state_mutex_);
+    std::lock_guard<std::mutex> lock(robot_state_mutex_);
     latest_usable_state_.reset();  // the previous client's (maybe another robot's)
   }
   // A safety stop's end waits for 20 ms of states that allow motion (RobotStateScreen says why): 10 at 500 Hz.
@@ -309,15 +343,22 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
       RobotStateScreen(static_cast<uint32_t>(std::max(1.0, std::round(0.02 * state_rate))), safety_stopped_.load());
   if (!settings.robot_state.enabled)
   {
-    std::lock_guard<std::mutex> safety_lock(safety_mutex_);
-    if (forget_safety_stop && safety_stopped_.exchange(false))
+    if (forget_safety_stop)
     {
-      std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-      if (servers_)
-      {
-        servers_->loop->releaseMotion(MotionHold::SAFETY_STOP);
-      }
-      log(LogLevel::WARN, "the robot state is no longer read: motion is no longer held for the safety stop last seen");
+      // On the I/O thread, where every safety change is made: one after another, in order.
+      io_thread_->runAndWait([this] {
+        if (!safety_stopped_.exchange(false))
+        {
+          return;
+        }
+        std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+        if (servers_)
+        {
+          servers_->loop->releaseMotion(MotionHold::SAFETY_STOP);
+        }
+        log(LogLevel::WARN,
+            "the robot state is no longer read: motion is no longer held for the safety stop last seen");
+      });
     }
     return Status::success();
   }
@@ -328,6 +369,7 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
   config.data_timeout = settings.robot_state.data_timeout;
   config.reconnect_interval = settings.robot_state.reconnect_interval;
   config.log_handler = config_.log_handler;
+  config.io_thread = io_thread_;
   RtdeClient::Callbacks callbacks;
   callbacks.on_state = [this](const rtde::RobotState& state) { onRobotState(state); };
   callbacks.on_streaming = [this](bool streaming, const std::string& reason) {
@@ -337,7 +379,7 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
     }
     {
       // Neither an ended stream's last state nor, in the moment before this call, the next stream's view of it.
-      std::lock_guard<std::mutex> lock(usable_state_mutex_);
+      std::lock_guard<std::mutex> lock(robot_state_mutex_);
       latest_usable_state_.reset();
     }
     if (callbacks_.on_robot_state_stream)
@@ -352,7 +394,7 @@ Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, boo
   }
   catch (const std::exception& error)
   {
-    // The settings were validated: what is left is the system (no eventfd, no thread).
+    // The settings were validated: what is left is the system.
     log(LogLevel::ERROR, std::string("cannot start reading the robot state: ") + error.what());
     return Status::failure(std::string("cannot start reading the robot state: ") + error.what());
   }
@@ -383,7 +425,7 @@ void Driver::onRobotState(const rtde::RobotState& state)
     return;
   }
   {
-    std::lock_guard<std::mutex> lock(usable_state_mutex_);
+    std::lock_guard<std::mutex> lock(robot_state_mutex_);
     latest_usable_state_ = state;
   }
   paceLoop(screened.since_last);
@@ -410,7 +452,6 @@ void Driver::paceLoop(std::optional<double> since_last)
 
 void Driver::onSafetyChange(bool stopped, int32_t mode)
 {
-  std::lock_guard<std::mutex> safety_lock(safety_mutex_);
   if (stopped == safety_stopped_.load())
   {
     return;
@@ -456,7 +497,6 @@ std::optional<rtde::RobotState> Driver::robotState() const
   {
     return std::nullopt;
   }
-  std::lock_guard<std::mutex> usable_lock(usable_state_mutex_);
   return latest_usable_state_;
 }
 
@@ -465,7 +505,7 @@ bool Driver::safetyStopped() const
   return safety_stopped_.load();
 }
 
-Status Driver::startServersLocked(const DriverSettings& settings)
+Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers& failed_start)
 {
   RobotProgramSettings program = settings.program;
   program.reverse_port = 1;  // the bound ports are filled in once known
@@ -512,6 +552,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     reverse_config.robot_ip = settings.robot_ip;
     reverse_config.step_time = config_.step_time;
     reverse_config.log_handler = config_.log_handler;
+    reverse_config.io_thread = io_thread_;
     servers->reverse_interface =
         std::make_unique<ReverseInterface>(reverse_config, [this, raw](bool running, const ConnectionInfo& connection) {
           std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
@@ -531,6 +572,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     trajectory_config.bind_address = config_.bind_address;
     trajectory_config.robot_ip = settings.robot_ip;
     trajectory_config.log_handler = config_.log_handler;
+    trajectory_config.io_thread = io_thread_;
     servers->trajectory_interface = std::make_unique<TrajectoryPointInterface>(
         trajectory_config,
         [this, raw](TrajectoryResult result) {
@@ -579,6 +621,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     command_config.robot_ip = settings.robot_ip;
     command_config.robot_software_version = settings.program.robot_software_version;
     command_config.log_handler = config_.log_handler;
+    command_config.io_thread = io_thread_;
     servers->script_commands = std::make_unique<ScriptCommandInterface>(
         command_config, [this, raw](ToolContactResult result) { onToolContactResult(result, *raw->loop); },
         [this, raw](bool connected) {
@@ -593,6 +636,7 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     sender_config.bind_address = config_.bind_address;
     sender_config.robot_ip = settings.robot_ip;
     sender_config.log_handler = config_.log_handler;
+    sender_config.io_thread = io_thread_;
     servers->program = settings.program;
     servers->program.reverse_port = servers->reverse_interface->port();
     servers->program.trajectory_port = servers->trajectory_interface->port();
@@ -603,13 +647,10 @@ Status Driver::startServersLocked(const DriverSettings& settings)
   }
   catch (const std::exception& error)
   {
-    // A robot may have connected to a server that had started: it is gone with the servers.
-    const bool robot_was_connected = servers->loop && servers->loop->robotConnected();
-    servers.reset();
-    if (robot_was_connected && callbacks_.on_robot_program_state)
-    {
-      callbacks_.on_robot_program_state(false);
-    }
+    // A robot may have connected to a server that had started: it is gone with the servers (closed by the caller,
+    // with no lock held).
+    failed_start.robot_was_connected = servers->loop && servers->loop->robotConnected();
+    failed_start.servers = std::move(servers);
     ++counters_.failed_server_starts;
     if (start_error_ != error.what())
     {
@@ -617,17 +658,13 @@ Status Driver::startServersLocked(const DriverSettings& settings)
                                std::to_string(config_.retry_interval.count()) + " ms");
     }
     start_error_ = error.what();
-    {
-      std::lock_guard<std::mutex> worker_lock(worker_mutex_);
-      start_retry_due_ = true;
-      next_start_attempt_ = Clock::now() + config_.retry_interval;
-    }
-    worker_wake_.notify_all();
+    scheduleStartRetry(config_.retry_interval);
     return Status::failure("cannot start the servers: " + start_error_);
   }
 
   servers->loop->start();
   servers_ = std::move(servers);
+  const uint64_t generation = ++servers_generation_;
   start_error_.clear();
   ++counters_.server_starts;
   log(LogLevel::INFO, "ready: reverse port " + std::to_string(servers_->reverse_interface->port()) +
@@ -652,21 +689,33 @@ Status Driver::startServersLocked(const DriverSettings& settings)
     }
     else
     {
-      requestProgramSend();
+      requestProgramSend(generation, servers_->program, settings.robot_ip);
     }
   }
   return Status::success();
 }
 
-void Driver::stopServersLocked(const std::string& why)
+Driver::RetiredServers Driver::retireServersLocked()
 {
+  RetiredServers retired;
   if (!servers_)
+  {
+    return retired;
+  }
+  // The servers go without their disconnect callbacks, so the loop is told here.
+  retired.lost = servers_->loop->setRobotConnected(false);
+  retired.servers = std::move(servers_);
+  ++servers_generation_;  // a headless program send for them is not retried
+  return retired;
+}
+
+void Driver::closeRetiredServers(RetiredServers retired, const std::string& why)
+{
+  if (!retired.servers)
   {
     return;
   }
-  // The servers go without their disconnect callbacks, so the loop is told here.
-  const int lost = servers_->loop->setRobotConnected(false);
-  servers_.reset();
+  retired.servers.reset();
   toolContactLost(why == LOST_ON_STOP ? CONTACT_LOST_ON_STOP
                                       : "the driver restarted its servers while tool contact detection was on",
                   nullptr);
@@ -678,21 +727,26 @@ void Driver::stopServersLocked(const std::string& why)
   {
     callbacks_.on_robot_program_state(false);
   }
-  if (lost > 0)
+  if (retired.lost > 0)
   {
-    // The servers' threads are joined: nothing that holds the lock waits for servers_mutex_.
     std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-    failTrajectories(lost, why, counters_.trajectories_lost);
+    failTrajectories(retired.lost, why, counters_.trajectories_lost);
+  }
+}
+
+void Driver::closeFailedStart(RetiredServers failed_start)
+{
+  failed_start.servers.reset();
+  if (failed_start.robot_was_connected && callbacks_.on_robot_program_state)
+  {
+    callbacks_.on_robot_program_state(false);
   }
 }
 
 void Driver::failTrajectories(int count, const std::string& reason, Counter& counted_in)
 {
-  {
-    // The robot owes nothing more for these (a late result is taken as abandoned, or cannot come).
-    std::lock_guard<std::mutex> worker_lock(worker_mutex_);
-    cancel_watch_.clear();
-  }
+  // The robot owes nothing more for these (a late result is taken as abandoned, or cannot come).
+  cancel_watch_.clear();
   counted_in += static_cast<uint64_t>(count);
   log(LogLevel::WARN, std::to_string(count) + " trajectory(ies) in progress: FAILURE, " + reason);
   for (int i = 0; i < count; ++i)
@@ -895,16 +949,7 @@ Status Driver::sendProgramToRobot()
   const Status sent =
       sendProgramToSecondaryInterface(robot_ip, config_.program_template, program, config_.secondary_interface_port,
                                       config_.secondary_interface_timeout);
-  if (sent.ok())
-  {
-    ++counters_.programs_sent_to_robot;
-    log(LogLevel::INFO, "sent the robot program to the secondary interface at " + robot_ip + ":" +
-                            std::to_string(config_.secondary_interface_port));
-  }
-  else
-  {
-    ++counters_.failed_program_sends;
-  }
+  countProgramSend(sent, robot_ip);
   return sent;
 }
 
@@ -1121,10 +1166,7 @@ void Driver::toolContactLostLocked(const std::string& reason, StreamingLoop* loo
   {
     return;
   }
-  {
-    std::lock_guard<std::mutex> worker_lock(worker_mutex_);
-    tool_contact_end_watch_.clear();
-  }
+  tool_contact_end_watch_.clear();
   log(LogLevel::WARN, std::string("tool contact detection (") + toString(before) + ") ends: " + reason);
   setToolContactState(ToolContactState::OFF);
   if (loop)
@@ -1144,16 +1186,14 @@ void Driver::toolContactLostLocked(const std::string& reason, StreamingLoop* loo
 
 void Driver::awaitAnswers(ConfirmationWatch& watch, int answers_owed)
 {
-  {
-    std::lock_guard<std::mutex> lock(worker_mutex_);
-    watch.requested(Clock::now(), answers_owed);
-  }
-  worker_wake_.notify_all();
+  watch.requested(Clock::now(), answers_owed);
+  const bool cancel = &watch == &cancel_watch_;
+  boost::asio::post(io_thread_->context(), [this, cancel] { armAnswerTimer(cancel); });
 }
 
 void Driver::answerCame(ConfirmationWatch& watch, bool nothing_more_owed)
 {
-  std::lock_guard<std::mutex> lock(worker_mutex_);
+  // The timer is left as it is: due early, it finds nothing overdue and is armed for what is still owed.
   if (nothing_more_owed)
   {
     watch.clear();
@@ -1166,19 +1206,72 @@ void Driver::answerCame(ConfirmationWatch& watch, bool nothing_more_owed)
 
 void Driver::applyConfirmationTimeout(std::chrono::milliseconds timeout)
 {
-  std::lock_guard<std::mutex> lock(worker_mutex_);
-  cancel_watch_.setTimeout(timeout);
+  {
+    std::lock_guard<std::mutex> lock(trajectory_results_mutex_);
+    cancel_watch_.setTimeout(timeout);
+  }
+  std::lock_guard<std::mutex> lock(tool_contact_mutex_);
   tool_contact_end_watch_.setTimeout(timeout);
 }
 
-void Driver::cancelUnconfirmed(const ConfirmationWatch::Overdue& overdue)
+void Driver::armAnswerTimer(bool cancel)
 {
-  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-  if (!servers_)
+  if (timers_->closed)
   {
     return;
   }
-  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+  std::optional<Clock::time_point> due;
+  {
+    std::lock_guard<std::mutex> lock(cancel ? trajectory_results_mutex_ : tool_contact_mutex_);
+    due = (cancel ? cancel_watch_ : tool_contact_end_watch_).due();
+  }
+  boost::asio::steady_timer& timer = cancel ? timers_->cancel_answers : timers_->end_answers;
+  if (!due)
+  {
+    timer.cancel();
+    return;
+  }
+  timer.expires_at(*due);
+  timer.async_wait([this, cancel](const boost::system::error_code& ec) {
+    if (!ec)
+    {
+      onAnswersDue(cancel);
+    }
+  });
+}
+
+void Driver::onAnswersDue(bool cancel)
+{
+  if (timers_->closed)
+  {
+    return;
+  }
+  {
+    std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+    const Clock::time_point now = Clock::now();
+    if (cancel)
+    {
+      std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+      const std::optional<ConfirmationWatch::Overdue> overdue = cancel_watch_.takeOverdue(now);
+      if (overdue && servers_)
+      {
+        cancelUnconfirmedLocked(*overdue);
+      }
+    }
+    else
+    {
+      std::lock_guard<std::mutex> contact_lock(tool_contact_mutex_);
+      if (const std::optional<ConfirmationWatch::Overdue> overdue = tool_contact_end_watch_.takeOverdue(now))
+      {
+        toolContactEndUnconfirmedLocked(*overdue);
+      }
+    }
+  }
+  armAnswerTimer(cancel);
+}
+
+void Driver::cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
+{
   // The oldest ones, as many as still owe their answer (one answered meanwhile is no longer outstanding); a
   // trajectory started after the CANCEL owes nothing and runs on.
   const int abandoned = servers_->loop->abandonTrajectories(true, overdue.owed);
@@ -1195,10 +1288,8 @@ void Driver::cancelUnconfirmed(const ConfirmationWatch::Overdue& overdue)
   }
 }
 
-void Driver::toolContactEndUnconfirmed(const ConfirmationWatch::Overdue& overdue)
+void Driver::toolContactEndUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
 {
-  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-  std::lock_guard<std::mutex> lock(tool_contact_mutex_);
   if (tool_contact_state_ != ToolContactState::ENDING)
   {
     return;  // answered meanwhile
@@ -1214,100 +1305,91 @@ void Driver::toolContactEndUnconfirmed(const ConfirmationWatch::Overdue& overdue
       servers_ ? servers_->loop.get() : nullptr);
 }
 
-void Driver::requestProgramSend()
+void Driver::scheduleStartRetry(std::chrono::milliseconds after)
 {
-  {
-    std::lock_guard<std::mutex> lock(worker_mutex_);
-    program_send_due_ = true;
-    next_program_send_ = Clock::now();
-  }
-  worker_wake_.notify_all();
+  boost::asio::post(io_thread_->context(), [this, after] {
+    if (timers_->closed)
+    {
+      return;
+    }
+    timers_->start_retry.expires_after(after);
+    timers_->start_retry.async_wait([this](const boost::system::error_code& ec) {
+      if (!ec)
+      {
+        retryStart();
+      }
+    });
+  });
 }
 
-void Driver::runWorker()
+void Driver::retryStart()
 {
-  std::unique_lock<std::mutex> lock(worker_mutex_);
-  while (worker_running_)
+  if (timers_->closed)
   {
-    Clock::time_point wake = Clock::time_point::max();
-    if (start_retry_due_)
+    return;
+  }
+  RetiredServers failed_start;
+  {
+    std::unique_lock<std::shared_mutex> servers_lock(servers_mutex_);
+    if (wanted_ && !servers_)
     {
-      wake = std::min(wake, next_start_attempt_);
+      static_cast<void>(startServersLocked(settings_, failed_start));  // a failure schedules the next attempt
     }
-    if (program_send_due_)
-    {
-      wake = std::min(wake, next_program_send_);
-    }
-    for (const ConfirmationWatch* watch : { &cancel_watch_, &tool_contact_end_watch_ })
-    {
-      if (watch->due())
-      {
-        wake = std::min(wake, *watch->due());
-      }
-    }
-    if (wake == Clock::time_point::max())
-    {
-      worker_wake_.wait(lock);
-    }
-    else
-    {
-      worker_wake_.wait_until(lock, wake);
-    }
-    if (!worker_running_)
-    {
-      break;
-    }
-    const Clock::time_point now = Clock::now();
-    if (const auto overdue = cancel_watch_.takeOverdue(now))
-    {
-      lock.unlock();  // lock order: servers_mutex_ and trajectory_results_mutex_ first
-      cancelUnconfirmed(*overdue);
-      lock.lock();
-      continue;
-    }
-    if (const auto overdue = tool_contact_end_watch_.takeOverdue(now))
-    {
-      lock.unlock();  // lock order: servers_mutex_ and tool_contact_mutex_ first
-      toolContactEndUnconfirmed(*overdue);
-      lock.lock();
-      continue;
-    }
-    if (start_retry_due_ && now >= next_start_attempt_)
-    {
-      start_retry_due_ = false;
-      lock.unlock();  // lock order: servers_mutex_ first
-      {
-        std::unique_lock<std::shared_mutex> servers_lock(servers_mutex_);
-        if (wanted_ && !servers_)
+  }
+  closeFailedStart(std::move(failed_start));
+}
+
+void Driver::requestProgramSend(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip)
+{
+  boost::asio::post(io_thread_->context(),
+                    [this, generation, program, robot_ip] { sendProgramFor(generation, program, robot_ip); });
+}
+
+void Driver::sendProgramFor(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip)
+{
+  if (timers_->closed || generation != servers_generation_.load())
+  {
+    return;
+  }
+  timers_->program_send = startProgramSendToSecondaryInterface(
+      *io_thread_, robot_ip, config_.program_template, program, config_.secondary_interface_port,
+      config_.secondary_interface_timeout, [this, generation, program, robot_ip](const Status& sent) {
+        // The servers it was for are gone (or the driver is): nothing waits for its outcome.
+        if (timers_->closed || generation != servers_generation_.load())
         {
-          static_cast<void>(startServersLocked(settings_));  // a failure schedules the next attempt
+          return;
         }
-      }
-      lock.lock();
-      continue;
-    }
-    if (program_send_due_ && now >= next_program_send_)
-    {
-      program_send_due_ = false;
-      lock.unlock();
-      const Status sent = sendProgramToRobot();
-      bool running = false;
-      {
-        std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-        running = servers_ != nullptr;
-      }
-      lock.lock();
-      // Retried while the servers run, unless a newer request came meanwhile; a new start asks again anyway.
-      if (!sent.ok() && running && !program_send_due_)
-      {
+        countProgramSend(sent, robot_ip);
+        if (sent.ok())
+        {
+          return;
+        }
         program_send_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
           return "headless mode: cannot send the robot program: " + sent.reason() + "; retrying every " +
                  std::to_string(config_.retry_interval.count()) + " ms";
         });
-        program_send_due_ = true;
-        next_program_send_ = Clock::now() + config_.retry_interval;
-      }
-    }
+        timers_->program_send_retry.expires_after(config_.retry_interval);
+        timers_->program_send_retry.async_wait(
+            [this, generation, program, robot_ip](const boost::system::error_code& ec) {
+              if (!ec)
+              {
+                sendProgramFor(generation, program, robot_ip);
+              }
+            });
+      });
+}
+
+void Driver::countProgramSend(const Status& sent, const std::string& robot_ip)
+{
+  if (sent.ok())
+  {
+    ++counters_.programs_sent_to_robot;
+    log(LogLevel::INFO, "sent the robot program to the secondary interface at " + robot_ip + ":" +
+                            std::to_string(config_.secondary_interface_port));
+  }
+  else
+  {
+    ++counters_.failed_program_sends;
   }
 }
 
@@ -1380,7 +1462,6 @@ DriverStatistics Driver::statistics() const
       statistics.robot_state = rtde_client_->statistics();
       if (rtde_client_->isStreaming())
       {
-        std::lock_guard<std::mutex> usable_lock(usable_state_mutex_);
         statistics.latest_robot_state = latest_usable_state_;
       }
     }

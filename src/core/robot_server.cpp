@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "asio_helpers.h"
+#include "ur_reverse_interface/core/io_thread.h"
 
 namespace ur_reverse_interface
 {
@@ -40,11 +41,17 @@ const char* toString(SendResult result)
   return "INVALID";
 }
 
-class RobotServer::Impl
+/// Lives as long as a handler of it is pending on the I/O thread (each holds it), so a shared thread may complete
+/// them after the RobotServer is gone.
+class RobotServer::Impl : public std::enable_shared_from_this<RobotServer::Impl>
 {
 public:
-  Impl(RobotServerConfig config, Callbacks callbacks)
-    : config_(std::move(config)), callbacks_(std::move(callbacks)), acceptor_(io_), accept_retry_timer_(io_)
+  Impl(RobotServerConfig config, Callbacks callbacks, IoThread& io_thread)
+    : config_(std::move(config)),
+      callbacks_(std::move(callbacks)),
+      io_thread_(io_thread),
+      acceptor_(io_thread.context()),
+      accept_retry_timer_(io_thread.context())
   {
     if (config_.write_timeout.count() <= 0)
     {
@@ -55,14 +62,20 @@ public:
     bound_port_ = listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), config_.name);
     log(LogLevel::INFO, "listening on " + endpointText(bind_address.to_string(), bound_port_) +
                             (robot_ip_.restricted ? ", accepting only " + robot_ip_.address.to_string() : ""));
-    startAccept();
-    thread_ = std::thread([this] { io_.run(); });
   }
 
-  ~Impl()
+  /// Starts accepting; once, right after construction.
+  void start()
+  {
+    startAccept();
+  }
+
+  /// Closes the listening socket and the connection on the I/O thread and returns once they are closed; no callback
+  /// runs after that.
+  void close()
   {
     stopping_ = true;
-    asio::post(io_, [this] {
+    io_thread_.runAndWait([this] {
       error_code ignored;
       acceptor_.close(ignored);
       accept_retry_timer_.cancel();
@@ -76,7 +89,6 @@ public:
         closeSocket(*connection);
       }
     });
-    thread_.join();
   }
 
   uint16_t port() const
@@ -176,7 +188,7 @@ private:
     tcp::socket socket;
     ConnectionInfo info;
     std::array<uint8_t, 4096> read_buffer{};
-    /// Set on the internal thread once the socket is closed; later completions for it are stale.
+    /// Set on the I/O thread once the socket is closed; later completions for it are stale.
     bool closed = false;
     /// Set by a sender that dropped the connection: why, and whether to reset rather than close gracefully.
     std::string drop_reason;
@@ -190,7 +202,9 @@ private:
 
   void startAccept()
   {
-    acceptor_.async_accept([this](const error_code& ec, tcp::socket socket) { onAccept(ec, std::move(socket)); });
+    acceptor_.async_accept([self = shared_from_this()](const error_code& ec, tcp::socket socket) {
+      self->onAccept(ec, std::move(socket));
+    });
   }
 
   void onAccept(const error_code& ec, tcp::socket socket)
@@ -205,10 +219,10 @@ private:
       accept_error_throttle_.log(config_.log_handler, LogLevel::ERROR,
                                  [&] { return config_.name + ": accepting a connection failed: " + ec.message(); });
       accept_retry_timer_.expires_after(std::chrono::milliseconds(100));
-      accept_retry_timer_.async_wait([this](const error_code& timer_ec) {
-        if (!timer_ec && !stopping_)
+      accept_retry_timer_.async_wait([self = shared_from_this()](const error_code& timer_ec) {
+        if (!timer_ec && !self->stopping_)
         {
-          startAccept();
+          self->startAccept();
         }
       });
       return;
@@ -319,9 +333,10 @@ private:
 
   void startRead(const std::shared_ptr<Connection>& connection)
   {
-    connection->socket.async_read_some(
-        asio::buffer(connection->read_buffer),
-        [this, connection](const error_code& ec, std::size_t size) { onRead(connection, ec, size); });
+    connection->socket.async_read_some(asio::buffer(connection->read_buffer),
+                                       [self = shared_from_this(), connection](const error_code& ec, std::size_t size) {
+                                         self->onRead(connection, ec, size);
+                                       });
   }
 
   void onRead(const std::shared_ptr<Connection>& connection, const error_code& ec, std::size_t size)
@@ -387,13 +402,13 @@ private:
     connection.closed = true;
   }
 
-  /// With @p lock held: detaches the connection for the internal thread to close, unlocks, and logs @p reason at
+  /// With @p lock held: detaches the connection for the I/O thread to close, unlocks, and logs @p reason at
   /// @p level.
   void detach(std::unique_lock<std::mutex>& lock, const std::string& reason, LogLevel level)
   {
     connection_->drop_reason = reason;
     connection_->abort_on_close = true;
-    // shutdown() makes the pending read complete, so the internal thread closes the socket and reports; the
+    // shutdown() makes the pending read complete, so the I/O thread closes the socket and reports; the
     // descriptor stays open until then, so no other socket can reuse its number meanwhile.
     ::shutdown(connection_->socket.native_handle(), SHUT_RDWR);
     connection_.reset();
@@ -402,7 +417,7 @@ private:
                        [&] { return config_.name + ": dropping the robot connection: " + reason; });
   }
 
-  /// Called by send() with the lock held: detaches the connection and wakes the internal thread to close it.
+  /// Called by send() with the lock held: detaches the connection and wakes the I/O thread to close it.
   SendResult dropWhileSending(std::unique_lock<std::mutex>& lock, SendResult result, const std::string& reason,
                               std::string* error)
   {
@@ -420,16 +435,15 @@ private:
   RobotIpFilter robot_ip_;
   uint16_t bound_port_ = 0;
 
-  asio::io_context io_;
+  IoThread& io_thread_;
   tcp::acceptor acceptor_;
   asio::steady_timer accept_retry_timer_;
-  std::thread thread_;
   std::atomic<bool> stopping_{ false };
 
   /// Guards connection_ and the use of its descriptor by senders.
   mutable std::mutex connection_mutex_;
   std::shared_ptr<Connection> connection_;
-  uint64_t last_connection_id_ = 0;  // internal thread only
+  uint64_t last_connection_id_ = 0;  // I/O thread only
 
   LogThrottle refusal_throttle_;
   LogThrottle accept_error_throttle_;
@@ -442,11 +456,19 @@ private:
 };
 
 RobotServer::RobotServer(RobotServerConfig config, Callbacks callbacks)
-  : impl_(std::make_unique<Impl>(std::move(config), std::move(callbacks)))
+  : io_thread_(config.io_thread ? config.io_thread : std::make_shared<IoThread>("ur_io", config.log_handler))
 {
+  impl_ = std::make_shared<Impl>(std::move(config), std::move(callbacks), *io_thread_);
+  impl_->start();
 }
 
-RobotServer::~RobotServer() = default;
+RobotServer::~RobotServer()
+{
+  impl_->close();
+  impl_.reset();
+  // A thread of its own stops here; pending handlers still hold what they need.
+  io_thread_.reset();
+}
 
 uint16_t RobotServer::port() const
 {

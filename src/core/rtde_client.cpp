@@ -1,29 +1,22 @@
 #include "ur_reverse_interface/core/rtde_client.h"
 
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netdb.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <poll.h>
-#include <sys/eventfd.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <algorithm>
+#include <array>
 #include <atomic>
-#include <cerrno>
+#include <boost/asio.hpp>
 #include <cmath>
-#include <condition_variable>
-#include <cstring>
 #include <mutex>
 #include <stdexcept>
-#include <thread>
+
+#include "ur_reverse_interface/core/io_thread.h"
 
 namespace ur_reverse_interface
 {
 namespace core
 {
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using boost::system::error_code;
 using rtde::OutputVariable;
 using rtde::Package;
 using rtde::PackageType;
@@ -31,181 +24,6 @@ using rtde::PackageType;
 namespace
 {
 using Clock = std::chrono::steady_clock;
-
-/// How a wait on the connection ended.
-enum class Wait
-{
-  READY,
-  TIMED_OUT,
-  STOPPED,
-};
-
-/**
- * @brief One TCP connection to the controller, blocking with deadlines; another thread may interrupt every wait
- *        through wake().
- */
-class Connection
-{
-public:
-  explicit Connection(int wake_fd) : wake_fd_(wake_fd)
-  {
-  }
-  ~Connection()
-  {
-    close();
-  }
-  Connection(const Connection&) = delete;
-  Connection& operator=(const Connection&) = delete;
-
-  Status connect(const std::string& host, uint16_t port, std::chrono::milliseconds timeout)
-  {
-    addrinfo hints{};
-    hints.ai_family = AF_UNSPEC;
-    hints.ai_socktype = SOCK_STREAM;
-    hints.ai_flags = AI_NUMERICHOST | AI_NUMERICSERV;
-    addrinfo* found = nullptr;
-    const int lookup = getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &found);
-    if (lookup != 0 || found == nullptr)
-    {
-      return Status::failure("'" + host + "' is not an IP address: " + gai_strerror(lookup));
-    }
-    fd_ = ::socket(found->ai_family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-    if (fd_ < 0)
-    {
-      freeaddrinfo(found);
-      return Status::failure(std::string("no socket: ") + std::strerror(errno));
-    }
-    const int one = 1;
-    ::setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-    const int started = ::connect(fd_, found->ai_addr, found->ai_addrlen);
-    const int connect_errno = errno;
-    freeaddrinfo(found);
-    const std::string where = host + ":" + std::to_string(port);
-    if (started != 0 && connect_errno != EINPROGRESS)
-    {
-      return Status::failure("cannot connect to " + where + ": " + std::strerror(connect_errno));
-    }
-    if (started != 0)
-    {
-      const Wait wait = waitFor(POLLOUT, Clock::now() + timeout);
-      if (wait != Wait::READY)
-      {
-        return Status::failure(wait == Wait::STOPPED ? "stopped"
-                                                     : "no connection to " + where + " within " +
-                                                           std::to_string(timeout.count()) + " ms");
-      }
-      int error = 0;
-      socklen_t length = sizeof error;
-      ::getsockopt(fd_, SOL_SOCKET, SO_ERROR, &error, &length);
-      if (error != 0)
-      {
-        return Status::failure("cannot connect to " + where + ": " + std::strerror(error));
-      }
-    }
-    return Status::success();
-  }
-
-  Status send(const std::vector<uint8_t>& bytes, std::chrono::milliseconds timeout)
-  {
-    const auto deadline = Clock::now() + timeout;
-    std::size_t sent = 0;
-    while (sent < bytes.size())
-    {
-      const ssize_t result = ::send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
-      if (result > 0)
-      {
-        sent += static_cast<std::size_t>(result);
-        continue;
-      }
-      if (result < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)
-      {
-        return Status::failure(std::string("sending to the controller failed: ") + std::strerror(errno));
-      }
-      const Wait wait = waitFor(POLLOUT, deadline);
-      if (wait != Wait::READY)
-      {
-        return Status::failure(wait == Wait::STOPPED
-                                   ? "stopped"
-                                   : "the controller took no data for " + std::to_string(timeout.count()) + " ms");
-      }
-    }
-    return Status::success();
-  }
-
-  /// Receives what has arrived, waiting until @p deadline for the first byte. @p received is 0 on a timeout.
-  Status receive(uint8_t* buffer, std::size_t capacity, Clock::time_point deadline, std::size_t& received,
-                 bool& stopped)
-  {
-    received = 0;
-    stopped = false;
-    for (;;)
-    {
-      const ssize_t result = ::recv(fd_, buffer, capacity, 0);
-      if (result > 0)
-      {
-        received = static_cast<std::size_t>(result);
-        return Status::success();
-      }
-      if (result == 0)
-      {
-        return Status::failure("the controller closed the connection");
-      }
-      if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)
-      {
-        return Status::failure(std::string("reading from the controller failed: ") + std::strerror(errno));
-      }
-      const Wait wait = waitFor(POLLIN, deadline);
-      if (wait == Wait::STOPPED)
-      {
-        stopped = true;
-        return Status::success();
-      }
-      if (wait == Wait::TIMED_OUT)
-      {
-        return Status::success();
-      }
-    }
-  }
-
-  void close()
-  {
-    if (fd_ >= 0)
-    {
-      ::close(fd_);
-      fd_ = -1;
-    }
-  }
-
-private:
-  Wait waitFor(short events, Clock::time_point deadline)
-  {
-    for (;;)
-    {
-      const auto left = std::chrono::ceil<std::chrono::milliseconds>(deadline - Clock::now()).count();
-      pollfd fds[2] = { { fd_, events, 0 }, { wake_fd_, POLLIN, 0 } };
-      const int ready = ::poll(fds, 2, static_cast<int>(std::max<int64_t>(0, left)));
-      if (ready < 0 && errno != EINTR)
-      {
-        return Wait::TIMED_OUT;  // the caller gives the connection up; never a busy loop
-      }
-      if (ready > 0 && fds[1].revents != 0)
-      {
-        return Wait::STOPPED;
-      }
-      if (ready > 0)
-      {
-        return Wait::READY;
-      }
-      if (ready == 0 && Clock::now() >= deadline)
-      {
-        return Wait::TIMED_OUT;
-      }
-    }
-  }
-
-  int fd_ = -1;
-  const int wake_fd_;
-};
 
 void checkConfig(const RtdeClientConfig& config)
 {
@@ -245,34 +63,39 @@ std::vector<std::string> namesOf(const std::vector<OutputVariable>& recipe)
 
 }  // namespace
 
-class RtdeClient::Impl
+/// Lives as long as a handler of it is pending on the I/O thread (each holds it). Each connection is a session:
+/// connect, protocol version, controller version, output recipe, start, then the stream; a handler of an earlier
+/// session finds its number stale and does nothing.
+class RtdeClient::Impl : public std::enable_shared_from_this<RtdeClient::Impl>
 {
 public:
-  Impl(RtdeClientConfig config, Callbacks callbacks)
-    : config_(std::move(config)), callbacks_(std::move(callbacks)), wake_fd_(::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK))
+  Impl(RtdeClientConfig config, Callbacks callbacks, IoThread& io_thread)
+    : config_(std::move(config)),
+      callbacks_(std::move(callbacks)),
+      io_thread_(io_thread),
+      socket_(io_thread.context()),
+      deadline_(io_thread.context()),
+      pause_(io_thread.context())
   {
-    if (wake_fd_ < 0)
-    {
-      throw std::runtime_error(std::string("RTDE client: no eventfd: ") + std::strerror(errno));
-    }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      recipe_ = config_.outputs;
-    }
-    thread_ = std::thread([this] { run(); });
+    std::lock_guard<std::mutex> lock(mutex_);
+    recipe_ = config_.outputs;
   }
 
-  ~Impl()
+  /// Connects for the first time; once, right after construction.
+  void start()
   {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stopping_ = true;
-    }
-    pause_.notify_all();
-    const uint64_t one = 1;
-    (void)!::write(wake_fd_, &one, sizeof one);
-    thread_.join();
-    ::close(wake_fd_);
+    asio::post(io_thread_.context(), [self = shared_from_this()] { self->beginSession(); });
+  }
+
+  /// Closes the connection on the I/O thread and returns once it is closed; no callback runs after that.
+  void close()
+  {
+    stopping_ = true;
+    io_thread_.runAndWait([this] {
+      ++session_;
+      closeSocket();
+      pause_.cancel();
+    });
   }
 
   bool isStreaming() const
@@ -309,158 +132,141 @@ public:
   }
 
 private:
-  void run()
+  /// What the session waits for.
+  enum class Phase
   {
-    while (!stopping_)
-    {
-      ++counters_.connection_attempts;
-      bool streamed = false;
-      const Status ended = session(streamed);
-      if (stopping_)
-      {
-        break;
-      }
-      if (connect_again_at_once_)
-      {
-        connect_again_at_once_ = false;  // with the recipe this controller has (logged by setUpOutputs())
-        continue;
-      }
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        last_error_ = ended.reason();
-        streaming_ = false;
-      }
-      if (streamed)
-      {
-        ++counters_.streams_lost;
-        logTo(config_.log_handler, LogLevel::ERROR,
-              "RTDE client: the robot's state stream ended: " + ended.reason() + "; connecting again");
-        if (callbacks_.on_streaming)
-        {
-          callbacks_.on_streaming(false, ended.reason());
-        }
-      }
-      else
-      {
-        ++counters_.failed_setups;
-        setup_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
-          return "RTDE client: no state stream from " + config_.robot_ip + ": " + ended.reason() +
-                 "; trying again in " + std::to_string(config_.reconnect_interval.count()) + " ms";
-        });
-      }
-      std::unique_lock<std::mutex> lock(mutex_);
-      pause_.wait_for(lock, config_.reconnect_interval, [this] { return stopping_.load(); });
-    }
+    CONNECTING,
+    ANSWER,
+    STREAMING,
+  };
+  using AnswerHandler = void (Impl::*)(const Package& answer);
+
+  /// A handler of session @p session may act: it is the current one and the client is not closing.
+  bool current(uint64_t session) const
+  {
+    return session == session_ && !stopping_;
   }
 
-  /// One connection: setup, then the stream until it ends. @p streamed tells whether data streamed.
-  Status session(bool& streamed)
+  void beginSession()
   {
-    Connection connection(wake_fd_);
+    if (stopping_)
+    {
+      return;
+    }
+    ++counters_.connection_attempts;
+    const uint64_t session = ++session_;
+    streamed_ = false;
     reader_.reset();
-    Status status = connection.connect(config_.robot_ip, config_.port, config_.connect_timeout);
-    if (!status.ok())
+    failure_prefix_.clear();
+    error_code ec;
+    const asio::ip::address address = asio::ip::make_address(config_.robot_ip, ec);
+    where_ = config_.robot_ip + ":" + std::to_string(config_.port);
+    if (ec)
     {
-      return status;
+      endSession(Status::failure("'" + config_.robot_ip + "' is not an IP address: " + ec.message()));
+      return;
     }
-    Package answer;
-    status = request(connection, rtde::encodeRequestProtocolVersion(rtde::PROTOCOL_VERSION),
-                     PackageType::REQUEST_PROTOCOL_VERSION, answer);
-    if (!status.ok())
+    const tcp::endpoint endpoint(address, config_.port);
+    socket_.open(endpoint.protocol(), ec);
+    if (ec)
     {
-      return status;
+      endSession(Status::failure("no socket: " + ec.message()));
+      return;
     }
-    bool accepted = false;
-    status = rtde::decodeAccepted(answer.payload, accepted);
-    if (!status.ok() || !accepted)
-    {
-      return Status::failure("the controller does not speak RTDE protocol version " +
-                             std::to_string(rtde::PROTOCOL_VERSION) + (status.ok() ? "" : ": " + status.reason()));
-    }
-    status = request(connection, rtde::encodeGetUrControlVersion(), PackageType::GET_URCONTROL_VERSION, answer);
-    rtde::ControllerVersion version;
-    if (status.ok())
-    {
-      status = rtde::decodeControllerVersion(answer.payload, version);
-    }
-    if (!status.ok())
-    {
-      return Status::failure("no controller version: " + status.reason());
-    }
-    const double frequency = config_.frequency > 0.0 ? config_.frequency : (version.major >= 5 ? 500.0 : 125.0);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      controller_version_ = version.toString();
-      frequency_ = frequency;
-    }
-    uint8_t recipe_id = 0;
-    std::vector<OutputVariable> recipe;
-    status = setUpOutputs(connection, frequency, version.toString(), recipe, recipe_id);
-    if (!status.ok())
-    {
-      return status;
-    }
-    status = request(connection, rtde::encodeStart(), PackageType::CONTROL_PACKAGE_START, answer);
-    if (status.ok())
-    {
-      status = rtde::decodeAccepted(answer.payload, accepted);
-    }
-    if (!status.ok() || !accepted)
-    {
-      return Status::failure("the controller did not start the stream" + (status.ok() ? "" : ": " + status.reason()));
-    }
-    streamed = true;
-    ++counters_.streams_started;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      streaming_ = true;
-      has_state_ = false;
-    }
-    logTo(config_.log_handler, LogLevel::INFO,
-          "RTDE client: streaming " + std::to_string(recipe.size()) + " variables at " + std::to_string(frequency) +
-              " Hz from controller " + version.toString() + " at " + config_.robot_ip);
-    if (callbacks_.on_streaming)
-    {
-      callbacks_.on_streaming(true, "");
-    }
-    return stream(connection, recipe, recipe_id, frequency);
+    socket_.set_option(tcp::no_delay(true), ec);
+    phase_ = Phase::CONNECTING;
+    armDeadline(session, config_.connect_timeout,
+                "no connection to " + where_ + " within " + std::to_string(config_.connect_timeout.count()) + " ms");
+    socket_.async_connect(endpoint, [self = shared_from_this(), session](const error_code& connect_ec) {
+      if (self->current(session))
+      {
+        self->onConnected(session, connect_ec);
+      }
+    });
   }
 
-  /// Sets up the configured recipe; once without the variables the controller lacks when none of them is required.
-  Status setUpOutputs(Connection& connection, double frequency, const std::string& version,
-                      std::vector<OutputVariable>& recipe, uint8_t& recipe_id)
+  void onConnected(uint64_t session, const error_code& ec)
   {
+    if (ec)
+    {
+      endSession(Status::failure("cannot connect to " + where_ + ": " + ec.message()));
+      return;
+    }
+    request(session, rtde::encodeRequestProtocolVersion(rtde::PROTOCOL_VERSION), PackageType::REQUEST_PROTOCOL_VERSION,
+            "", &Impl::onProtocolVersion);
+  }
+
+  void onProtocolVersion(const Package& answer)
+  {
+    bool accepted = false;
+    const Status status = rtde::decodeAccepted(answer.payload, accepted);
+    if (!status.ok() || !accepted)
+    {
+      endSession(Status::failure("the controller does not speak RTDE protocol version " +
+                                 std::to_string(rtde::PROTOCOL_VERSION) + (status.ok() ? "" : ": " + status.reason())));
+      return;
+    }
+    request(session_, rtde::encodeGetUrControlVersion(), PackageType::GET_URCONTROL_VERSION,
+            "no controller version: ", &Impl::onControllerVersion);
+  }
+
+  void onControllerVersion(const Package& answer)
+  {
+    rtde::ControllerVersion version;
+    const Status status = rtde::decodeControllerVersion(answer.payload, version);
+    if (!status.ok())
+    {
+      endSession(Status::failure("no controller version: " + status.reason()));
+      return;
+    }
+    version_ = version.toString();
+    session_frequency_ = config_.frequency > 0.0 ? config_.frequency : (version.major >= 5 ? 500.0 : 125.0);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      controller_version_ = version_;
+      frequency_ = session_frequency_;
+    }
     // The guide allows one output recipe per connection: a recipe without the variables this robot lacks is asked for
     // on the next connection. Kept for the client's life, whatever version the robot reports: a controller that
     // reported another version on every connection used to make the client connect again at once for ever.
-    recipe = left_out_.empty() ? config_.outputs : reduced_recipe_;
+    session_recipe_ = left_out_.empty() ? config_.outputs : reduced_recipe_;
     std::vector<uint8_t> setup;
-    Status status = rtde::encodeSetupOutputs(frequency, namesOf(recipe), setup);
-    Package answer;
-    if (status.ok())
+    const Status encoded = rtde::encodeSetupOutputs(session_frequency_, namesOf(session_recipe_), setup);
+    if (!encoded.ok())
     {
-      status = request(connection, setup, PackageType::CONTROL_PACKAGE_SETUP_OUTPUTS, answer);
+      endSession(Status::failure("output recipe: " + encoded.reason()));
+      return;
     }
+    request(session_, setup, PackageType::CONTROL_PACKAGE_SETUP_OUTPUTS, "output recipe: ", &Impl::onSetupAnswer);
+  }
+
+  /// Takes the recipe; once without the variables the controller lacks when none of them is required.
+  void onSetupAnswer(const Package& answer)
+  {
+    const std::vector<OutputVariable>& recipe = session_recipe_;
     rtde::SetupAnswer setup_answer;
-    if (status.ok())
+    const Status decoded = rtde::decodeSetupAnswer(answer.payload, setup_answer);
+    if (!decoded.ok())
     {
-      status = rtde::decodeSetupAnswer(answer.payload, setup_answer);
-    }
-    if (!status.ok())
-    {
-      return Status::failure("output recipe: " + status.reason());
+      endSession(Status::failure("output recipe: " + decoded.reason()));
+      return;
     }
     const Status checked = rtde::checkSetupAnswer(recipe, setup_answer);
     if (checked.ok())
     {
-      recipe_id = setup_answer.recipe_id;
-      std::lock_guard<std::mutex> lock(mutex_);
-      recipe_ = recipe;
-      return Status::success();
+      recipe_id_ = setup_answer.recipe_id;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        recipe_ = recipe;
+      }
+      request(session_, rtde::encodeStart(), PackageType::CONTROL_PACKAGE_START,
+              "the controller did not start the stream: ", &Impl::onStarted);
+      return;
     }
     if (setup_answer.types.size() != recipe.size())
     {
-      return Status::failure("output recipe refused: " + checked.reason());
+      endSession(Status::failure("output recipe refused: " + checked.reason()));
+      return;
     }
     std::vector<OutputVariable> known;
     std::string left_out;
@@ -474,14 +280,16 @@ private:
       }
       if (std::find(required.begin(), required.end(), recipe[i]) != required.end())
       {
-        return Status::failure("output recipe refused: " + checked.reason() + " (" + rtde::describe(recipe[i]).name +
-                               " is required)");
+        endSession(Status::failure("output recipe refused: " + checked.reason() + " (" +
+                                   rtde::describe(recipe[i]).name + " is required)"));
+        return;
       }
       left_out += (left_out.empty() ? "" : ", ") + std::string(rtde::describe(recipe[i]).name);
     }
     if (known.size() == recipe.size())
     {
-      return Status::failure("output recipe refused: " + checked.reason());
+      endSession(Status::failure("output recipe refused: " + checked.reason()));
+      return;
     }
     counters_.variables_left_out += recipe.size() - known.size();
     for (const OutputVariable variable : recipe)
@@ -495,122 +303,316 @@ private:
     // At once only for variables not left out before: so at most once per optional variable in the client's life.
     connect_again_at_once_ = true;
     logTo(config_.log_handler, LogLevel::WARN,
-          "RTDE client: controller " + version + " does not know " + left_out + "; connecting again without them");
-    return Status::failure("the controller does not know " + left_out);
+          "RTDE client: controller " + version_ + " does not know " + left_out + "; connecting again without them");
+    endSession(Status::failure("the controller does not know " + left_out));
   }
 
-  /// Sends @p bytes and waits for the answer of @p type; text messages that come meanwhile are delivered.
-  Status request(Connection& connection, const std::vector<uint8_t>& bytes, PackageType type, Package& answer)
+  void onStarted(const Package& answer)
   {
-    Status status = connection.send(bytes, config_.answer_timeout);
-    if (!status.ok())
+    bool accepted = false;
+    const Status status = rtde::decodeAccepted(answer.payload, accepted);
+    if (!status.ok() || !accepted)
     {
-      return status;
+      endSession(
+          Status::failure("the controller did not start the stream" + (status.ok() ? "" : ": " + status.reason())));
+      return;
     }
-    const auto deadline = Clock::now() + config_.answer_timeout;
-    bool found = false;
-    while (!found)
+    streamed_ = true;
+    ++counters_.streams_started;
     {
-      std::size_t received = 0;
-      bool stopped = false;
-      status = connection.receive(buffer_, sizeof buffer_, deadline, received, stopped);
-      if (!status.ok() || stopped)
-      {
-        return stopped ? Status::failure("stopped") : status;
-      }
-      if (received == 0)
-      {
-        return Status::failure(std::string("no answer to ") + rtde::toString(type) + " within " +
-                               std::to_string(config_.answer_timeout.count()) + " ms");
-      }
-      const bool intact = reader_.feed(buffer_, received, [&](const Package& package) {
-        if (!found && package.type == static_cast<uint8_t>(type))
-        {
-          answer = package;
-          found = true;
-          return;
-        }
-        if (package.type == static_cast<uint8_t>(PackageType::TEXT_MESSAGE))
-        {
-          onTextMessage(package);
-          return;
-        }
-        if (type == PackageType::CONTROL_PACKAGE_START &&
-            package.type == static_cast<uint8_t>(PackageType::DATA_PACKAGE))
-        {
-          return;  // the guide: data may come just before the answer to START; the stream's next package follows
-        }
-        noteUnexpected(package, std::string("while waiting for ") + rtde::toString(type));
-      });
-      if (!intact)
-      {
-        return Status::failure("the stream broke: " + reader_.error());
-      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      streaming_ = true;
+      has_state_ = false;
     }
-    return Status::success();
-  }
-
-  Status stream(Connection& connection, const std::vector<OutputVariable>& recipe, uint8_t recipe_id, double frequency)
-  {
-    const double period = 1.0 / frequency;
-    double last_timestamp = -1.0;
-    rtde::RobotState state;
+    logTo(config_.log_handler, LogLevel::INFO,
+          "RTDE client: streaming " + std::to_string(session_recipe_.size()) + " variables at " +
+              std::to_string(session_frequency_) + " Hz from controller " + version_ + " at " + config_.robot_ip);
+    if (callbacks_.on_streaming)
+    {
+      callbacks_.on_streaming(true, "");
+    }
+    if (!current(session_))
+    {
+      return;  // the callback ended the client (it must not), or it is closing
+    }
+    phase_ = Phase::STREAMING;
+    failure_prefix_.clear();
+    last_timestamp_ = -1.0;
     // Only a decoded data package keeps the stream alive: text messages and packages that do not decode do not.
-    Clock::time_point last_data = Clock::now();
-    for (;;)
+    last_data_ = Clock::now();
+    armDataDeadline(session_);
+  }
+
+  /// Sends @p bytes and waits for the answer of @p type, then calls @p next with it; a failure on the way ends the
+  /// session with @p prefix before its reason. Text messages that come meanwhile are delivered.
+  void request(uint64_t session, std::vector<uint8_t> bytes, PackageType type, const std::string& prefix,
+               AnswerHandler next)
+  {
+    phase_ = Phase::ANSWER;
+    awaited_ = type;
+    on_answer_ = next;
+    failure_prefix_ = prefix;
+    write_buffer_ = std::move(bytes);
+    armDeadline(session, config_.answer_timeout,
+                "the controller took no data for " + std::to_string(config_.answer_timeout.count()) + " ms");
+    asio::async_write(socket_, asio::buffer(write_buffer_),
+                      [self = shared_from_this(), session](const error_code& ec, std::size_t) {
+                        if (self->current(session))
+                        {
+                          self->onRequestWritten(session, ec);
+                        }
+                      });
+  }
+
+  void onRequestWritten(uint64_t session, const error_code& ec)
+  {
+    if (ec)
     {
-      std::size_t received = 0;
-      bool stopped = false;
-      const Status status =
-          connection.receive(buffer_, sizeof buffer_, last_data + config_.data_timeout, received, stopped);
-      if (!status.ok() || stopped)
+      endSession(Status::failure("sending to the controller failed: " + ec.message()));
+      return;
+    }
+    armDeadline(session, config_.answer_timeout,
+                std::string("no answer to ") + rtde::toString(awaited_) + " within " +
+                    std::to_string(config_.answer_timeout.count()) + " ms");
+    readMore(session);
+  }
+
+  void readMore(uint64_t session)
+  {
+    socket_.async_read_some(asio::buffer(buffer_),
+                            [self = shared_from_this(), session](const error_code& ec, std::size_t size) {
+                              if (self->current(session))
+                              {
+                                self->onRead(session, ec, size);
+                              }
+                            });
+  }
+
+  void onRead(uint64_t session, const error_code& ec, std::size_t size)
+  {
+    if (ec)
+    {
+      endSession(Status::failure(ec == asio::error::eof ? std::string("the controller closed the connection")
+                                                        : "reading from the controller failed: " + ec.message()));
+      return;
+    }
+    if (phase_ == Phase::STREAMING)
+    {
+      onStreamBytes(session, size);
+      return;
+    }
+    bool found = false;
+    Package answer;
+    const PackageType type = awaited_;
+    const bool intact = reader_.feed(buffer_.data(), size, [&](const Package& package) {
+      if (!found && package.type == static_cast<uint8_t>(type))
       {
-        return stopped ? Status::failure("stopped") : status;
+        answer = package;
+        found = true;
+        return;
       }
-      if (received == 0 || Clock::now() > last_data + config_.data_timeout)
+      if (package.type == static_cast<uint8_t>(PackageType::TEXT_MESSAGE))
       {
-        return Status::failure("no data package for " + std::to_string(config_.data_timeout.count()) + " ms");
+        onTextMessage(package);
+        return;
       }
-      const bool intact = reader_.feed(buffer_, received, [&](const Package& package) {
-        if (package.type == static_cast<uint8_t>(PackageType::TEXT_MESSAGE))
-        {
-          onTextMessage(package);
-          return;
-        }
-        if (package.type != static_cast<uint8_t>(PackageType::DATA_PACKAGE))
-        {
-          noteUnexpected(package, "while streaming");
-          return;
-        }
-        const Status decoded = rtde::decodeDataPackage(package.payload, recipe_id, recipe, state);
-        if (!decoded.ok())
-        {
-          noteMalformed(decoded);
-          return;
-        }
-        ++counters_.data_packages;
-        last_data = Clock::now();
-        if (last_timestamp >= 0.0 && state.timestamp - last_timestamp > 1.5 * period)
-        {
-          ++counters_.timestamp_gaps;
-        }
-        last_timestamp = state.timestamp;
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          latest_ = state;
-          has_state_ = true;
-        }
-        if (callbacks_.on_state)
-        {
-          callbacks_.on_state(state);
-        }
-      });
-      if (!intact)
+      if (type == PackageType::CONTROL_PACKAGE_START && package.type == static_cast<uint8_t>(PackageType::DATA_PACKAGE))
       {
-        ++counters_.malformed_packages;
-        return Status::failure("the stream broke: " + reader_.error());
+        return;  // the guide: data may come just before the answer to START; the stream's next package follows
+      }
+      noteUnexpected(package, std::string("while waiting for ") + rtde::toString(type));
+    });
+    if (!current(session))
+    {
+      return;  // a callback ended the client
+    }
+    if (!intact)
+    {
+      endSession(Status::failure("the stream broke: " + reader_.error()));
+      return;
+    }
+    if (!found)
+    {
+      readMore(session);
+      return;
+    }
+    (this->*on_answer_)(answer);
+    if (current(session) && phase_ == Phase::STREAMING)
+    {
+      readMore(session);
+    }
+  }
+
+  void onStreamBytes(uint64_t session, std::size_t size)
+  {
+    const double period = 1.0 / session_frequency_;
+    const bool intact = reader_.feed(buffer_.data(), size, [&](const Package& package) {
+      if (!current(session))
+      {
+        return;  // a callback ended the client
+      }
+      if (package.type == static_cast<uint8_t>(PackageType::TEXT_MESSAGE))
+      {
+        onTextMessage(package);
+        return;
+      }
+      if (package.type != static_cast<uint8_t>(PackageType::DATA_PACKAGE))
+      {
+        noteUnexpected(package, "while streaming");
+        return;
+      }
+      const Status decoded = rtde::decodeDataPackage(package.payload, recipe_id_, session_recipe_, state_);
+      if (!decoded.ok())
+      {
+        noteMalformed(decoded);
+        return;
+      }
+      ++counters_.data_packages;
+      last_data_ = Clock::now();
+      if (last_timestamp_ >= 0.0 && state_.timestamp - last_timestamp_ > 1.5 * period)
+      {
+        ++counters_.timestamp_gaps;
+      }
+      last_timestamp_ = state_.timestamp;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        latest_ = state_;
+        has_state_ = true;
+      }
+      if (callbacks_.on_state)
+      {
+        callbacks_.on_state(state_);
+      }
+    });
+    if (!current(session))
+    {
+      return;
+    }
+    if (!intact)
+    {
+      ++counters_.malformed_packages;
+      endSession(Status::failure("the stream broke: " + reader_.error()));
+      return;
+    }
+    // Judged after what came was read: data that waited in the socket while this thread was busy elsewhere counts.
+    if (Clock::now() > last_data_ + config_.data_timeout)
+    {
+      endSession(noData());
+      return;
+    }
+    readMore(session);
+  }
+
+  Status noData() const
+  {
+    return Status::failure("no data package for " + std::to_string(config_.data_timeout.count()) + " ms");
+  }
+
+  /// Ends the session with @p message unless it is re-armed first.
+  void armDeadline(uint64_t session, std::chrono::milliseconds timeout, const std::string& message)
+  {
+    deadline_message_ = message;
+    deadline_.expires_after(timeout);
+    deadline_.async_wait([self = shared_from_this(), session](const error_code& ec) {
+      if (!ec && self->current(session))
+      {
+        self->endSession(Status::failure(self->deadline_message_));
+      }
+    });
+  }
+
+  /// Due data_timeout after the last data package; moved on, not re-armed, by each package.
+  void armDataDeadline(uint64_t session)
+  {
+    deadline_.expires_at(last_data_ + config_.data_timeout);
+    deadline_.async_wait([self = shared_from_this(), session](const error_code& ec) {
+      if (ec || !self->current(session))
+      {
+        return;
+      }
+      error_code ignored;
+      if (Clock::now() >= self->last_data_ + self->config_.data_timeout && self->socket_.available(ignored) == 0)
+      {
+        self->endSession(self->noData());
+        return;
+      }
+      if (Clock::now() >= self->last_data_ + self->config_.data_timeout)
+      {
+        // Bytes wait to be read (this thread was busy elsewhere): the read that takes them decides.
+        self->deadline_.expires_after(std::chrono::milliseconds(1));
+        self->deadline_.async_wait([self, session](const error_code& retry_ec) {
+          if (!retry_ec && self->current(session))
+          {
+            self->armDataDeadline(session);
+          }
+        });
+        return;
+      }
+      self->armDataDeadline(session);
+    });
+  }
+
+  void closeSocket()
+  {
+    error_code ignored;
+    deadline_.cancel();
+    socket_.close(ignored);
+  }
+
+  /// The session ended with @p ended: counted, logged and told; the next one starts at once (a recipe left without
+  /// variables the controller lacks) or after reconnect_interval.
+  void endSession(Status ended)
+  {
+    ++session_;
+    closeSocket();
+    if (stopping_)
+    {
+      return;
+    }
+    if (!failure_prefix_.empty())
+    {
+      ended = Status::failure(failure_prefix_ + ended.reason());
+    }
+    if (connect_again_at_once_)
+    {
+      connect_again_at_once_ = false;  // with the recipe this controller has (logged by onSetupAnswer())
+      asio::post(io_thread_.context(), [self = shared_from_this()] { self->beginSession(); });
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      last_error_ = ended.reason();
+      streaming_ = false;
+    }
+    if (streamed_)
+    {
+      ++counters_.streams_lost;
+      logTo(config_.log_handler, LogLevel::ERROR,
+            "RTDE client: the robot's state stream ended: " + ended.reason() + "; connecting again");
+      if (callbacks_.on_streaming)
+      {
+        callbacks_.on_streaming(false, ended.reason());
       }
     }
+    else
+    {
+      ++counters_.failed_setups;
+      setup_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+        return "RTDE client: no state stream from " + config_.robot_ip + ": " + ended.reason() + "; trying again in " +
+               std::to_string(config_.reconnect_interval.count()) + " ms";
+      });
+    }
+    if (stopping_)
+    {
+      return;
+    }
+    pause_.expires_after(config_.reconnect_interval);
+    pause_.async_wait([self = shared_from_this()](const error_code& ec) {
+      if (!ec)
+      {
+        self->beginSession();
+      }
+    });
   }
 
   void onTextMessage(const Package& package)
@@ -659,16 +661,36 @@ private:
 
   const RtdeClientConfig config_;
   const Callbacks callbacks_;
-  const int wake_fd_;
+  IoThread& io_thread_;
   std::atomic<bool> stopping_{ false };
 
-  // The client's thread only.
+  // The I/O thread only.
+  tcp::socket socket_;
+  asio::steady_timer deadline_;
+  asio::steady_timer pause_;
+  uint64_t session_ = 0;
+  Phase phase_ = Phase::CONNECTING;
+  std::string where_;
+  std::string deadline_message_;
+  /// Put before the reason of a failure while the current request waits (which step failed).
+  std::string failure_prefix_;
+  PackageType awaited_ = PackageType::REQUEST_PROTOCOL_VERSION;
+  AnswerHandler on_answer_ = nullptr;
+  std::vector<uint8_t> write_buffer_;
+  std::array<uint8_t, 4096> buffer_{};
   rtde::PackageReader reader_;
+  bool streamed_ = false;
+  std::string version_;
+  double session_frequency_ = 0.0;
+  std::vector<OutputVariable> session_recipe_;
+  uint8_t recipe_id_ = 0;
+  rtde::RobotState state_;
+  Clock::time_point last_data_;
+  double last_timestamp_ = -1.0;
   /// The configured recipe less the variables the robot lacked (left_out_); asked for from the next connection on.
   std::vector<OutputVariable> reduced_recipe_;
   std::vector<OutputVariable> left_out_;
   bool connect_again_at_once_ = false;
-  uint8_t buffer_[4096];
   LogThrottle setup_throttle_{ std::chrono::seconds(10) };
   LogThrottle text_message_throttle_{ std::chrono::seconds(10), 10 };
   LogThrottle malformed_throttle_;
@@ -676,7 +698,6 @@ private:
 
   RtdeClientStatistics counters_;
   mutable std::mutex mutex_;  // guards what follows
-  std::condition_variable pause_;
   bool streaming_ = false;
   bool has_state_ = false;
   rtde::RobotState latest_;
@@ -684,17 +705,22 @@ private:
   double frequency_ = 0.0;
   std::string controller_version_;
   std::string last_error_;
-
-  std::thread thread_;
 };
 
 RtdeClient::RtdeClient(RtdeClientConfig config, Callbacks callbacks)
 {
   checkConfig(config);
-  impl_ = std::make_unique<Impl>(std::move(config), std::move(callbacks));
+  io_thread_ = config.io_thread ? config.io_thread : std::make_shared<IoThread>("ur_rtde", config.log_handler);
+  impl_ = std::make_shared<Impl>(std::move(config), std::move(callbacks), *io_thread_);
+  impl_->start();
 }
 
-RtdeClient::~RtdeClient() = default;
+RtdeClient::~RtdeClient()
+{
+  impl_->close();
+  impl_.reset();
+  io_thread_.reset();
+}
 
 bool RtdeClient::isStreaming() const
 {

@@ -5,12 +5,14 @@
 #include <atomic>
 #include <boost/asio.hpp>
 #include <chrono>
+#include <functional>
 #include <mutex>
 #include <set>
 #include <stdexcept>
 #include <thread>
 
 #include "asio_helpers.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/request_line_reader.h"
 
 namespace ur_reverse_interface
@@ -27,14 +29,16 @@ namespace
 constexpr std::size_t ROBOT_GREETING_BYTES = 79;
 }  // namespace
 
-class ScriptSender::Impl
+/// Lives as long as a handler of it or of a client is pending on the I/O thread (each holds it).
+class ScriptSender::Impl : public std::enable_shared_from_this<ScriptSender::Impl>
 {
 public:
-  Impl(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings)
+  Impl(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings, IoThread& io_thread)
     : config_(std::move(config)),
       program_template_(std::move(program_template)),
       settings_(std::move(settings)),
-      acceptor_(io_)
+      io_thread_(io_thread),
+      acceptor_(io_thread.context())
   {
     RobotProgramSettings check = settings_;
     if (check.pc_address.empty())
@@ -57,13 +61,18 @@ public:
     robot_ip_ = RobotIpFilter(config_.robot_ip, "script sender");
     bound_port_ = listenOn(acceptor_, tcp::endpoint(bind_address, config_.port), "script sender");
     log(LogLevel::INFO, "listening on " + endpointText(bind_address.to_string(), bound_port_));
-    startAccept();
-    thread_ = std::thread([this] { io_.run(); });
   }
 
-  ~Impl()
+  /// Starts accepting; once, right after construction.
+  void start()
   {
-    asio::post(io_, [this] {
+    startAccept();
+  }
+
+  /// Closes the listening socket and every client on the I/O thread and returns once they are closed.
+  void close()
+  {
+    io_thread_.runAndWait([this] {
       stopping_ = true;
       error_code ignored;
       acceptor_.close(ignored);
@@ -71,8 +80,8 @@ public:
       {
         session->close();
       }
+      sessions_.clear();
     });
-    thread_.join();
   }
 
   uint16_t port() const
@@ -86,23 +95,23 @@ public:
   }
 
 private:
-  /// One client. Lives on the internal thread; kept alive by its pending handlers and by sessions_.
+  /// One client. Lives on the I/O thread; kept alive by its pending handlers and by sessions_.
   class Session : public std::enable_shared_from_this<Session>
   {
   public:
-    Session(Impl& owner, tcp::socket socket, std::string peer, uint64_t sequence)
-      : owner_(owner),
+    Session(std::shared_ptr<Impl> owner, tcp::socket socket, std::string peer, uint64_t sequence)
+      : owner_(std::move(owner)),
         socket_(std::move(socket)),
         deadline_timer_(socket_.get_executor()),
         peer_(std::move(peer)),
         sequence_(sequence),
-        line_reader_(owner.config_.max_request_bytes)
+        line_reader_(owner_->config_.max_request_bytes)
     {
     }
 
     void start()
     {
-      armDeadline(owner_.config_.request_timeout, "sent no complete request within");
+      armDeadline(owner_->config_.request_timeout, "sent no complete request within");
       readRequest();
     }
 
@@ -119,9 +128,13 @@ private:
     {
       auto self = shared_from_this();
       socket_.async_read_some(asio::buffer(read_buffer_), [this, self](const error_code& ec, std::size_t size) {
+        if (owner_->stopping_)
+        {
+          return;
+        }
         if (ec)
         {
-          owner_.finished(*this);
+          owner_->finished(*this);
           return;
         }
         unprocessed_.append(reinterpret_cast<const char*>(read_buffer_.data()), size);
@@ -135,9 +148,9 @@ private:
       deadline_timer_.expires_after(timeout);
       auto self = shared_from_this();
       deadline_timer_.async_wait([this, self, timeout, what](const error_code& ec) {
-        if (!ec)
+        if (!ec && !owner_->stopping_)
         {
-          owner_.drop(*this, what + " " + std::to_string(timeout.count()) + " ms");
+          owner_->drop(*this, what + " " + std::to_string(timeout.count()) + " ms");
         }
       });
     }
@@ -154,8 +167,8 @@ private:
         unprocessed_.erase(0, consumed);
         if (result == RequestLineReader::Result::TOO_LONG)
         {
-          owner_.drop(
-              *this, "sent more than " + std::to_string(owner_.config_.max_request_bytes) + " bytes without a newline");
+          owner_->drop(*this, "sent more than " + std::to_string(owner_->config_.max_request_bytes) +
+                                  " bytes without a newline");
           return;
         }
         if (result == RequestLineReader::Result::NEED_MORE)
@@ -164,7 +177,7 @@ private:
         }
         if (line != PROGRAM_REQUEST)
         {
-          owner_.ignoreRequest(peer_, line);
+          owner_->ignoreRequest(peer_, line);
           continue;
         }
         sendProgram();
@@ -175,31 +188,35 @@ private:
 
     void sendProgram()
     {
-      const Status status = owner_.programFor(socket_, response_);
+      const Status status = owner_->programFor(socket_, response_);
       if (!status.ok())
       {
-        owner_.drop(*this, "cannot fill the program: " + status.reason());
+        owner_->drop(*this, "cannot fill the program: " + status.reason());
         return;
       }
       response_ += '\n';
-      armDeadline(owner_.config_.write_timeout, "did not take the program within");
+      armDeadline(owner_->config_.write_timeout, "did not take the program within");
       auto self = shared_from_this();
       asio::async_write(socket_, asio::buffer(response_), [this, self](const error_code& write_ec, std::size_t) {
+        if (owner_->stopping_)
+        {
+          return;
+        }
         if (write_ec)
         {
           if (write_ec != asio::error::operation_aborted)
           {
-            owner_.drop(*this, "sending the program failed: " + write_ec.message());
+            owner_->drop(*this, "sending the program failed: " + write_ec.message());
           }
           return;
         }
-        owner_.programSent(peer_);
-        armDeadline(owner_.config_.request_timeout, "sent no complete request within");
+        owner_->programSent(peer_);
+        armDeadline(owner_->config_.request_timeout, "sent no complete request within");
         processRequests();
       });
     }
 
-    Impl& owner_;
+    const std::shared_ptr<Impl> owner_;
     tcp::socket socket_;
     asio::steady_timer deadline_timer_;
     std::string peer_;
@@ -220,7 +237,7 @@ private:
 
   void startAccept()
   {
-    acceptor_.async_accept([this](const error_code& ec, tcp::socket socket) {
+    acceptor_.async_accept([this, self = shared_from_this()](const error_code& ec, tcp::socket socket) {
       if (stopping_ || ec == asio::error::operation_aborted)
       {
         return;
@@ -272,7 +289,7 @@ private:
       drop(session, reason);
     }
     ++counters_.accepted_connections;
-    auto session = std::make_shared<Session>(*this, std::move(socket), peer, ++session_sequence_);
+    auto session = std::make_shared<Session>(shared_from_this(), std::move(socket), peer, ++session_sequence_);
     sessions_.insert(session);
     session->start();
   }
@@ -342,28 +359,34 @@ private:
   RobotIpFilter robot_ip_;
   uint16_t bound_port_ = 0;
 
-  asio::io_context io_;
+  IoThread& io_thread_;
   tcp::acceptor acceptor_;
-  std::thread thread_;
-  bool stopping_ = false;                        // internal thread only
-  std::set<std::shared_ptr<Session>> sessions_;  // internal thread only
+  bool stopping_ = false;                        // I/O thread only
+  std::set<std::shared_ptr<Session>> sessions_;  // I/O thread only
 
   LogThrottle refusal_throttle_;
   LogThrottle ignored_throttle_;
   LogThrottle accept_error_throttle_;
   LogThrottle drop_throttle_;
   LogThrottle sent_throttle_;
-  uint64_t session_sequence_ = 0;  // internal thread only
+  uint64_t session_sequence_ = 0;  // I/O thread only
 
   ScriptSenderStatistics counters_;
 };
 
 ScriptSender::ScriptSender(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings)
-  : impl_(std::make_unique<Impl>(std::move(config), std::move(program_template), std::move(settings)))
+  : io_thread_(config.io_thread ? config.io_thread : std::make_shared<IoThread>("ur_io", config.log_handler))
 {
+  impl_ = std::make_shared<Impl>(std::move(config), std::move(program_template), std::move(settings), *io_thread_);
+  impl_->start();
 }
 
-ScriptSender::~ScriptSender() = default;
+ScriptSender::~ScriptSender()
+{
+  impl_->close();
+  impl_.reset();
+  io_thread_.reset();
+}
 
 uint16_t ScriptSender::port() const
 {
@@ -375,6 +398,229 @@ ScriptSenderStatistics ScriptSender::statistics() const
   return impl_->statistics();
 }
 
+namespace
+{
+/// sendProgramToSecondaryInterface()'s steps on an io_context: connect, read the robot's greeting, send the program;
+/// each step within the timeout. Kept alive by its pending handlers.
+class SecondaryInterfaceSend : public std::enable_shared_from_this<SecondaryInterfaceSend>
+{
+public:
+  SecondaryInterfaceSend(asio::io_context& io, const asio::ip::address& address, uint16_t port,
+                         const std::string& program_template, RobotProgramSettings settings,
+                         std::chrono::milliseconds timeout, std::function<void(const Status&)> done)
+    : socket_(io),
+      timer_(io),
+      endpoint_(address, port),
+      target_(endpointText(address.to_string(), port)),
+      program_template_(program_template),
+      settings_(std::move(settings)),
+      timeout_(timeout),
+      done_(std::move(done))
+  {
+  }
+
+  void start()
+  {
+    step_ = Step::CONNECT;
+    armDeadline();
+    socket_.async_connect(endpoint_, [self = shared_from_this()](const error_code& ec) { self->onConnected(ec); });
+  }
+
+  /// Ends the send with failure (@p why); the callback runs now, unless it already ran.
+  void cancel(const std::string& why)
+  {
+    finish(Status::failure(why));
+  }
+
+private:
+  enum class Step
+  {
+    CONNECT,
+    GREETING,
+    WRITE,
+  };
+
+  void armDeadline()
+  {
+    timer_.expires_after(timeout_);
+    timer_.async_wait([self = shared_from_this()](const error_code& ec) {
+      if (!ec)
+      {
+        self->onDeadline();
+      }
+    });
+  }
+
+  void onDeadline()
+  {
+    const std::string ms = std::to_string(timeout_.count());
+    switch (step_)
+    {
+      case Step::CONNECT:
+        finish(Status::failure("cannot reach the robot's secondary interface at " + target_ + " within " + ms + " ms"));
+        return;
+      case Step::GREETING:
+        finish(greetingMissing());
+        return;
+      case Step::WRITE:
+        finish(Status::failure("sending the program to " + target_ + " timed out after " + ms + " ms"));
+        return;
+    }
+  }
+
+  void onConnected(const error_code& ec)
+  {
+    if (finished_)
+    {
+      return;
+    }
+    if (ec)
+    {
+      finish(Status::failure("cannot connect to the robot's secondary interface at " + target_ + ": " + ec.message()));
+      return;
+    }
+    if (settings_.pc_address.empty())
+    {
+      error_code ignored;
+      settings_.pc_address = normalizedAddress(socket_.local_endpoint(ignored).address()).to_string();
+    }
+    const Status filled = fillRobotProgram(program_template_, settings_, program_);
+    if (!filled.ok())
+    {
+      finish(filled);
+      return;
+    }
+    program_ = wrapAsProgram(program_);
+    // A robot's interface sends its state at once, whatever the client sends: read the first 79 bytes of it before
+    // sending anything, so that a peer that is no robot (it closes at once, or never sends) never gets the program,
+    // and a robot's slow greeting never makes a retry send it twice. Reading them also lets TCP close orderly (the
+    // manual, "Connecting to URControl": closing with unread data resets the connection, and the robot may then drop
+    // the program before running it).
+    step_ = Step::GREETING;
+    armDeadline();
+    readGreeting();
+  }
+
+  void readGreeting()
+  {
+    socket_.async_read_some(asio::buffer(discard_), [self = shared_from_this()](const error_code& ec, std::size_t n) {
+      self->onGreeting(ec, n);
+    });
+  }
+
+  void onGreeting(const error_code& ec, std::size_t bytes)
+  {
+    if (finished_)
+    {
+      return;
+    }
+    greeting_bytes_ += bytes;
+    if (greeting_bytes_ >= ROBOT_GREETING_BYTES)
+    {
+      step_ = Step::WRITE;
+      armDeadline();
+      asio::async_write(
+          socket_, asio::buffer(program_),
+          [self = shared_from_this()](const error_code& write_ec, std::size_t) { self->onWritten(write_ec); });
+      return;
+    }
+    if (ec)
+    {
+      finish(greetingMissing());
+      return;
+    }
+    readGreeting();
+  }
+
+  void onWritten(const error_code& ec)
+  {
+    if (finished_)
+    {
+      return;
+    }
+    if (ec)
+    {
+      finish(Status::failure("sending the program to " + target_ + " failed: " + ec.message()));
+      return;
+    }
+    error_code ignored;
+    socket_.shutdown(tcp::socket::shutdown_send, ignored);
+    finish(Status::success());
+  }
+
+  Status greetingMissing() const
+  {
+    return Status::failure("the secondary interface at " + target_ + " sent " + std::to_string(greeting_bytes_) +
+                           " bytes of its state within " + std::to_string(timeout_.count()) + " ms, not the at least " +
+                           std::to_string(ROBOT_GREETING_BYTES) +
+                           " a robot sends at once: not a robot's interface, or it closed; nothing was sent");
+  }
+
+  void finish(const Status& outcome)
+  {
+    if (finished_)
+    {
+      return;
+    }
+    finished_ = true;
+    timer_.cancel();
+    error_code ignored;
+    socket_.close(ignored);
+    done_(outcome);
+  }
+
+  tcp::socket socket_;
+  asio::steady_timer timer_;
+  const tcp::endpoint endpoint_;
+  const std::string target_;
+  const std::string program_template_;
+  RobotProgramSettings settings_;
+  const std::chrono::milliseconds timeout_;
+  const std::function<void(const Status&)> done_;
+  Step step_ = Step::CONNECT;
+  std::string program_;
+  std::array<uint8_t, 512> discard_{};
+  std::size_t greeting_bytes_ = 0;
+  bool finished_ = false;
+};
+}  // namespace
+
+struct ProgramSend::Impl
+{
+  std::shared_ptr<SecondaryInterfaceSend> send;
+};
+
+ProgramSend::ProgramSend(std::shared_ptr<Impl> impl) : impl_(std::move(impl))
+{
+}
+
+void ProgramSend::cancel(const std::string& why)
+{
+  if (impl_ && impl_->send)
+  {
+    impl_->send->cancel(why);
+  }
+}
+
+ProgramSend startProgramSendToSecondaryInterface(IoThread& io_thread, const std::string& robot_ip,
+                                                 const std::string& program_template, RobotProgramSettings settings,
+                                                 uint16_t port, std::chrono::milliseconds timeout,
+                                                 std::function<void(const Status&)> done)
+{
+  error_code ec;
+  const asio::ip::address address = asio::ip::make_address(robot_ip, ec);
+  if (ec)
+  {
+    done(Status::failure("robot_ip '" + robot_ip + "' is not an IP address"));
+    return ProgramSend(nullptr);
+  }
+  auto impl = std::make_shared<ProgramSend::Impl>();
+  impl->send = std::make_shared<SecondaryInterfaceSend>(io_thread.context(), address, port, program_template,
+                                                        std::move(settings), timeout, std::move(done));
+  impl->send->start();
+  return ProgramSend(impl);
+}
+
 Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::string& program_template,
                                        RobotProgramSettings settings, uint16_t port, std::chrono::milliseconds timeout)
 {
@@ -384,91 +630,14 @@ Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::s
   {
     return Status::failure("robot_ip '" + robot_ip + "' is not an IP address");
   }
-  const std::string target = endpointText(address.to_string(), port);
   asio::io_context io;
-  tcp::socket socket(io);
-
-  error_code connect_result = asio::error::would_block;
-  socket.async_connect(tcp::endpoint(address, port), [&](const error_code& result) { connect_result = result; });
-  io.run_for(timeout);
-  if (connect_result == asio::error::would_block)
-  {
-    socket.close(ec);
-    io.run();
-    return Status::failure("cannot reach the robot's secondary interface at " + target + " within " +
-                           std::to_string(timeout.count()) + " ms");
-  }
-  if (connect_result)
-  {
-    return Status::failure("cannot connect to the robot's secondary interface at " + target + ": " +
-                           connect_result.message());
-  }
-
-  if (settings.pc_address.empty())
-  {
-    settings.pc_address = normalizedAddress(socket.local_endpoint(ec).address()).to_string();
-  }
-  std::string program;
-  const Status filled = fillRobotProgram(program_template, settings, program);
-  if (!filled.ok())
-  {
-    return filled;
-  }
-  program = wrapAsProgram(program);
-
-  // A robot's interface sends its state at once, whatever the client sends: read the first 79 bytes of it before
-  // sending anything, so that a peer that is no robot (it closes at once, or never sends) never gets the program, and
-  // a robot's slow greeting never makes a retry send it twice. Reading them also lets TCP close orderly (the manual,
-  // "Connecting to URControl": closing with unread data resets the connection, and the robot may then drop the
-  // program before running it).
-  std::array<uint8_t, 512> discard{};
-  std::size_t read_total = 0;
-  bool reading = true;
-  const auto read_deadline = std::chrono::steady_clock::now() + timeout;
-  while (reading && read_total < ROBOT_GREETING_BYTES && std::chrono::steady_clock::now() < read_deadline)
-  {
-    io.restart();
-    error_code read_result = asio::error::would_block;
-    socket.async_read_some(asio::buffer(discard), [&](const error_code& result, std::size_t bytes) {
-      read_result = result;
-      read_total += bytes;
-    });
-    io.run_for(std::chrono::duration_cast<std::chrono::milliseconds>(read_deadline - std::chrono::steady_clock::now()));
-    if (read_result == asio::error::would_block)
-    {
-      socket.cancel(ec);
-      io.run();
-    }
-    reading = !read_result;
-  }
-  if (read_total < ROBOT_GREETING_BYTES)
-  {
-    socket.close(ec);
-    return Status::failure("the secondary interface at " + target + " sent " + std::to_string(read_total) +
-                           " bytes of its state within " + std::to_string(timeout.count()) + " ms, not the at least " +
-                           std::to_string(ROBOT_GREETING_BYTES) +
-                           " a robot sends at once: not a robot's interface, or it closed; nothing was sent");
-  }
-
-  io.restart();
-  error_code write_result = asio::error::would_block;
-  asio::async_write(socket, asio::buffer(program),
-                    [&](const error_code& result, std::size_t) { write_result = result; });
-  io.run_for(timeout);
-  if (write_result == asio::error::would_block)
-  {
-    socket.close(ec);
-    io.run();
-    return Status::failure("sending the program to " + target + " timed out after " + std::to_string(timeout.count()) +
-                           " ms");
-  }
-  if (write_result)
-  {
-    return Status::failure("sending the program to " + target + " failed: " + write_result.message());
-  }
-  socket.shutdown(tcp::socket::shutdown_send, ec);
-  socket.close(ec);
-  return Status::success();
+  Status outcome = Status::failure("internal error: the send to the secondary interface never ended");
+  auto send = std::make_shared<SecondaryInterfaceSend>(io, address, port, program_template, std::move(settings),
+                                                       timeout, [&outcome](const Status& status) { outcome = status; });
+  send->start();
+  send.reset();
+  io.run();
+  return outcome;
 }
 
 }  // namespace core

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/read_timeout.h"
 
 namespace ur_reverse_interface
@@ -50,7 +51,10 @@ void StreamingLoop::start()
   {
     return;
   }
-  thread_ = std::thread([this] { run(); });
+  thread_ = std::thread([this] {
+    nameThisThread("ur_stream");
+    run();
+  });
 }
 
 void StreamingLoop::stop()

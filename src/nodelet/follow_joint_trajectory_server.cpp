@@ -1,6 +1,7 @@
 #include "ur_reverse_interface/nodelet/follow_joint_trajectory_server.h"
 
 #include <algorithm>
+#include <boost/asio.hpp>
 #include <chrono>
 
 #include "ur_reverse_interface/core/action_wake_schedule.h"
@@ -44,7 +45,9 @@ FollowJointTrajectoryServer::FollowJointTrajectoryServer(Settings settings, Traj
     canceler_(std::move(canceler)),
     reject_(std::move(reject)),
     log_(std::move(log)),
-    execution_(settings_.execution)
+    execution_(settings_.execution),
+    wake_schedule_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(1.0 / std::max(1.0, settings_.feedback_rate))))
 {
 }
 
@@ -53,15 +56,26 @@ FollowJointTrajectoryServer::~FollowJointTrajectoryServer()
   shutdown();
 }
 
-void FollowJointTrajectoryServer::start(ros::NodeHandle& nh, core::Driver* driver, const std::string& no_driver_reason)
+/// The timer of the next wake the schedule gives; on the timers thread only.
+struct FollowJointTrajectoryServer::WakeTimer
+{
+  explicit WakeTimer(boost::asio::io_context& io) : timer(io)
+  {
+  }
+  boost::asio::steady_timer timer;
+};
+
+void FollowJointTrajectoryServer::start(ros::NodeHandle& nh, core::Driver* driver, const std::string& no_driver_reason,
+                                        core::IoThread& timers)
 {
   driver_ = driver;
   no_driver_reason_ = no_driver_reason;
+  timers_ = &timers;
+  wake_timer_ = std::make_unique<WakeTimer>(timers.context());
   {
     std::lock_guard<std::mutex> lock(mutex_);
     running_ = true;
   }
-  thread_ = std::thread([this] { run(); });
   action_server_ = std::make_unique<ActionServer>(
       nh, "follow_joint_trajectory", [this](GoalHandle goal) { onGoal(goal); },
       [this](GoalHandle goal) { onCancel(goal); }, false);
@@ -78,7 +92,8 @@ void FollowJointTrajectoryServer::shutdown()
   running_ = false;
   cancelOnRobot(lock, apply(execution_.shutdown()));
   lock.unlock();
-  thread_.join();  // started with running_
+  // A settle already posted finds running_ false; none runs after this.
+  timers_->runAndWait([this] { wake_timer_->timer.cancel(); });
   action_server_.reset();
 }
 
@@ -126,10 +141,10 @@ std::vector<uint64_t> FollowJointTrajectoryServer::apply(const core::ExecutionEf
     }
     goals_.erase(found);
   }
-  if (effects.wake)
+  if (effects.wake && running_ && !settle_posted_)
   {
-    woken_ = true;
-    wake_.notify_all();
+    settle_posted_ = true;
+    boost::asio::post(timers_->context(), [this] { settle(); });
   }
   return effects.cancel_on_robot;
 }
@@ -255,45 +270,52 @@ mapping::TrajectoryActionStatistics FollowJointTrajectoryServer::statistics() co
   return statistics;
 }
 
-void FollowJointTrajectoryServer::run()
+void FollowJointTrajectoryServer::settle()
 {
-  core::ActionWakeSchedule schedule(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-      std::chrono::duration<double>(1.0 / std::max(1.0, settings_.feedback_rate))));
   std::unique_lock<std::mutex> lock(mutex_);
-  while (running_)
+  settle_posted_ = false;
+  if (!running_)
   {
-    const auto until_start = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(execution_.secondsUntilStart(ros::Time::now().toSec())));
-    const auto wake_at = schedule.nextWake(execution_.phase(), std::chrono::steady_clock::now(), until_start);
-    if (wake_at)
+    return;
+  }
+  std::optional<core::TrajectoryStartRequest> start_now;
+  const std::vector<uint64_t> cancels = apply(execution_.settle(ros::Time::now().toSec(), start_now));
+  if (start_now)
+  {
+    startOnRobot(lock, *start_now);
+  }
+  else if (!cancels.empty())
+  {
+    cancelOnRobot(lock, cancels);
+  }
+  else if (execution_.phase() == core::ActionGoalPhase::RUNNING &&
+           wake_schedule_.takeFeedback(std::chrono::steady_clock::now()))
+  {
+    const uint64_t id = execution_.activeGoal();
+    if (const core::TrajectoryMonitor* monitor = execution_.takeFreshMonitor())
     {
-      wake_.wait_until(lock, *wake_at, [this] { return woken_; });
-    }
-    else
-    {
-      wake_.wait(lock, [this] { return woken_; });
-    }
-    woken_ = false;
-    std::optional<core::TrajectoryStartRequest> start_now;
-    const std::vector<uint64_t> cancels = apply(execution_.settle(ros::Time::now().toSec(), start_now));
-    if (start_now)
-    {
-      startOnRobot(lock, *start_now);
-    }
-    else if (!cancels.empty())
-    {
-      cancelOnRobot(lock, cancels);
-    }
-    else if (execution_.phase() == core::ActionGoalPhase::RUNNING &&
-             schedule.takeFeedback(std::chrono::steady_clock::now()))
-    {
-      const uint64_t id = execution_.activeGoal();
-      if (const core::TrajectoryMonitor* monitor = execution_.takeFreshMonitor())
-      {
-        goals_.at(id).publishFeedback(mapping::feedbackOf(*monitor, settings_.execution.joint_names, ros::Time::now()));
-      }
+      goals_.at(id).publishFeedback(mapping::feedbackOf(*monitor, settings_.execution.joint_names, ros::Time::now()));
     }
   }
+  if (!running_)
+  {
+    return;
+  }
+  const auto until_start = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(execution_.secondsUntilStart(ros::Time::now().toSec())));
+  const auto wake_at = wake_schedule_.nextWake(execution_.phase(), std::chrono::steady_clock::now(), until_start);
+  if (!wake_at)
+  {
+    wake_timer_->timer.cancel();
+    return;
+  }
+  wake_timer_->timer.expires_at(*wake_at);
+  wake_timer_->timer.async_wait([this](const boost::system::error_code& ec) {
+    if (!ec)
+    {
+      settle();
+    }
+  });
 }
 
 }  // namespace ur_reverse_interface

@@ -5,6 +5,8 @@
 #include <std_msgs/Float64.h>
 #include <tf2_eigen/tf2_eigen.h>
 
+#include <boost/asio.hpp>
+#include <chrono>
 #include <cmath>
 #include <pluginlib/class_list_macros.hpp>
 #include <sstream>
@@ -21,6 +23,19 @@ namespace ur_reverse_interface
 {
 using mapping::MappingResult;
 using mapping::Rejection;
+
+namespace
+{
+constexpr std::chrono::milliseconds STATUS_PERIOD{ 50 };
+}  // namespace
+
+struct ReverseInterfaceNodelet::StatusTimer
+{
+  explicit StatusTimer(boost::asio::io_context& io) : timer(io)
+  {
+  }
+  boost::asio::steady_timer timer;
+};
 
 ReverseInterfaceNodelet::ReverseInterfaceNodelet() = default;
 
@@ -53,7 +68,11 @@ ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
     trajectory_action_->shutdown();
   }
 #endif
-  status_timer_.stop();
+  // Stops the status and the goal's wakes: none runs from here on.
+  if (ros_timers_)
+  {
+    ros_timers_->stop();
+  }
   driver_.reset();
   publishBoundPorts();  // the ports are free: bound_ports goes
 }
@@ -110,6 +129,7 @@ void ReverseInterfaceNodelet::onInit()
 {
   ros::NodeHandle& nh = getPrivateNodeHandle();
   loadStaticParameters();
+  ros_timers_ = std::make_shared<core::IoThread>("ur_ros_timers", logHandler());
 
   robot_program_running_publisher_ = nh.advertise<std_msgs::Bool>("robot_program_running", 1, true);
   control_mode_publisher_ = nh.advertise<ControlModeState>("control_mode", 1, true);
@@ -203,10 +223,29 @@ void ReverseInterfaceNodelet::onInit()
       nh.advertiseService("resend_robot_program", &ReverseInterfaceNodelet::onResendRobotProgram, this);
   script_command_services_->start(nh, driver_.get(), no_driver_reason_);
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
-  trajectory_action_->start(nh, driver_.get(), no_driver_reason_);
+  trajectory_action_->start(nh, driver_.get(), no_driver_reason_, *ros_timers_);
 #endif
+  status_timer_ = std::make_unique<StatusTimer>(ros_timers_->context());
+  boost::asio::post(ros_timers_->context(), [this] {
+    status_timer_->timer.expires_after(STATUS_PERIOD);
+    armStatusTimer();
+  });
+}
 
-  status_timer_ = nh.createWallTimer(ros::WallDuration(0.05), &ReverseInterfaceNodelet::onStatusTimer, this);
+void ReverseInterfaceNodelet::armStatusTimer()
+{
+  status_timer_->timer.async_wait([this](const boost::system::error_code& ec) {
+    if (ec)
+    {
+      return;
+    }
+    onStatusTimer();
+    // On the period's grid; a period missed (a slow reconfigure) is not made up for with a burst.
+    const auto now = std::chrono::steady_clock::now();
+    const auto next = status_timer_->timer.expiry() + STATUS_PERIOD;
+    status_timer_->timer.expires_at(next > now ? next : now + STATUS_PERIOD);
+    armStatusTimer();
+  });
 }
 
 bool ReverseInterfaceNodelet::onResendRobotProgram(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
@@ -221,6 +260,7 @@ bool ReverseInterfaceNodelet::onResendRobotProgram(std_srvs::Trigger::Request&, 
 
 void ReverseInterfaceNodelet::runCommandThread()
 {
+  core::nameThisThread("ur_commands");
   // One below the streaming thread; no timer slack to change (it waits on a queue, not on deadlines), no mlockall
   // (the streaming thread's business).
   const std::string scheduling =
@@ -770,7 +810,7 @@ void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result, 
 #endif
 }
 
-void ReverseInterfaceNodelet::onStatusTimer(const ros::WallTimerEvent&)
+void ReverseInterfaceNodelet::onStatusTimer()
 {
   applyPendingConfig();
   publishBoundPorts();

@@ -1,11 +1,14 @@
 // The pid of a ROS node, for the rostests and the soak benchmark that watch the driver's process.
 #pragma once
 
+#include <dirent.h>
 #include <ros/network.h>
 #include <ros/ros.h>
 #include <xmlrpcpp/XmlRpc.h>
 
 #include <cstdint>
+#include <fstream>
+#include <map>
 #include <string>
 
 namespace ur_reverse_interface
@@ -38,6 +41,33 @@ inline int nodePid(const std::string& node)
     return -1;
   }
   return static_cast<int>(pid_response[2]);
+}
+
+/// The threads of process @p pid, by thread id, with their names (/proc/<pid>/task/<tid>/comm); empty when the process
+/// cannot be read.
+inline std::map<int, std::string> threadsOf(int pid)
+{
+  std::map<int, std::string> threads;
+  const std::string tasks = "/proc/" + std::to_string(pid) + "/task";
+  DIR* directory = ::opendir(tasks.c_str());
+  if (directory == nullptr)
+  {
+    return threads;
+  }
+  while (const dirent* entry = ::readdir(directory))
+  {
+    const std::string tid = entry->d_name;
+    if (tid.empty() || tid.find_first_not_of("0123456789") != std::string::npos)
+    {
+      continue;
+    }
+    std::ifstream comm(tasks + "/" + tid + "/comm");
+    std::string name;
+    std::getline(comm, name);
+    threads[std::stoi(tid)] = name;
+  }
+  ::closedir(directory);
+  return threads;
 }
 
 }  // namespace rostest_helpers

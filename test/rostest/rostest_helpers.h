@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -314,6 +315,10 @@ protected:
     ros::NodeHandle private_nh("~");
     const std::string manager = private_nh.param<std::string>("manager", "/driver_manager");
     const std::string name = driver_.substr(driver_.rfind('/') + 1);
+    // The manager's threads before the driver: it answers load_nodelet once it is up.
+    ASSERT_TRUE(ros::service::waitForService(manager + "/load_nodelet", ros::Duration(30.0))) << manager;
+    manager_pid_ = nodePid(manager);
+    manager_threads_before_driver_ = threadsOf(manager_pid_);
     ASSERT_NO_FATAL_FAILURE(loadDriver(manager, name));
     loaded = true;
   }
@@ -328,6 +333,9 @@ protected:
   }
   std::unique_ptr<RobotUnderTest> robot_under_test;
   MessageRecorder<RobotStatus> status{ "/driver/robot_status" };
+  /// The manager's process and its threads before it loaded the driver.
+  static inline int manager_pid_ = -1;
+  static inline std::map<int, std::string> manager_threads_before_driver_;
 };
 
 /// The main() of a rostest checker: gtest and ROS set up, callbacks on two background threads, every test run.

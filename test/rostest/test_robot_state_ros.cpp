@@ -1,6 +1,7 @@
 // The robot's state from its RTDE interface, seen from ROS: the driver against the simulated controller
 // (robot_state.test).
 
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <std_msgs/Float64.h>
 #include <std_srvs/SetBool.h>
@@ -9,7 +10,9 @@
 #include <tf2_ros/transform_listener.h>
 #include <trajectory_msgs/JointTrajectory.h>
 
+#include <iostream>
 #include <map>
+#include <set>
 
 #include "rostest_helpers.h"
 #include "ur_reverse_interface/ReverseFrameStamped.h"
@@ -35,6 +38,54 @@ std::vector<int64_t> keyOf(const std::vector<double>& values)
   return key;
 }
 }  // namespace
+
+TEST_F(RobotStateTest, TheDriverAddsAtMostFiveThreadsToItsManagerAndNamesItsOwn)
+{
+  // The robot program on every socket (SetUp waited for the reverse one and for the RTDE stream).
+  LineRecorder<diagnostic_msgs::DiagnosticArray> sockets(
+      "/diagnostics", [](const diagnostic_msgs::DiagnosticArray& message, Lines& lines) {
+        for (const auto& status : message.status)
+        {
+          for (const auto& value : status.values)
+          {
+            lines.push_back(value.key + "=" + value.value);
+          }
+        }
+      });
+  ASSERT_TRUE(waitFor(
+      [&] {
+        return sockets.contains("trajectory socket connected=True") &&
+               sockets.contains("script command socket connected=True");
+      },
+      ros::WallDuration(30.0)))
+      << "the robot program never connected to the trajectory and script command sockets";
+  ASSERT_GT(manager_pid_, 0);
+  ASSERT_FALSE(manager_threads_before_driver_.empty());
+
+  std::map<int, std::string> added = threadsOf(manager_pid_);
+  for (const auto& [tid, name] : manager_threads_before_driver_)
+  {
+    added.erase(tid);
+  }
+  std::string shown;
+  std::multiset<std::string> names;
+  for (const auto& [tid, name] : added)
+  {
+    shown += " " + name + "(" + std::to_string(tid) + ")";
+    names.insert(name);
+  }
+  std::cout << "threads the driver added to its manager:" << shown << std::endl;
+  EXPECT_LE(added.size(), 5u) << "threads the driver added to its manager:" << shown;
+  // One I/O thread for every socket of the robot and its RTDE interface, one streaming thread, one for the ROS-side
+  // timers (status, the trajectory goal's wakes).
+  EXPECT_EQ(names.count("ur_io"), 1u) << shown;
+  EXPECT_EQ(names.count("ur_stream"), 1u) << shown;
+  EXPECT_EQ(names.count("ur_ros_timers"), 1u) << shown;
+  EXPECT_EQ(names.count("ur_rtde"), 0u) << "the RTDE client has a thread of its own:" << shown;
+  // The threads ours are named after: what a thread of the manager's is called. More than one such would be one of ours
+  // left unnamed (roscpp's timer thread, which actionlib's status timer starts, is one).
+  EXPECT_LE(names.count("nodelet"), 1u) << "a thread the driver added kept the manager's name:" << shown;
+}
 
 TEST_F(RobotStateTest, JointStatesFollowAServojSineStepByStep)
 {

@@ -7,7 +7,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <list>
@@ -22,6 +21,7 @@
 #include "ur_reverse_interface/core/confirmation_watch.h"
 #include "ur_reverse_interface/core/counter.h"
 #include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/reverse_interface.h"
@@ -273,9 +273,10 @@ struct DriverStatistics
  * the robot), drops the running command and refuses motion until the robot is back in NORMAL or REDUCED.
  *
  * Threads: commands may come from any thread, concurrently; they take a shared lock on the servers, a restart the
- * exclusive one. The servers' I/O threads deliver connection changes and results; the streaming loop has its own
- * thread; a worker thread retries a failed server start and sends the program in headless mode; the RTDE client has
- * its own thread, which delivers the robot's state and takes the servers' shared lock when the safety state changes.
+ * exclusive one. One I/O thread ("ur_io") runs every server's connections, delivers connection changes and results,
+ * retries a failed server start, watches the robot's answers and sends the program in headless mode; the streaming
+ * loop has its own thread ("ur_stream"); the RTDE client has its own ("ur_rtde"), which delivers the robot's state and
+ * takes the servers' shared lock when the safety state changes. doc/threading.md has the lock order.
  */
 class Driver
 {
@@ -284,7 +285,7 @@ public:
 
   /// @throws std::invalid_argument for an empty program template or a step time outside [1, 200] ms.
   explicit Driver(DriverConfig config, DriverCallbacks callbacks = {});
-  /// Stops the worker, the loop and the servers; the ports are free when it returns.
+  /// Stops the timers, the loop, the servers and the I/O thread; the ports are free when it returns.
   ~Driver();
 
   Driver(const Driver&) = delete;
@@ -374,11 +375,28 @@ public:
 
 private:
   struct Servers;
+  struct Timers;
 
-  /// Starts servers for @p settings; servers_mutex_ held exclusively, none running.
-  Status startServersLocked(const DriverSettings& settings);
-  /// Stops the running servers; servers_mutex_ held exclusively. @p why: the FAILURE reason for lost trajectories.
-  void stopServersLocked(const std::string& why);
+  /// Servers out of service, closed with no lock held: closing them waits for the I/O thread, whose handlers take the
+  /// driver's locks.
+  struct RetiredServers
+  {
+    std::unique_ptr<Servers> servers;
+    /// Trajectories that were running on them.
+    int lost = 0;
+    /// A failed start: a robot had connected to one of them.
+    bool robot_was_connected = false;
+  };
+  /// Starts servers for @p settings; servers_mutex_ held exclusively, none running. On failure, what had started is
+  /// left in @p failed_start for closeFailedStart().
+  Status startServersLocked(const DriverSettings& settings, RetiredServers& failed_start);
+  /// Takes the running servers out of service; servers_mutex_ held exclusively.
+  RetiredServers retireServersLocked();
+  /// Closes retired servers and tells what went with them; no lock held. @p why: the FAILURE reason for lost
+  /// trajectories.
+  void closeRetiredServers(RetiredServers retired, const std::string& why);
+  /// Closes what a failed start left; no lock held.
+  void closeFailedStart(RetiredServers failed_start);
   /// Ends @p count trajectories with FAILURE and @p reason, the oldest first, counted in @p counted_in;
   /// trajectory_results_mutex_ held.
   void failTrajectories(int count, const std::string& reason, Counter& counted_in);
@@ -400,9 +418,10 @@ private:
   Status endToolContactIf(bool also_in_contact);
   /// tool_contact_mutex_ held.
   void setToolContactState(ToolContactState state);
-  /// Starts, restarts or stops the RTDE client for @p settings; robot_state_config_mutex_ held, never servers_mutex_
-  /// (its thread takes it). @p forget_safety_stop: with the client off, release a safety stop's hold (the state is no
-  /// longer read), else keep it for the next servers. @return failure when the client could not start.
+  /// Starts, restarts or stops the RTDE client for @p settings; robot_state_config_mutex_ held and no other lock (an
+  /// old client closes on the I/O thread, whose handlers take them). @p forget_safety_stop: with the client off,
+  /// release a safety stop's hold (the state is no longer read), else keep it for the next servers. @return failure
+  /// when the client could not start.
   Status applyRobotStateSettingsLocked(const DriverSettings& settings, bool forget_safety_stop);
   void onRobotState(const rtde::RobotState& state);
   /// Robot pacing: tells the loop of a robot step when a usable state came @p since_last, one control step, after
@@ -410,24 +429,43 @@ private:
   void paceLoop(std::optional<double> since_last);
   /// The safety state changed to @p stopped (safety mode @p mode): trajectories, the running command and the hold.
   void onSafetyChange(bool stopped, int32_t mode);
-  void requestProgramSend();
-  /// @p watch (cancel_watch_ or tool_contact_end_watch_) waits for @p answers_owed answers from now on.
+  /// Headless mode: sends the program of the servers of @p generation to @p robot_ip, on the I/O thread, retried every
+  /// retry_interval while those servers run.
+  void requestProgramSend(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip);
+  /// @p watch (cancel_watch_ or tool_contact_end_watch_, its lock held) waits for @p answers_owed answers from now on.
   void awaitAnswers(ConfirmationWatch& watch, int answers_owed);
-  /// The robot gave one of the answers @p watch waits for; @p nothing_more_owed: nothing is left to answer.
+  /// The robot gave one of the answers @p watch (its lock held) waits for; @p nothing_more_owed: nothing is left to
+  /// answer.
   void answerCame(ConfirmationWatch& watch, bool nothing_more_owed);
   /// From the next wait on, the robot has @p timeout for an answer.
   void applyConfirmationTimeout(std::chrono::milliseconds timeout);
-  /// The worker's: the robot did not answer a CANCEL in time: the trajectories that still owe their answer end.
-  void cancelUnconfirmed(const ConfirmationWatch::Overdue& overdue);
-  /// The worker's: the robot did not answer the END of tool contact in time: the detection ends.
-  void toolContactEndUnconfirmed(const ConfirmationWatch::Overdue& overdue);
-  void runWorker();
+  /// @name On the I/O thread.
+  /// @{
+  /// Arms the timer of cancel_watch_ (@p cancel) or of tool_contact_end_watch_ for when its answer is due.
+  void armAnswerTimer(bool cancel);
+  void onAnswersDue(bool cancel);
+  /// The robot did not answer a CANCEL in time: the trajectories that still owe their answer end. servers_mutex_ and
+  /// trajectory_results_mutex_ held, servers running.
+  void cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue);
+  /// The robot did not answer the END of tool contact in time: the detection ends. servers_mutex_ and
+  /// tool_contact_mutex_ held.
+  void toolContactEndUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue);
+  void retryStart();
+  void sendProgramFor(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip);
+  /// @}
+  /// Any thread: a server start is tried again @p after from now.
+  void scheduleStartRetry(std::chrono::milliseconds after);
+  void countProgramSend(const Status& sent, const std::string& robot_ip);
   void log(LogLevel level, const std::string& message) const;
 
   const DriverConfig config_;
   const DriverCallbacks callbacks_;
+  /// The robot's I/O thread: every server's connections, the timers, the headless program send. Stopped last.
+  std::shared_ptr<IoThread> io_thread_;
+  std::unique_ptr<Timers> timers_;
 
-  /// Commands hold it shared while they use the servers; configure() and stopServers() exclusively.
+  /// Commands hold it shared while they use the servers; configure(), stopServers() and a start retry exclusively,
+  /// never while servers close (RetiredServers).
   mutable std::shared_mutex servers_mutex_;
   std::unique_ptr<Servers> servers_;
   /// The settings last accepted, and whether servers should run for them (false after stopServers()).
@@ -449,30 +487,28 @@ private:
   std::atomic<ToolContactState> tool_contact_state_view_{ ToolContactState::OFF };
 
   /// Held through configure() and stopServers() (before servers_mutex_), so the servers and the RTDE client follow the
-  /// newest settings; held while an old RTDE client is joined, so nothing its thread waits for may take it.
+  /// newest settings; the one lock held while something closes on the I/O thread, so no handler there may take it.
   std::mutex robot_state_config_mutex_;
-  /// Guards the RTDE client pointer and the settings it runs with; held only briefly, never with servers_mutex_.
+  /// Guards the RTDE client pointer, the settings it runs with and latest_usable_state_; held only briefly, never with
+  /// servers_mutex_.
   mutable std::mutex robot_state_mutex_;
   std::unique_ptr<RtdeClient> rtde_client_;
   RobotStateSettings robot_state_settings_;
   std::string robot_state_ip_;
-  /// Serializes safety changes (the RTDE thread, and disabling the robot state).
-  std::mutex safety_mutex_;
   /// Held from the loop's decision whose trajectory a result is (or how many are lost) to its on_trajectory_result
-  /// calls, on the I/O threads and the RTDE client's: the owner gets the results in the order of their trajectories.
-  /// Taken after servers_mutex_ and safety_mutex_ (cancelTrajectoryOf(): after trajectory_mutex_ alone); not while
-  /// the servers are torn down (stopServersLocked() takes it once they are gone). executeTrajectory() holds it while
-  /// START is queued, so the owner is recorded before a result can come.
+  /// calls: the owner gets the results in the order of their trajectories. Taken after servers_mutex_
+  /// (cancelTrajectoryOf(): after trajectory_mutex_ alone). executeTrajectory() holds it while START is
+  /// queued, so the owner is recorded before a result can come.
   std::mutex trajectory_results_mutex_;
   /// The owners of the started trajectories whose result has not been delivered, the oldest first; under
   /// trajectory_results_mutex_.
   std::list<uint64_t> trajectory_owners_;
   std::atomic<bool> safety_stopped_{ false };
   std::atomic<bool> pace_streaming_{ true };
-  /// The RTDE thread's (replaced only while none runs): which states are acted on, and the safety stop's debounce.
+  /// The I/O thread's (replaced only while no RTDE client runs): which states are acted on, and the safety stop's
+  /// debounce. safety_stopped_ changes on the I/O thread only.
   RobotStateScreen state_screen_{ 1 };
-  /// The newest state the screen let through in the current stream; guards nothing else.
-  mutable std::mutex usable_state_mutex_;
+  /// The newest state the screen let through in the current stream.
   std::optional<rtde::RobotState> latest_usable_state_;
   LogThrottle refused_state_throttle_;
   /// Safety stops and their ends, each on its own: every one gets through, unless a peer flips them more than twice a
@@ -482,19 +518,12 @@ private:
   /// Which robot states align the loop's cycle with the robot's step, and when one last did.
   RobotStepPacing robot_step_pacing_{ config_.step_time };
 
-  /// The worker's schedule; guards what follows. Lock order: servers_mutex_, trajectory_results_mutex_ and
-  /// tool_contact_mutex_ before worker_mutex_; nothing is taken while it is held.
-  std::mutex worker_mutex_;
-  std::condition_variable worker_wake_;
-  bool worker_running_ = true;
-  bool start_retry_due_ = false;
-  Clock::time_point next_start_attempt_;
-  bool program_send_due_ = false;
-  Clock::time_point next_program_send_;
-  /// The robot's answers owed to a CANCEL and to an END of tool contact (DriverSettings::confirmation_timeout).
+  /// The robot's answers owed to a CANCEL (under trajectory_results_mutex_) and to an END of tool contact (under
+  /// tool_contact_mutex_); DriverSettings::confirmation_timeout.
   ConfirmationWatch cancel_watch_{ DEFAULT_CONFIRMATION_TIMEOUT };
   ConfirmationWatch tool_contact_end_watch_{ DEFAULT_CONFIRMATION_TIMEOUT };
-  std::thread worker_;
+  /// Counts server starts and stops: a headless program send for servers that are gone is not retried.
+  std::atomic<uint64_t> servers_generation_{ 0 };
 
   /// The counters over the driver's life; statistics() fills in the rest of its snapshot.
   DriverStatistics counters_;

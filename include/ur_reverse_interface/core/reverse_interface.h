@@ -13,6 +13,7 @@
 #include "ur_reverse_interface/core/counter.h"
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/frames_in_flight.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/robot_server.h"
@@ -44,6 +45,8 @@ struct ReverseInterfaceConfig
   std::chrono::milliseconds robot_stalled_after{ 0 };
   /// Receives all log messages; empty means stderr.
   LogHandler log_handler;
+  /// The robot's I/O thread, shared with its other servers (Driver); empty: one of its own.
+  std::shared_ptr<IoThread> io_thread;
 };
 
 /// Counters of a ReverseInterface; all monotonically increasing.
@@ -84,9 +87,9 @@ struct ReverseInterfaceStatistics
  *        of 8 int32 (read timeout, six values, control mode).
  *
  * One robot at a time (see RobotServer for who may connect). Writes may come from any thread and are serialized;
- * connection events arrive on an internal thread. A write never blocks longer than write_timeout: a robot that does
- * not drain its socket is disconnected and reported. Every refused or failed write returns false and logs why (the
- * first of a series at once, repeats at most once per second) and sends nothing.
+ * connection events arrive on the I/O thread (the config's io_thread, or one of its own). A write never blocks longer
+ * than write_timeout: a robot that does not drain its socket is disconnected and reported. Every refused or failed
+ * write returns false and logs why (the first of a series at once, repeats at most once per second) and sends nothing.
  *
  * The robot program reports after each frame it read how many it has read (FRAMES_READ_REPORT_BYTES, see protocol.h);
  * while it has max_frames_in_flight frames unread, no frame but STOPPED is sent, so no frame waits long at a robot that
@@ -95,10 +98,10 @@ struct ReverseInterfaceStatistics
 class ReverseInterface final : public ServesOneRobot
 {
 public:
-  /// Called on the internal thread with true when the robot program connected and false when it disconnected, and
+  /// Called on the I/O thread with true when the robot program connected and false when it disconnected, and
   /// the connection concerned.
   using ProgramStateCallback = std::function<void(bool program_running, const ConnectionInfo& connection)>;
-  /// Called on the internal thread when the robot's connection ended.
+  /// Called on the I/O thread when the robot's connection ended.
   using DisconnectionCallback = std::function<void(const ConnectionInfo& connection)>;
 
   /**
@@ -108,7 +111,7 @@ public:
    */
   explicit ReverseInterface(ReverseInterfaceConfig config, ProgramStateCallback program_state_callback = {});
 
-  /// Stops listening, closes the connection and joins the internal thread. No callback runs after it started.
+  /// Stops listening and closes the connection (on the I/O thread; see RobotServer). No callback runs after it started.
   ~ReverseInterface();
 
   ReverseInterface(const ReverseInterface&) = delete;

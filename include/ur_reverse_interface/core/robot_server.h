@@ -13,6 +13,7 @@
 #include <string>
 
 #include "ur_reverse_interface/core/counter.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 
 namespace ur_reverse_interface
@@ -47,10 +48,12 @@ struct RobotServerConfig
   int send_buffer_bytes = 0;
   /// Receives all log messages; empty means stderr.
   LogHandler log_handler;
+  /// The I/O thread to accept, read and close on, shared with the robot's other servers; empty: one of its own.
+  std::shared_ptr<IoThread> io_thread;
 };
 
 /// The RobotServerConfig named @p name of a server whose own settings have port, bind_address, robot_ip,
-/// write_timeout and log_handler (the send buffer stays the kernel's unless the caller sets it).
+/// write_timeout, log_handler and io_thread (the send buffer stays the kernel's unless the caller sets it).
 template <typename ServerSettings>
 RobotServerConfig robotServerConfig(const std::string& name, const ServerSettings& settings)
 {
@@ -61,6 +64,7 @@ RobotServerConfig robotServerConfig(const std::string& name, const ServerSetting
   config.robot_ip = settings.robot_ip;
   config.write_timeout = settings.write_timeout;
   config.log_handler = settings.log_handler;
+  config.io_thread = settings.io_thread;
   return config;
 }
 
@@ -95,17 +99,18 @@ enum class SendResult
  * old one (a restarted robot program is never locked out); a connection from any other address is closed at once and
  * logged. With robot_ip set, no other address may connect at all. After a disconnect the server keeps listening.
  *
- * Connections are accepted and read on one internal thread (Boost.Asio). send() runs on the caller's thread and may be
- * called from any thread. Accepted sockets use TCP_NODELAY; sends never raise SIGPIPE.
+ * Connections are accepted and read on an I/O thread (Boost.Asio): RobotServerConfig::io_thread, or one of its own.
+ * The callbacks run there. send() runs on the caller's thread and may be called from any thread. Accepted sockets use
+ * TCP_NODELAY; sends never raise SIGPIPE.
  */
 class RobotServer
 {
 public:
-  /// Called on the internal thread when a robot connected.
+  /// Called on the I/O thread when a robot connected.
   using ConnectCallback = std::function<void(const ConnectionInfo& connection)>;
-  /// Called on the internal thread when a robot's connection ended, with the reason.
+  /// Called on the I/O thread when a robot's connection ended, with the reason.
   using DisconnectCallback = std::function<void(const ConnectionInfo& connection, const std::string& reason)>;
-  /// Called on the internal thread with bytes received from the robot. The bytes are valid during the call only.
+  /// Called on the I/O thread with bytes received from the robot. The bytes are valid during the call only.
   using DataCallback = std::function<void(const ConnectionInfo& connection, const uint8_t* data, std::size_t size)>;
 
   /// The callbacks of a server; each may be empty. None is called once the destructor has started.
@@ -117,13 +122,15 @@ public:
   };
 
   /**
-   * @brief Binds, listens and starts the internal thread.
+   * @brief Binds, listens and starts accepting on the I/O thread (starting one of its own when none is given).
    * @throws std::runtime_error naming the address and port when the socket cannot be bound or listened on, or when
    *         bind_address or robot_ip is not an IP address.
    */
   RobotServer(RobotServerConfig config, Callbacks callbacks);
 
-  /// Closes the listening socket and any connection and joins the internal thread. Runs no callback.
+  /// Closes the listening socket and any connection (on the I/O thread, waiting for it; at once on it) and, with a
+  /// thread of its own, joins it. Runs no callback. Must not be called with a lock held that a callback of any server
+  /// on the same I/O thread may wait for.
   ~RobotServer();
 
   RobotServer(const RobotServer&) = delete;
@@ -142,7 +149,7 @@ public:
    * @brief Sends @p size bytes to the connected robot. Any thread; concurrent calls are serialized.
    *
    * Blocks at most write_timeout (plus scheduling), however the robot behaves. On TIMED_OUT or FAILED the connection is
-   * dropped (on_disconnect follows on the internal thread) and @p error says why. A dropped connection may have
+   * dropped (on_disconnect follows on the I/O thread) and @p error says why. A dropped connection may have
    * received part of the data. Does not allocate on success.
    * @param expected_connection_id when not 0, send only if the connected robot still has this ConnectionInfo::id;
    *        otherwise NOT_CONNECTED. Keeps data computed for one connection away from its successor.
@@ -152,7 +159,7 @@ public:
 
   /**
    * @brief Drops the connection @p connection_id if it is still the current one, discarding whatever it has not
-   *        delivered yet (reset); on_disconnect follows on the internal thread. Any thread.
+   *        delivered yet (reset); on_disconnect follows on the I/O thread. Any thread.
    * @return false when that connection is no longer the current one.
    */
   bool drop(uint64_t connection_id, const std::string& reason);
@@ -162,7 +169,8 @@ public:
 
 private:
   class Impl;
-  std::unique_ptr<Impl> impl_;
+  std::shared_ptr<IoThread> io_thread_;
+  std::shared_ptr<Impl> impl_;
 };
 
 /// Name of a send result ("SENT", ...).

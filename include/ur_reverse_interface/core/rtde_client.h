@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ur_reverse_interface/core/counter.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/rtde_protocol.h"
 
@@ -43,6 +44,8 @@ struct RtdeClientConfig
   std::chrono::milliseconds reconnect_interval{ 1000 };
   /// Receives all log messages; empty means stderr.
   LogHandler log_handler;
+  /// The I/O thread to connect and read on, shared with the robot's servers (Driver); empty: one of its own.
+  std::shared_ptr<IoThread> io_thread;
 };
 
 /// Counters and state of an RtdeClient; the counters increase monotonically.
@@ -76,7 +79,8 @@ struct RtdeClientStatistics
 };
 
 /**
- * @brief Reads the robot's state over RTDE (protocol version 2) on a thread of its own.
+ * @brief Reads the robot's state over RTDE (protocol version 2) on an I/O thread (RtdeClientConfig::io_thread, or one
+ *        of its own), without blocking it.
  *
  * Per connection: request protocol version 2, read the controller version, set up the output recipe at the
  * configured frequency, start. Then each data package is decoded into an rtde::RobotState and passed to on_state.
@@ -87,7 +91,7 @@ struct RtdeClientStatistics
 class RtdeClient
 {
 public:
-  /// Callbacks, each on the client's thread; they must not call back into the client's destructor.
+  /// Callbacks, each on the I/O thread; they must not destroy the client.
   struct Callbacks
   {
     /// Every decoded data package.
@@ -99,13 +103,14 @@ public:
   };
 
   /**
-   * @brief Starts the client's thread, which connects at once.
+   * @brief Starts the client: it connects at once, on the I/O thread.
    * @throws std::invalid_argument for an empty robot_ip, a negative or non-finite frequency, a recipe without a
    *         required variable, or non-positive timeouts.
    */
   RtdeClient(RtdeClientConfig config, Callbacks callbacks);
 
-  /// Closes the connection and joins the thread; no callback runs after it returned.
+  /// Closes the connection (on the I/O thread, waiting for it; see RobotServer) and, with a thread of its own, joins
+  /// it; no callback runs after it returned.
   ~RtdeClient();
 
   RtdeClient(const RtdeClient&) = delete;
@@ -122,7 +127,8 @@ public:
 
 private:
   class Impl;
-  std::unique_ptr<Impl> impl_;
+  std::shared_ptr<IoThread> io_thread_;
+  std::shared_ptr<Impl> impl_;
 };
 
 }  // namespace core

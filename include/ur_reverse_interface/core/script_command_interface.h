@@ -12,6 +12,7 @@
 #include <string>
 
 #include "ur_reverse_interface/core/counter.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/robot_server.h"
@@ -39,6 +40,8 @@ struct ScriptCommandInterfaceConfig
   std::string robot_software_version;
   /// Receives all log messages; empty means stderr.
   LogHandler log_handler;
+  /// The robot's I/O thread, shared with its other servers (Driver); empty: one of its own.
+  std::shared_ptr<IoThread> io_thread;
 };
 
 /// Counters of a ScriptCommandInterface; all monotonically increasing.
@@ -64,16 +67,16 @@ struct ScriptCommandInterfaceStatistics
  * Each call checks its arguments and whether the robot's PolyScope runs the command, then sends the 112 bytes at once
  * (nothing is queued, so a robot that reconnects never gets a command given before). A refused or failed call returns
  * failure with the reason, is logged (throttled) and counted, and sends nothing. Calls may come from any thread; tool
- * contact results and connection events arrive on an internal thread. The result stream is read as 4-byte messages: a
- * result split over TCP segments still decodes; unknown values and bytes of a message that stays incomplete are logged
- * and ignored.
+ * contact results and connection events arrive on the I/O thread (the config's io_thread, or one of its own). The
+ * result stream is read as 4-byte messages: a result split over TCP segments still decodes; unknown values and bytes of
+ * a message that stays incomplete are logged and ignored.
  */
 class ScriptCommandInterface final : public ServesOneRobot
 {
 public:
-  /// Called on the internal thread with each tool contact result.
+  /// Called on the I/O thread with each tool contact result.
   using ToolContactCallback = std::function<void(ToolContactResult result)>;
-  /// Called on the internal thread with true when a robot connected and false when it disconnected.
+  /// Called on the I/O thread with true when a robot connected and false when it disconnected.
   using ConnectionCallback = std::function<void(bool connected)>;
 
   /**
@@ -84,7 +87,7 @@ public:
   explicit ScriptCommandInterface(ScriptCommandInterfaceConfig config, ToolContactCallback tool_contact_callback = {},
                                   ConnectionCallback connection_callback = {});
 
-  /// Closes the connection and joins the internal thread. No callback runs after it started.
+  /// Closes the connection (on the I/O thread; see RobotServer). No callback runs after it started.
   ~ScriptCommandInterface();
 
   ScriptCommandInterface(const ScriptCommandInterface&) = delete;

@@ -8,10 +8,12 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
 #include "ur_reverse_interface/core/counter.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/robot_program.h"
@@ -47,6 +49,8 @@ struct ScriptSenderConfig
   std::size_t max_clients = 16;
   /// Receives all log messages; empty means stderr.
   LogHandler log_handler;
+  /// The robot's I/O thread, shared with its other servers (Driver); empty: one of its own.
+  std::shared_ptr<IoThread> io_thread;
 };
 
 /// Counters of a ScriptSender; all monotonically increasing.
@@ -68,9 +72,8 @@ struct ScriptSenderStatistics
  * @brief A TCP server that answers "request_program\n" with the filled robot program followed by "\n".
  *
  * Any number of clients (up to max_clients) at once, each within its request and write deadlines; any other request
- * line gets no answer and is logged. The program
- * is filled per connection, with the PC address the robot used to reach this server unless settings.pc_address is set.
- * Runs one internal thread.
+ * line gets no answer and is logged. The program is filled per connection, with the PC address the robot used to reach
+ * this server unless settings.pc_address is set. Runs on ScriptSenderConfig::io_thread, or on a thread of its own.
  */
 class ScriptSender
 {
@@ -82,7 +85,8 @@ public:
    */
   ScriptSender(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings);
 
-  /// Closes the listening socket and every client and joins the internal thread.
+  /// Closes the listening socket and every client (on the I/O thread, waiting for it) and, with a thread of its own,
+  /// joins it.
   ~ScriptSender();
 
   ScriptSender(const ScriptSender&) = delete;
@@ -96,7 +100,8 @@ public:
 
 private:
   class Impl;
-  std::unique_ptr<Impl> impl_;
+  std::shared_ptr<IoThread> io_thread_;
+  std::shared_ptr<Impl> impl_;
 };
 
 /**
@@ -112,6 +117,30 @@ private:
 Status sendProgramToSecondaryInterface(const std::string& robot_ip, const std::string& program_template,
                                        RobotProgramSettings settings, uint16_t port = DEFAULT_SECONDARY_INTERFACE_PORT,
                                        std::chrono::milliseconds timeout = std::chrono::milliseconds(2000));
+
+/// A send started by startProgramSendToSecondaryInterface(); empty when it could not start.
+class ProgramSend
+{
+public:
+  struct Impl;
+  ProgramSend() = default;
+  explicit ProgramSend(std::shared_ptr<Impl> impl);
+  /// Ends the send with failure @p why, unless it has ended; its callback runs now. On its I/O thread only.
+  void cancel(const std::string& why);
+
+private:
+  std::shared_ptr<Impl> impl_;
+};
+
+/**
+ * @brief sendProgramToSecondaryInterface() without blocking: the connection, the read of the robot's greeting and the
+ *        send run on @p io_thread, each step within @p timeout, and @p done runs there once with the outcome (on the
+ *        caller's thread, at once, for a @p robot_ip that is not an IP address).
+ */
+ProgramSend startProgramSendToSecondaryInterface(IoThread& io_thread, const std::string& robot_ip,
+                                                 const std::string& program_template, RobotProgramSettings settings,
+                                                 uint16_t port, std::chrono::milliseconds timeout,
+                                                 std::function<void(const Status&)> done);
 
 }  // namespace core
 }  // namespace ur_reverse_interface

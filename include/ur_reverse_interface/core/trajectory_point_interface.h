@@ -13,6 +13,7 @@
 
 #include "ur_reverse_interface/core/counter.h"
 #include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/robot_server.h"
@@ -40,6 +41,8 @@ struct TrajectoryPointInterfaceConfig
   std::chrono::milliseconds result_reassembly_window{ 100 };
   /// Receives all log messages; empty means stderr.
   LogHandler log_handler;
+  /// The robot's I/O thread, shared with its other servers (Driver); empty: one of its own.
+  std::shared_ptr<IoThread> io_thread;
 };
 
 /// Counters of a TrajectoryPointInterface; all monotonically increasing.
@@ -62,24 +65,24 @@ struct TrajectoryPointInterfaceStatistics
 /**
  * @brief The PC side of the trajectory socket. One robot at a time (see RobotServer).
  *
- * Writes may come from any thread; results and connection events arrive on an internal thread. The robot sends one
- * int32 per finished trajectory; the byte stream is read as 4-byte messages, so a result split over TCP segments still
- * decodes. A complete message with an unknown value, and bytes of a message that stays incomplete, are logged and
- * ignored.
+ * Writes may come from any thread; results and connection events arrive on the I/O thread (the config's io_thread, or
+ * one of its own). The robot sends one int32 per finished trajectory; the byte stream is read as 4-byte messages, so a
+ * result split over TCP segments still decodes. A complete message with an unknown value, and bytes of a message that
+ * stays incomplete, are logged and ignored.
  */
 class TrajectoryPointInterface final : public ServesOneRobot
 {
 public:
-  /// Called on the internal thread with each trajectory result.
+  /// Called on the I/O thread with each trajectory result.
   using ResultCallback = std::function<void(TrajectoryResult result)>;
-  /// Called on the internal thread with true when a robot connected and false when it disconnected.
+  /// Called on the I/O thread with true when a robot connected and false when it disconnected.
   using ConnectionCallback = std::function<void(bool connected)>;
 
   /// Starts listening. @throws std::runtime_error naming the port when it cannot be bound.
   explicit TrajectoryPointInterface(TrajectoryPointInterfaceConfig config, ResultCallback result_callback = {},
                                     ConnectionCallback connection_callback = {});
 
-  /// Closes the connection and joins the internal thread. No callback runs after it started.
+  /// Closes the connection (on the I/O thread; see RobotServer). No callback runs after it started.
   ~TrajectoryPointInterface();
 
   TrajectoryPointInterface(const TrajectoryPointInterface&) = delete;

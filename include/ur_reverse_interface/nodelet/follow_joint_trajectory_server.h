@@ -11,7 +11,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -19,10 +18,11 @@
 #include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "ur_reverse_interface/core/action_wake_schedule.h"
 #include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/trajectory_execution.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
@@ -42,9 +42,9 @@ namespace ur_reverse_interface
  * out at the feedback rate.
  *
  * Threads: goal and cancel callbacks come on the nodelet's queue; onTrajectoryResult() on a driver thread;
- * onRobotState() on the RTDE client's thread; a thread of its own settles the active goal (robot results, tolerances,
- * the start watch, a delayed start) and publishes feedback, woken by the execution or at the times ActionWakeSchedule
- * gives. Nothing here calls the driver while holding its lock.
+ * onRobotState() on the driver's I/O thread; the nodelet's timers thread (start()) settles the active goal (robot
+ * results, tolerances, the start watch, a delayed start) and publishes feedback, woken by the execution or at the times
+ * ActionWakeSchedule gives. Nothing here calls the driver while holding its lock.
  */
 class FollowJointTrajectoryServer
 {
@@ -76,8 +76,9 @@ public:
   FollowJointTrajectoryServer(const FollowJointTrajectoryServer&) = delete;
   FollowJointTrajectoryServer& operator=(const FollowJointTrajectoryServer&) = delete;
 
-  /// Advertises the action in @p nh's namespace. @p driver null: goals are rejected with @p no_driver_reason.
-  void start(ros::NodeHandle& nh, core::Driver* driver, const std::string& no_driver_reason);
+  /// Advertises the action in @p nh's namespace. @p driver null: goals are rejected with @p no_driver_reason. The goal
+  /// is settled on @p timers, which must run until shutdown() returned.
+  void start(ros::NodeHandle& nh, core::Driver* driver, const std::string& no_driver_reason, core::IoThread& timers);
   /// Withdraws the action; an active goal is aborted. Calls that come later are ignored.
   void shutdown();
 
@@ -97,7 +98,9 @@ private:
 
   void onGoal(GoalHandle handle);
   void onCancel(GoalHandle handle);
-  void run();
+  struct WakeTimer;
+  /// Settles the active goal and arms the next wake; on the timers thread.
+  void settle();
   /// Tells the clients what @p effects say (a rejection counted as @p refused_as: what the driver's refusal meant,
   /// found out before the lock was taken) and wakes the thread if asked; lock held. @return the cancels to send.
   std::vector<uint64_t> apply(const core::ExecutionEffects& effects,
@@ -122,16 +125,18 @@ private:
 
   /// Guards what follows; never held while the driver (or the starter) is called.
   mutable std::mutex mutex_;
-  std::condition_variable wake_;
-  bool woken_ = false;
   bool running_ = false;
+  /// A settle() is posted and has not run yet.
+  bool settle_posted_ = false;
   uint64_t next_id_ = 1;
   core::TrajectoryExecution execution_;
+  core::ActionWakeSchedule wake_schedule_;
   /// The goals the execution has not ended or rejected yet, by id.
   std::map<uint64_t, GoalHandle> goals_;
   /// Goals refused: their mapping, the robot's state, or the driver's refusal to start them.
   std::atomic<uint64_t> rejected_{ 0 };
-  std::thread thread_;
+  core::IoThread* timers_ = nullptr;
+  std::unique_ptr<WakeTimer> wake_timer_;
 };
 
 }  // namespace ur_reverse_interface

@@ -32,6 +32,7 @@
 #include "ur_reverse_interface/ReverseInterfaceConfig.h"
 #include "ur_reverse_interface/RobotStatus.h"
 #include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/streaming_loop.h"
 #include "ur_reverse_interface/core/trajectory_start_watch.h"
@@ -133,7 +134,9 @@ private:
   /// Sets (or deletes) the bound_ports parameter after a change; on the status timer's thread.
   void publishBoundPorts();
   bool onResendRobotProgram(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
-  void onStatusTimer(const ros::WallTimerEvent& event);
+  /// Every STATUS_PERIOD on the timers thread: pending settings, bound ports, sent frames, control mode, diagnostics.
+  void onStatusTimer();
+  void armStatusTimer();
   void updateDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   // Parameters read once at start.
@@ -149,6 +152,11 @@ private:
   bool inline_commands_ = true;
   std::string hardware_id_;
 
+  /// The nodelet's timers thread ("ur_ros_timers"): the status and the trajectory goal's wakes, steady-clock timed and
+  /// independent of the manager's queue. Stopped before the driver goes.
+  std::shared_ptr<core::IoThread> ros_timers_;
+  struct StatusTimer;
+  std::unique_ptr<StatusTimer> status_timer_;
   /// Everything that talks to the robot; null when the robot program could not be loaded (no_driver_reason_ says why).
   std::unique_ptr<core::Driver> driver_;
   std::string no_driver_reason_;
@@ -214,7 +222,6 @@ private:
   std::mutex robot_status_mutex_;
   RobotStatus last_robot_status_;
   bool robot_status_published_ = false;
-  ros::WallTimer status_timer_;
 
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;

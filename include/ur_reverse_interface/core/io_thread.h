@@ -1,0 +1,68 @@
+/**
+ * @file io_thread.h
+ * @brief One Boost.Asio io_context and the one named thread that runs it: the I/O thread of one robot, shared by the
+ *        servers its program connects to and by the driver's timers.
+ */
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "ur_reverse_interface/core/logging.h"
+
+namespace boost
+{
+namespace asio
+{
+class io_context;
+}  // namespace asio
+}  // namespace boost
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+/// Names the calling thread @p name (the first 15 characters: what `top -H` and /proc/<pid>/task/<tid>/comm show).
+void nameThisThread(const std::string& name);
+
+/**
+ * @brief An io_context and the thread that runs it, from construction to stop().
+ *
+ * Everything that uses the context must be gone (its sockets closed, its timers cancelled) before stop(): handlers
+ * still pending then are destroyed without running. A handler that throws is logged and the thread goes on.
+ */
+class IoThread
+{
+public:
+  /// Starts the thread, named @p name. @p log_handler receives what a throwing handler threw (empty: stderr).
+  explicit IoThread(const std::string& name, LogHandler log_handler = {});
+  /// stop().
+  ~IoThread();
+
+  IoThread(const IoThread&) = delete;
+  IoThread& operator=(const IoThread&) = delete;
+
+  boost::asio::io_context& context();
+
+  /// True on the thread itself.
+  bool inThisThread() const;
+
+  /**
+   * @brief Runs @p work on the thread and returns once it ran (what it throws is thrown here). On the thread itself,
+   *        or once it stopped, @p work runs at once on the caller's thread. Never call it while holding a lock a
+   *        handler of this thread may wait for.
+   */
+  void runAndWait(const std::function<void()>& work);
+
+  /// Stops the thread and joins it; idempotent. Not on the thread itself.
+  void stop();
+
+private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace core
+}  // namespace ur_reverse_interface

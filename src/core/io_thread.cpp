@@ -1,0 +1,114 @@
+#include "ur_reverse_interface/core/io_thread.h"
+
+#include <pthread.h>
+
+#include <atomic>
+#include <boost/asio.hpp>
+#include <future>
+#include <stdexcept>
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+namespace asio = boost::asio;
+
+void nameThisThread(const std::string& name)
+{
+  // Linux takes at most 15 characters and a terminating NUL; a longer name is refused, not cut.
+  (void)pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
+}
+
+struct IoThread::State
+{
+  asio::io_context io;
+  asio::executor_work_guard<asio::io_context::executor_type> work{ asio::make_work_guard(io) };
+  std::thread thread;
+  std::thread::id thread_id;
+  std::atomic<bool> stopped{ false };
+  LogHandler log_handler;
+};
+
+IoThread::IoThread(const std::string& name, LogHandler log_handler) : state_(std::make_unique<State>())
+{
+  state_->log_handler = std::move(log_handler);
+  State* const state = state_.get();
+  state_->thread = std::thread([state, name] {
+    nameThisThread(name);
+    for (;;)
+    {
+      try
+      {
+        state->io.run();
+        return;
+      }
+      catch (const std::exception& error)
+      {
+        logTo(state->log_handler, LogLevel::ERROR,
+              "internal error: a handler on the I/O thread threw (" + std::string(error.what()) + "); going on");
+      }
+      catch (...)
+      {
+        logTo(state->log_handler, LogLevel::ERROR, "internal error: a handler on the I/O thread threw; going on");
+      }
+    }
+  });
+  // Read by handlers only, which run after a post() that follows this.
+  state_->thread_id = state_->thread.get_id();
+}
+
+IoThread::~IoThread()
+{
+  stop();
+}
+
+asio::io_context& IoThread::context()
+{
+  return state_->io;
+}
+
+bool IoThread::inThisThread() const
+{
+  return std::this_thread::get_id() == state_->thread_id;
+}
+
+void IoThread::runAndWait(const std::function<void()>& work)
+{
+  if (inThisThread() || state_->stopped.load())
+  {
+    work();
+    return;
+  }
+  std::promise<void> done;
+  std::future<void> finished = done.get_future();
+  asio::post(state_->io, [&work, &done] {
+    try
+    {
+      work();
+      done.set_value();
+    }
+    catch (...)
+    {
+      done.set_exception(std::current_exception());
+    }
+  });
+  finished.get();
+}
+
+void IoThread::stop()
+{
+  if (inThisThread())
+  {
+    throw std::logic_error("IoThread::stop() called on the I/O thread itself");
+  }
+  if (state_->stopped.exchange(true))
+  {
+    return;
+  }
+  state_->work.reset();
+  state_->io.stop();
+  state_->thread.join();
+}
+
+}  // namespace core
+}  // namespace ur_reverse_interface
