@@ -77,6 +77,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 ###########
 add_library(ur_reverse_interface_core
   src/core/driver.cpp
+  src/core/driver_settings.cpp
   src/core/frame_chooser.cpp
   src/core/frame_codec.cpp
   src/core/frames_in_flight.cpp
@@ -89,6 +90,7 @@ add_library(ur_reverse_interface_core
   src/core/reverse_interface.cpp
   src/core/robot_program.cpp
   src/core/robot_server.cpp
+  src/core/robot_state_link.cpp
   src/core/robot_state_screen.cpp
   src/core/robot_step_pacing.cpp
   src/core/rtde_client.cpp
@@ -96,10 +98,12 @@ add_library(ur_reverse_interface_core
   src/core/script_command_codec.cpp
   src/core/script_command_interface.cpp
   src/core/script_sender.cpp
+  src/core/server_generation.cpp
   src/core/software_version.cpp
   src/core/spline_speed.cpp
   src/core/streaming_config.cpp
   src/core/streaming_loop.cpp
+  src/core/tool_contact.cpp
   src/core/trajectory_execution.cpp
   src/core/trajectory_monitor.cpp
   src/core/trajectory_point_interface.cpp
@@ -292,9 +296,11 @@ if(CATKIN_ENABLE_TESTING)
     test_rtde_protocol
     test_script_command_interface
     test_script_sender
+    test_server_generation
     test_spline_speed
     test_stream_readers
     test_streaming_loop
+    test_tool_contact
     test_trajectory_execution
     test_trajectory_monitor
     test_trajectory_point_interface
@@ -311,7 +317,7 @@ if(CATKIN_ENABLE_TESTING)
   # The URScript simulator's unit tests (ROS-free).
   set(URSCRIPT_SIM_TESTS test_kinematics test_builtin_catalogue test_urscript_corpus test_urscript_interpreter
                          test_urscript_sockets test_served_program test_robot_program_review test_cell_builtins
-                         test_script_commands test_rtde test_robot_state test_servo_tracking)
+                         test_script_commands test_rtde test_robot_state test_robot_state_link test_servo_tracking)
   foreach(test_name ${URSCRIPT_SIM_TESTS})
     catkin_add_gtest(${test_name} test/urscript_sim/${test_name}.cpp test/gtest_main.cpp)
     target_link_libraries(${test_name} ur_reverse_interface_urscript_sim ur_reverse_interface_core)

@@ -26,9 +26,6 @@ constexpr const char* LOST_ON_STOP = "the driver stopped its servers while the t
 constexpr const char* CONTACT_LOST_ON_DISCONNECT =
     "the robot program left the script command socket while tool contact detection was on; the robot did not report";
 constexpr const char* CONTACT_LOST_ON_STOP = "the driver stopped its servers while tool contact detection was on";
-constexpr const char* IN_CONTACT_REASON =
-    "the tool is in contact: the robot holds and ignores motion until tool contact is ended (end_tool_contact)";
-
 constexpr const char* SAFETY_STOP_REASON =
     "the robot's safety system stopped it (see its safety mode); motion waits until it is NORMAL or REDUCED again";
 
@@ -37,55 +34,6 @@ std::string yesNo(bool value)
   return value ? "yes" : "no";
 }
 }  // namespace
-
-Status validateRobotStateSettings(const DriverSettings& settings)
-{
-  const RobotStateSettings& robot_state = settings.robot_state;
-  if (!robot_state.enabled)
-  {
-    return Status::success();
-  }
-  if (settings.robot_ip.empty())
-  {
-    return Status::failure("reading the robot state needs robot_ip, the robot's address");
-  }
-  if (!std::isfinite(robot_state.frequency) || robot_state.frequency < 0.0)
-  {
-    return Status::failure("the robot state frequency must be 0 (the robot's rate) or positive, not " +
-                           std::to_string(robot_state.frequency));
-  }
-  if (robot_state.data_timeout.count() <= 0 || robot_state.reconnect_interval.count() <= 0)
-  {
-    return Status::failure("the robot state data timeout and reconnect interval must be positive");
-  }
-  // Two states within the data timeout at least: slower, the stream would time out between two of them, end and
-  // start again for ever.
-  const double data_timeout_s = std::chrono::duration<double>(robot_state.data_timeout).count();
-  const double slowest = 2.0 / data_timeout_s;
-  if (robot_state.frequency > 0.0 && robot_state.frequency < slowest)
-  {
-    return Status::failure("the robot state frequency " + formatNumber(robot_state.frequency, 6) + " Hz is below " +
-                           formatNumber(slowest, 6) + " Hz, two states within the data timeout (" +
-                           std::to_string(robot_state.data_timeout.count()) +
-                           " ms): the stream would time out between them; use 0 (the robot's rate) or at least " +
-                           formatNumber(slowest, 6) + " Hz");
-  }
-  return Status::success();
-}
-
-Status validateConfirmationTimeout(const DriverSettings& settings)
-{
-  if (settings.confirmation_timeout < MIN_CONFIRMATION_TIMEOUT ||
-      settings.confirmation_timeout > MAX_CONFIRMATION_TIMEOUT)
-  {
-    return Status::failure("the confirmation timeout must be within [" +
-                           std::to_string(MIN_CONFIRMATION_TIMEOUT.count()) + ", " +
-                           std::to_string(MAX_CONFIRMATION_TIMEOUT.count()) +
-                           "] ms (the robot stops the arm before it answers a CANCEL), not " +
-                           std::to_string(settings.confirmation_timeout.count()) + " ms");
-  }
-  return Status::success();
-}
 
 /// The driver's timers and its headless program send, on the I/O thread and touched there only.
 struct Driver::Timers
@@ -105,73 +53,6 @@ struct Driver::Timers
   bool closed = false;
 };
 
-struct Driver::Servers
-{
-  // Declared first, destroyed last: the servers' callbacks use it.
-  std::unique_ptr<StreamingLoop> loop;
-  std::unique_ptr<ReverseInterface> reverse_interface;
-  std::unique_ptr<TrajectoryPointInterface> trajectory_interface;
-  std::unique_ptr<ScriptCommandInterface> script_commands;
-  std::unique_ptr<ScriptSender> script_sender;
-  /// What the script sender fills in, for sending the same program to the secondary interface.
-  RobotProgramSettings program;
-  std::string robot_ip;
-
-  ~Servers()
-  {
-    // The loop writes to the reverse interface, so it stops before anything is torn down.
-    if (loop)
-    {
-      loop->stop();
-    }
-    script_sender.reset();
-    script_commands.reset();
-    trajectory_interface.reset();
-    reverse_interface.reset();
-  }
-};
-
-DriverSettings DriverSettings::onLoopback(std::chrono::milliseconds step_time)
-{
-  DriverSettings settings;
-  settings.reverse_port = 0;
-  settings.trajectory_port = 0;
-  settings.script_sender_port = 0;
-  settings.script_command_port = 0;
-  settings.program.pc_address = "127.0.0.1";
-  settings.streaming.control_rate = 1000.0 / static_cast<double>(step_time.count());
-  settings.streaming.robot_receive_timeout = shippedRobotReceiveTimeout(step_time);
-  return settings;
-}
-
-bool DriverSettings::needsNewServers(const DriverSettings& other) const
-{
-  const RobotProgramSettings& a = program;
-  const RobotProgramSettings& b = other.program;
-  return reverse_port != other.reverse_port || trajectory_port != other.trajectory_port ||
-         script_sender_port != other.script_sender_port || script_command_port != other.script_command_port ||
-         robot_ip != other.robot_ip || a.pc_address != b.pc_address || a.servoj_gain != b.servoj_gain ||
-         a.servoj_lookahead_time != b.servoj_lookahead_time || a.speedj_acceleration != b.speedj_acceleration ||
-         a.speedl_acceleration != b.speedl_acceleration || a.max_joint_speed != b.max_joint_speed ||
-         a.robot_software_version != b.robot_software_version;
-}
-
-const char* toString(ToolContactState state)
-{
-  switch (state)
-  {
-    case ToolContactState::OFF:
-      return "OFF";
-    case ToolContactState::WATCHING:
-      return "WATCHING";
-    case ToolContactState::ENDING:
-      return "ENDING";
-    case ToolContactState::IN_CONTACT:
-      return "IN_CONTACT";
-  }
-  return "unknown";
-}
-
 Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
   : config_(std::move(config)), callbacks_(std::move(callbacks)), program_send_throttle_(std::chrono::seconds(10))
 {
@@ -186,6 +67,35 @@ Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
   }
   io_thread_ = std::make_shared<IoThread>("ur_io", config_.log_handler);
   timers_ = std::make_unique<Timers>(io_thread_->context());
+  RobotStateLink::Callbacks link;
+  link.on_safety_change = [this](bool stopped, int32_t mode) { onSafetyChange(stopped, mode); };
+  link.on_safety_stop_forgotten = [this] { onSafetyStopForgotten(); };
+  link.on_robot_step = [this](Clock::time_point now) { return onRobotStep(now); };
+  link.on_state = [this](const rtde::RobotState& state, bool safety_stopped) {
+    if (callbacks_.on_robot_state)
+    {
+      callbacks_.on_robot_state(state, safety_stopped);
+    }
+  };
+  link.on_stream = [this](bool streaming, const std::string& reason) {
+    if (callbacks_.on_robot_state_stream)
+    {
+      callbacks_.on_robot_state_stream(streaming, reason);
+    }
+  };
+  robot_state_ = std::make_unique<RobotStateLink>(io_thread_, config_.step_time, config_.log_handler, link);
+  ToolContact::Callbacks contact;
+  contact.on_result = [this](ToolContactResult result, const std::string& reason) {
+    if (callbacks_.on_tool_contact_result)
+    {
+      callbacks_.on_tool_contact_result(result, reason);
+    }
+  };
+  contact.on_answer_due = [this](ToolContact::Clock::time_point) {
+    boost::asio::post(io_thread_->context(), [this] { armAnswerTimer(false); });
+  };
+  tool_contact_ =
+      std::make_unique<ToolContact>(config_.step_time, DEFAULT_CONFIRMATION_TIMEOUT, config_.log_handler, contact);
 }
 
 Driver::~Driver()
@@ -256,7 +166,7 @@ Status Driver::configure(const DriverSettings& settings)
     std::unique_lock<std::shared_mutex> lock(servers_mutex_);
     if (servers_ && !settings.needsNewServers(settings_))
     {
-      result = servers_->loop->setConfig(settings.streaming);
+      result = servers_->loop().setConfig(settings.streaming);
       if (!result.ok())
       {
         return result;
@@ -288,7 +198,7 @@ Status Driver::configure(const DriverSettings& settings)
     }
     closeFailedStart(std::move(failed_start));
   }
-  const Status client = applyRobotStateSettingsLocked(settings, true);
+  const Status client = robot_state_->apply(settings.robot_state, settings.robot_ip, true);
   return result.ok() ? client : result;
 }
 
@@ -307,163 +217,36 @@ void Driver::stopServers()
   closeRetiredServers(std::move(retired), LOST_ON_STOP);
   without_robot_state.robot_state.enabled = false;
   // A safety stop seen last still holds the next servers until a fresh state says otherwise.
-  (void)applyRobotStateSettingsLocked(without_robot_state, false);
+  (void)robot_state_->apply(without_robot_state.robot_state, without_robot_state.robot_ip, false);
 }
 
-Status Driver::applyRobotStateSettingsLocked(const DriverSettings& settings, bool forget_safety_stop)
+bool Driver::onRobotStep(Clock::time_point now)
 {
-  pace_streaming_ = settings.robot_state.pace_streaming;  // takes effect without a new client
-  RobotStateSettings wanted = settings.robot_state;
-  wanted.pace_streaming = true;
-  std::unique_ptr<RtdeClient> previous;
-  {
-    std::lock_guard<std::mutex> lock(robot_state_mutex_);
-    RobotStateSettings running = robot_state_settings_;
-    running.pace_streaming = true;
-    if (wanted == running && settings.robot_ip == robot_state_ip_ &&
-        (rtde_client_ != nullptr) == settings.robot_state.enabled)
-    {
-      return Status::success();
-    }
-    previous = std::move(rtde_client_);
-    robot_state_settings_ = settings.robot_state;
-    robot_state_ip_ = settings.robot_ip;
-  }
-  // Closed with no lock held but robot_state_config_mutex_ (closing waits for the I/O thread).
-  previous.reset();
-  {
-    std::lock_guard<std::mutex> lock(robot_state_mutex_);
-    latest_usable_state_.reset();  // the previous client's (maybe another robot's)
-  }
-  // A safety stop's end waits for 20 ms of states that allow motion (RobotStateScreen says why): 10 at 500 Hz.
-  const double state_rate = settings.robot_state.frequency > 0.0
-                                ? settings.robot_state.frequency
-                                : 1.0 / std::chrono::duration<double>(config_.step_time).count();
-  state_screen_ =
-      RobotStateScreen(static_cast<uint32_t>(std::max(1.0, std::round(0.02 * state_rate))), safety_stopped_.load());
-  if (!settings.robot_state.enabled)
-  {
-    if (forget_safety_stop)
-    {
-      // On the I/O thread, where every safety change is made: one after another, in order.
-      io_thread_->runAndWait([this] {
-        if (!safety_stopped_.exchange(false))
-        {
-          return;
-        }
-        std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-        if (servers_)
-        {
-          servers_->loop->releaseMotion(MotionHold::SAFETY_STOP);
-        }
-        log(LogLevel::WARN,
-            "the robot state is no longer read: motion is no longer held for the safety stop last seen");
-      });
-    }
-    return Status::success();
-  }
-  RtdeClientConfig config;
-  config.robot_ip = settings.robot_ip;
-  config.port = settings.robot_state.port;
-  config.frequency = settings.robot_state.frequency;
-  config.data_timeout = settings.robot_state.data_timeout;
-  config.reconnect_interval = settings.robot_state.reconnect_interval;
-  config.log_handler = config_.log_handler;
-  config.io_thread = io_thread_;
-  RtdeClient::Callbacks callbacks;
-  callbacks.on_state = [this](const rtde::RobotState& state) { onRobotState(state); };
-  callbacks.on_streaming = [this](bool streaming, const std::string& reason) {
-    if (streaming)
-    {
-      state_screen_.onNewStream();
-    }
-    {
-      // Neither an ended stream's last state nor, in the moment before this call, the next stream's view of it.
-      std::lock_guard<std::mutex> lock(robot_state_mutex_);
-      latest_usable_state_.reset();
-    }
-    if (callbacks_.on_robot_state_stream)
-    {
-      callbacks_.on_robot_state_stream(streaming, reason);
-    }
-  };
-  std::unique_ptr<RtdeClient> client;
-  try
-  {
-    client = std::make_unique<RtdeClient>(config, callbacks);
-  }
-  catch (const std::exception& error)
-  {
-    // The settings were validated: what is left is the system.
-    log(LogLevel::ERROR, std::string("cannot start reading the robot state: ") + error.what());
-    return Status::failure(std::string("cannot start reading the robot state: ") + error.what());
-  }
-  std::lock_guard<std::mutex> lock(robot_state_mutex_);
-  rtde_client_ = std::move(client);
-  return Status::success();
-}
-
-void Driver::onRobotState(const rtde::RobotState& state)
-{
-  const ScreenedState screened = state_screen_.onState(state);
-  if (screened.safety != SafetyChange::NONE)
-  {
-    onSafetyChange(screened.safety == SafetyChange::STOPPED, state.safety_mode);
-  }
-  if (!screened.usable())
-  {
-    Counter& refused = screened.refusal == StateRefusal::NON_FINITE ? counters_.robot_states_non_finite
-                                                                    : counters_.robot_states_out_of_order;
-    ++refused;
-    refused_state_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
-      return std::string("ignoring a robot state from RTDE: ") +
-             (screened.refusal == StateRefusal::NON_FINITE
-                  ? "it holds a NaN or infinite value"
-                  : "its timestamp " + formatNumber(state.timestamp) + " s is not after the last one's") +
-             " (not published, followed or paced by)";
-    });
-    return;
-  }
-  {
-    std::lock_guard<std::mutex> lock(robot_state_mutex_);
-    latest_usable_state_ = state;
-  }
-  paceLoop(screened.since_last);
-  if (callbacks_.on_robot_state)
-  {
-    callbacks_.on_robot_state(state, safety_stopped_.load());
-  }
-}
-
-void Driver::paceLoop(std::optional<double> since_last)
-{
-  const auto now = StreamingLoop::Clock::now();
-  if (!pace_streaming_ || !robot_step_pacing_.tellsThePhase(since_last, now))
-  {
-    return;
-  }
   const double step = std::chrono::duration<double>(config_.step_time).count();
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (servers_ && std::fabs(settings_.streaming.control_rate * step - 1.0) < 1e-6 && servers_->loop->onRobotStep(now))
+  return servers_ && std::fabs(settings_.streaming.control_rate * step - 1.0) < 1e-6 &&
+         servers_->loop().onRobotStep(now);
+}
+
+void Driver::onSafetyStopForgotten()
+{
+  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+  if (servers_)
   {
-    robot_step_pacing_.paced(now);
+    servers_->loop().releaseMotion(MotionHold::SAFETY_STOP);
   }
+  log(LogLevel::WARN, "the robot state is no longer read: motion is no longer held for the safety stop last seen");
 }
 
 void Driver::onSafetyChange(bool stopped, int32_t mode)
 {
-  if (stopped == safety_stopped_.load())
-  {
-    return;
-  }
   std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-  safety_stopped_ = stopped;
   const std::string mode_name = rtde::safetyModeName(mode);
   if (!stopped)
   {
     if (servers_)
     {
-      servers_->loop->releaseMotion(MotionHold::SAFETY_STOP);
+      servers_->loop().releaseMotion(MotionHold::SAFETY_STOP);
     }
     safety_release_log_throttle_.log(config_.log_handler, LogLevel::INFO, [&] {
       return "the robot's safety mode is " + mode_name + " again: motion commands are accepted";
@@ -476,8 +259,8 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
   std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
   if (servers_)
   {
-    servers_->loop->holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
-    abandoned = servers_->loop->abandonTrajectories();
+    servers_->loop().holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
+    abandoned = servers_->loop().abandonTrajectories();
   }
   safety_stop_log_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
     return "the robot's safety system stopped it (safety mode " + mode_name +
@@ -492,17 +275,12 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
 
 std::optional<rtde::RobotState> Driver::robotState() const
 {
-  std::lock_guard<std::mutex> lock(robot_state_mutex_);
-  if (!rtde_client_ || !rtde_client_->isStreaming())
-  {
-    return std::nullopt;
-  }
-  return latest_usable_state_;
+  return robot_state_->state();
 }
 
 bool Driver::safetyStopped() const
 {
-  return safety_stopped_.load();
+  return robot_state_->safetyStopped();
 }
 
 Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers& failed_start)
@@ -525,131 +303,25 @@ Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers
     start_error_ = error;
     return Status::failure("cannot start the servers: " + start_error_);
   }
-  auto servers = std::make_unique<Servers>();
-  Servers* const raw = servers.get();
+  ServerGenerationSettings generation_settings;
+  generation_settings.settings = settings;
+  generation_settings.step_time = config_.step_time;
+  generation_settings.bind_address = config_.bind_address;
+  generation_settings.program_template = config_.program_template;
+  generation_settings.safety_stop_reason = robot_state_->safetyStopped() ? SAFETY_STOP_REASON : nullptr;
+  generation_settings.io_thread = io_thread_;
+  generation_settings.log_handler = config_.log_handler;
+  ServerGenerationEvents& events = *this;
+  auto servers = std::make_unique<ServerGeneration>(std::move(generation_settings), events);
   try
   {
-    servers->loop = std::make_unique<StreamingLoop>(
-        settings.streaming, config_.step_time,
-        [this, raw](const CheckedFrame& frame, uint64_t connection_id) {
-          const bool sent = raw->reverse_interface->writeFrame(frame, connection_id);
-          if (sent && callbacks_.on_frame_sent)
-          {
-            callbacks_.on_frame_sent(frame);
-          }
-          return sent;
-        },
-        config_.log_handler);
-    servers->loop->setRobotReadiness([raw] { return raw->reverse_interface->robotCanTakeFrame(); });
-    if (safety_stopped_)
-    {
-      servers->loop->holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
-    }
-
-    ReverseInterfaceConfig reverse_config;
-    reverse_config.port = settings.reverse_port;
-    reverse_config.bind_address = config_.bind_address;
-    reverse_config.robot_ip = settings.robot_ip;
-    reverse_config.step_time = config_.step_time;
-    reverse_config.log_handler = config_.log_handler;
-    reverse_config.io_thread = io_thread_;
-    servers->reverse_interface =
-        std::make_unique<ReverseInterface>(reverse_config, [this, raw](bool running, const ConnectionInfo& connection) {
-          std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-          const int lost = raw->loop->setRobotConnected(running, connection.id);
-          if (callbacks_.on_robot_program_state)
-          {
-            callbacks_.on_robot_program_state(running);
-          }
-          if (lost > 0)
-          {
-            failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
-          }
-        });
-
-    TrajectoryPointInterfaceConfig trajectory_config;
-    trajectory_config.port = settings.trajectory_port;
-    trajectory_config.bind_address = config_.bind_address;
-    trajectory_config.robot_ip = settings.robot_ip;
-    trajectory_config.log_handler = config_.log_handler;
-    trajectory_config.io_thread = io_thread_;
-    servers->trajectory_interface = std::make_unique<TrajectoryPointInterface>(
-        trajectory_config,
-        [this, raw](TrajectoryResult result) {
-          std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-          const StreamingLoop::ResultOwner owner = raw->loop->onTrajectoryResult(result);
-          if (owner == StreamingLoop::ResultOwner::RUNNING)
-          {
-            // Only a running trajectory's result answers a CANCEL (an abandoned one's answers nothing still owed).
-            answerCame(cancel_watch_, raw->loop->outstandingTrajectories() == 0);
-            deliverTrajectoryResult(result, "");
-            return;
-          }
-          if (owner == StreamingLoop::ResultOwner::ABANDONED)
-          {
-            log(LogLevel::INFO, std::string("the robot reported ") + toString(result) +
-                                    " for a trajectory the driver had already ended (a safety stop, or a CANCEL it "
-                                    "had not answered in time)");
-            return;
-          }
-          // Counted, not passed on: nothing the PC started is waiting for it.
-          ++counters_.unexpected_trajectory_results;
-          unexpected_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
-            return std::string("the robot reported a trajectory result (") + toString(result) +
-                   ") while none was running; ignored";
-          });
-        },
-        [this, raw](bool connected) {
-          if (connected)
-          {
-            return;
-          }
-          // No result can come on a closed trajectory socket: what runs is ended here, and a CANCEL goes to the
-          // robot program in case its reverse socket is still open.
-          std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-          // Usually the whole program goes (this socket first or the reverse one): one reason for both.
-          const int lost = raw->loop->abandonTrajectories(false);
-          if (lost > 0)
-          {
-            failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
-          }
-        });
-
-    ScriptCommandInterfaceConfig command_config;
-    command_config.port = settings.script_command_port;
-    command_config.bind_address = config_.bind_address;
-    command_config.robot_ip = settings.robot_ip;
-    command_config.robot_software_version = settings.program.robot_software_version;
-    command_config.log_handler = config_.log_handler;
-    command_config.io_thread = io_thread_;
-    servers->script_commands = std::make_unique<ScriptCommandInterface>(
-        command_config, [this, raw](ToolContactResult result) { onToolContactResult(result, *raw->loop); },
-        [this, raw](bool connected) {
-          if (!connected)
-          {
-            toolContactLost(CONTACT_LOST_ON_DISCONNECT, raw->loop.get());
-          }
-        });
-
-    ScriptSenderConfig sender_config;
-    sender_config.port = settings.script_sender_port;
-    sender_config.bind_address = config_.bind_address;
-    sender_config.robot_ip = settings.robot_ip;
-    sender_config.log_handler = config_.log_handler;
-    sender_config.io_thread = io_thread_;
-    servers->program = settings.program;
-    servers->program.reverse_port = servers->reverse_interface->port();
-    servers->program.trajectory_port = servers->trajectory_interface->port();
-    servers->program.script_command_port = servers->script_commands->port();
-    servers->program.step_time = config_.step_time;
-    servers->robot_ip = settings.robot_ip;
-    servers->script_sender = std::make_unique<ScriptSender>(sender_config, config_.program_template, servers->program);
+    servers->start();
   }
   catch (const std::exception& error)
   {
     // A robot may have connected to a server that had started: it is gone with the servers (closed by the caller,
     // with no lock held).
-    failed_start.robot_was_connected = servers->loop && servers->loop->robotConnected();
+    failed_start.robot_was_connected = servers->robotConnected();
     failed_start.servers = std::move(servers);
     ++counters_.failed_server_starts;
     if (start_error_ != error.what())
@@ -662,23 +334,18 @@ Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers
     return Status::failure("cannot start the servers: " + start_error_);
   }
 
-  servers->loop->start();
   servers_ = std::move(servers);
   const uint64_t generation = ++servers_generation_;
   start_error_.clear();
   ++counters_.server_starts;
-  log(LogLevel::INFO, "ready: reverse port " + std::to_string(servers_->reverse_interface->port()) +
-                          ", trajectory port " + std::to_string(servers_->trajectory_interface->port()) +
-                          ", script command port " + std::to_string(servers_->script_commands->port()) +
-                          ", script sender port " + std::to_string(servers_->script_sender->port()) +
-                          ", streaming at " + std::to_string(settings.streaming.control_rate) + " Hz");
+  const ServerPorts ports = servers_->ports();
+  log(LogLevel::INFO, "ready: reverse port " + std::to_string(ports.reverse) + ", trajectory port " +
+                          std::to_string(ports.trajectory) + ", script command port " +
+                          std::to_string(ports.script_command) + ", script sender port " +
+                          std::to_string(ports.script_sender) + ", streaming at " +
+                          std::to_string(settings.streaming.control_rate) + " Hz");
   if (callbacks_.on_servers_changed)
   {
-    ServerPorts ports;
-    ports.reverse = servers_->reverse_interface->port();
-    ports.trajectory = servers_->trajectory_interface->port();
-    ports.script_sender = servers_->script_sender->port();
-    ports.script_command = servers_->script_commands->port();
     callbacks_.on_servers_changed(ports);
   }
   if (config_.headless_mode)
@@ -689,7 +356,7 @@ Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers
     }
     else
     {
-      requestProgramSend(generation, servers_->program, settings.robot_ip);
+      requestProgramSend(generation, servers_->program(), settings.robot_ip);
     }
   }
   return Status::success();
@@ -703,9 +370,16 @@ Driver::RetiredServers Driver::retireServersLocked()
     return retired;
   }
   // The servers go without their disconnect callbacks, so the loop is told here.
-  retired.lost = servers_->loop->setRobotConnected(false);
+  retired.lost = servers_->loop().setRobotConnected(false);
   retired.servers = std::move(servers_);
   ++servers_generation_;  // a headless program send for them is not retried
+  boost::asio::post(io_thread_->context(), [this] {
+    if (!timers_->closed)
+    {
+      timers_->program_send_retry.cancel();
+      timers_->program_send.cancel("the servers it was for are gone");
+    }
+  });
   return retired;
 }
 
@@ -716,9 +390,9 @@ void Driver::closeRetiredServers(RetiredServers retired, const std::string& why)
     return;
   }
   retired.servers.reset();
-  toolContactLost(why == LOST_ON_STOP ? CONTACT_LOST_ON_STOP
-                                      : "the driver restarted its servers while tool contact detection was on",
-                  nullptr);
+  tool_contact_->lost(why == LOST_ON_STOP ? CONTACT_LOST_ON_STOP
+                                          : "the driver restarted its servers while tool contact detection was on",
+                      nullptr);
   if (callbacks_.on_servers_changed)
   {
     callbacks_.on_servers_changed(ServerPorts{});
@@ -740,6 +414,77 @@ void Driver::closeFailedStart(RetiredServers failed_start)
   if (failed_start.robot_was_connected && callbacks_.on_robot_program_state)
   {
     callbacks_.on_robot_program_state(false);
+  }
+}
+
+void Driver::onRobotProgramConnection(ServerGeneration& generation, bool connected, uint64_t connection_id)
+{
+  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+  const int lost = generation.loop().setRobotConnected(connected, connection_id);
+  if (callbacks_.on_robot_program_state)
+  {
+    callbacks_.on_robot_program_state(connected);
+  }
+  if (lost > 0)
+  {
+    failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
+  }
+}
+
+void Driver::onTrajectoryResult(ServerGeneration& generation, TrajectoryResult result)
+{
+  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+  const StreamingLoop::ResultOwner owner = generation.loop().onTrajectoryResult(result);
+  if (owner == StreamingLoop::ResultOwner::RUNNING)
+  {
+    // Only a running trajectory's result answers a CANCEL (an abandoned one's answers nothing still owed).
+    cancelAnswerCame(generation.loop().outstandingTrajectories() == 0);
+    deliverTrajectoryResult(result, "");
+    return;
+  }
+  if (owner == StreamingLoop::ResultOwner::ABANDONED)
+  {
+    log(LogLevel::INFO, std::string("the robot reported ") + toString(result) +
+                            " for a trajectory the driver had already ended (a safety stop, or a CANCEL it had not "
+                            "answered in time)");
+    return;
+  }
+  // Counted, not passed on: nothing the PC started is waiting for it.
+  ++counters_.unexpected_trajectory_results;
+  unexpected_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
+    return std::string("the robot reported a trajectory result (") + toString(result) +
+           ") while none was running; ignored";
+  });
+}
+
+void Driver::onTrajectorySocketClosed(ServerGeneration& generation)
+{
+  // No result can come on a closed trajectory socket: what runs is ended here, and a CANCEL goes to the robot program
+  // in case its reverse socket is still open.
+  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+  // Usually the whole program goes (this socket first or the reverse one): one reason for both.
+  const int lost = generation.loop().abandonTrajectories(false);
+  if (lost > 0)
+  {
+    failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
+  }
+}
+
+void Driver::onToolContactResult(ServerGeneration& generation, ToolContactResult result)
+{
+  tool_contact_->onResult(result, generation);
+}
+
+void Driver::onScriptCommandSocketClosed(ServerGeneration& generation)
+{
+  tool_contact_->lost(CONTACT_LOST_ON_DISCONNECT, &generation);
+}
+
+void Driver::onFrameSent(const ReverseFrame& frame)
+{
+  if (callbacks_.on_frame_sent)
+  {
+    callbacks_.on_frame_sent(frame);
   }
 }
 
@@ -784,14 +529,14 @@ template <typename Action>
 Status Driver::withLoop(Action&& action)
 {
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ ? action(*servers_->loop) : serversDown();
+  return servers_ ? action(servers_->loop()) : serversDown();
 }
 
 template <typename Action>
 Status Driver::withScriptCommands(Action&& action)
 {
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ ? action(*servers_->script_commands) : serversDown();
+  return servers_ ? action(servers_->scriptCommands()) : serversDown();
 }
 
 Status Driver::setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received)
@@ -825,8 +570,8 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
       log(LogLevel::ERROR, "trajectory refused, nothing was sent: " + feasible.reason());
       return feasible;
     }
-    const bool reverse = servers_->reverse_interface->isRobotConnected();
-    const bool trajectory = servers_->trajectory_interface->isRobotConnected();
+    const bool reverse = servers_->reverseInterface().isRobotConnected();
+    const bool trajectory = servers_->trajectoryInterface().isRobotConnected();
     if (!reverse || !trajectory)
     {
       return Status::failure("the robot program is not connected to both sockets (reverse: " + yesNo(reverse) +
@@ -841,14 +586,14 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
       return reserved;
     }
     // The points go to the trajectory connection of the program that holds the reservation, and only there.
-    const uint64_t trajectory_connection = servers_->trajectory_interface->robotConnection().id;
+    const uint64_t trajectory_connection = servers_->trajectoryInterface().robotConnection().id;
     if (trajectory_connection == 0 || !loop.trajectoryStartReserved(reverse_connection))
     {
       loop.releaseTrajectoryStart(reverse_connection);
       return Status::failure("the robot program reconnected while the trajectory was being sent; nothing was sent");
     }
     // The points go before START: the robot reads them only after the START frame, which announces their number.
-    const Status written = servers_->trajectory_interface->sendTrajectoryPoints(points, trajectory_connection);
+    const Status written = servers_->trajectoryInterface().sendTrajectoryPoints(points, trajectory_connection);
     if (!written.ok())
     {
       loop.releaseTrajectoryStart(reverse_connection);
@@ -869,7 +614,7 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
     {
       // The robot program reconnected or motion was held during the write, or START could not be queued: its points
       // must not wait for the next trajectory's START.
-      servers_->trajectory_interface->dropConnection(
+      servers_->trajectoryInterface().dropConnection(
           trajectory_connection, "the START of the trajectory just sent cannot follow its points (" + started.reason() +
                                      "); its points must not be executed by the next trajectory");
     }
@@ -895,7 +640,7 @@ Status Driver::cancelTrajectory()
     const Status sent = loop.cancelTrajectory();
     if (sent.ok())
     {
-      awaitAnswers(cancel_watch_, outstanding);
+      awaitCancelAnswers(outstanding);
     }
     return sent;
   });
@@ -939,8 +684,8 @@ Status Driver::sendProgramToRobot()
     {
       return serversDown();
     }
-    program = servers_->program;
-    robot_ip = servers_->robot_ip;
+    program = servers_->program();
+    robot_ip = servers_->robotIp();
   }
   if (robot_ip.empty())
   {
@@ -1011,196 +756,45 @@ Status Driver::ftRtdeInputEnable(const FtRtdeInput& input)
   return withScriptCommands([&](ScriptCommandInterface& commands) { return commands.ftRtdeInputEnable(input); });
 }
 
-void Driver::setToolContactState(ToolContactState state)
-{
-  tool_contact_state_ = state;
-  tool_contact_state_view_ = state;
-}
-
 Status Driver::startToolContact()
 {
-  const Status status = withScriptCommands([&](ScriptCommandInterface& commands) {
-    std::lock_guard<std::mutex> lock(tool_contact_mutex_);
-    if (tool_contact_state_ == ToolContactState::IN_CONTACT)
-    {
-      return Status::failure(
-          "tool contact detection not started: the tool is still in contact from the last one; end it first");
-    }
-    if (tool_contact_state_ != ToolContactState::OFF)
-    {
-      return Status::failure(std::string("tool contact detection not started: it is already on (") +
-                             toString(tool_contact_state_) + ")");
-    }
-    if (config_.step_time >= CB3_STEP_TIME)
-    {
-      return Status::failure("tool contact detection needs an e-Series robot (tool_contact); this driver runs a CB3 "
-                             "(step time " +
-                             std::to_string(config_.step_time.count()) + " ms)");
-    }
-    const Status sent = commands.startToolContact();
-    if (sent.ok())
-    {
-      setToolContactState(ToolContactState::WATCHING);
-    }
-    return sent;
-  });
-  if (!status.ok())
-  {
-    ++counters_.refused_tool_contact_requests;
-  }
-  return status;
-}
-
-Status Driver::endToolContactIf(bool also_in_contact)
-{
-  const Status status = withScriptCommands([&](ScriptCommandInterface& commands) {
-    std::lock_guard<std::mutex> lock(tool_contact_mutex_);
-    switch (tool_contact_state_)
-    {
-      case ToolContactState::OFF:
-        return Status::failure("no tool contact detection to end: it is off");
-      case ToolContactState::ENDING:
-        return Status::failure("tool contact detection is already ending; the robot's answer is due");
-      case ToolContactState::IN_CONTACT:
-        if (!also_in_contact)
-        {
-          return Status::failure("the robot reported a contact: the tool is in contact until end_tool_contact");
-        }
-        break;
-      case ToolContactState::WATCHING:
-        break;
-    }
-    const Status sent = commands.endToolContact();
-    if (sent.ok() && tool_contact_state_ == ToolContactState::WATCHING)
-    {
-      setToolContactState(ToolContactState::ENDING);
-      awaitAnswers(tool_contact_end_watch_, 1);
-    }
-    else if (sent.ok())
-    {
-      setToolContactState(ToolContactState::OFF);
-      servers_->loop->releaseMotion();
-      log(LogLevel::INFO, "tool contact ended: motion commands are taken again");
-    }
-    return sent;
-  });
-  if (!status.ok())
-  {
-    ++counters_.refused_tool_contact_requests;
-  }
-  return status;
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  return tool_contact_->start(servers_.get(), serversDown().reason());
 }
 
 Status Driver::endToolContact()
 {
-  return endToolContactIf(true);
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  return tool_contact_->end(servers_.get(), serversDown().reason(), true, Clock::now());
 }
 
 Status Driver::cancelToolContact()
 {
-  return endToolContactIf(false);
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  return tool_contact_->end(servers_.get(), serversDown().reason(), false, Clock::now());
 }
 
 ToolContactState Driver::toolContactState() const
 {
-  return tool_contact_state_view_;
+  return tool_contact_->state();
 }
 
-void Driver::onToolContactResult(ToolContactResult result, StreamingLoop& loop)
+void Driver::awaitCancelAnswers(int answers_owed)
 {
-  // The callback runs under the lock: a result reaches the owner before the next detection can start.
-  std::lock_guard<std::mutex> lock(tool_contact_mutex_);
-  if (tool_contact_answers_abandoned_ > 0)
-  {
-    // Answers come in order: this is the one to an END the driver stopped waiting for, not the current detection's.
-    --tool_contact_answers_abandoned_;
-    log(LogLevel::INFO, std::string("the robot reported ") + toString(result) +
-                            " for a tool contact detection the driver had already ended (its end was not answered "
-                            "in time); ignored");
-    return;
-  }
-  const ToolContactState before = tool_contact_state_;
-  if (before != ToolContactState::WATCHING && before != ToolContactState::ENDING)
-  {
-    ++counters_.unexpected_tool_contact_results;
-    unexpected_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
-      return std::string("the robot reported a tool contact result (") + toString(result) +
-             ") while no detection was on; ignored";
-    });
-    return;
-  }
-  answerCame(tool_contact_end_watch_, true);
-  if (result == ToolContactResult::SUCCESS)
-  {
-    // The robot stopped and ignores motion frames; the command that ran must not resume, and no new one is taken until
-    // the contact is ended. Also when the contact came just before an end (ENDING): the robot then left the contact
-    // itself, but the command that pressed the tool on must still not go on.
-    ++counters_.tool_contacts;
-    loop.holdMotion(IN_CONTACT_REASON);
-    setToolContactState(ToolContactState::IN_CONTACT);
-    log(LogLevel::INFO, "tool contact: the robot stopped and went back to where the contact began; motion is held "
-                        "until tool contact is ended");
-  }
-  else
-  {
-    setToolContactState(ToolContactState::OFF);
-    log(LogLevel::INFO, "tool contact detection ended without a contact");
-  }
-  if (callbacks_.on_tool_contact_result)
-  {
-    callbacks_.on_tool_contact_result(result, "");
-  }
+  cancel_watch_.requested(Clock::now(), answers_owed);
+  boost::asio::post(io_thread_->context(), [this] { armAnswerTimer(true); });
 }
 
-void Driver::toolContactLost(const std::string& reason, StreamingLoop* loop)
-{
-  std::lock_guard<std::mutex> lock(tool_contact_mutex_);
-  tool_contact_answers_abandoned_ = 0;  // the connection went: no late answer can come
-  toolContactLostLocked(reason, loop);
-}
-
-void Driver::toolContactLostLocked(const std::string& reason, StreamingLoop* loop)
-{
-  const ToolContactState before = tool_contact_state_;
-  if (before == ToolContactState::OFF)
-  {
-    return;
-  }
-  tool_contact_end_watch_.clear();
-  log(LogLevel::WARN, std::string("tool contact detection (") + toString(before) + ") ends: " + reason);
-  setToolContactState(ToolContactState::OFF);
-  if (loop)
-  {
-    loop->releaseMotion();
-  }
-  if (before == ToolContactState::IN_CONTACT)
-  {
-    return;  // its result was delivered
-  }
-  ++counters_.tool_contacts_lost;
-  if (callbacks_.on_tool_contact_result)
-  {
-    callbacks_.on_tool_contact_result(ToolContactResult::CANCELED, reason);
-  }
-}
-
-void Driver::awaitAnswers(ConfirmationWatch& watch, int answers_owed)
-{
-  watch.requested(Clock::now(), answers_owed);
-  const bool cancel = &watch == &cancel_watch_;
-  boost::asio::post(io_thread_->context(), [this, cancel] { armAnswerTimer(cancel); });
-}
-
-void Driver::answerCame(ConfirmationWatch& watch, bool nothing_more_owed)
+void Driver::cancelAnswerCame(bool nothing_more_owed)
 {
   // The timer is left as it is: due early, it finds nothing overdue and is armed for what is still owed.
   if (nothing_more_owed)
   {
-    watch.clear();
+    cancel_watch_.clear();
   }
   else
   {
-    watch.answered(Clock::now());
+    cancel_watch_.answered(Clock::now());
   }
 }
 
@@ -1210,8 +804,7 @@ void Driver::applyConfirmationTimeout(std::chrono::milliseconds timeout)
     std::lock_guard<std::mutex> lock(trajectory_results_mutex_);
     cancel_watch_.setTimeout(timeout);
   }
-  std::lock_guard<std::mutex> lock(tool_contact_mutex_);
-  tool_contact_end_watch_.setTimeout(timeout);
+  tool_contact_->setConfirmationTimeout(timeout);
 }
 
 void Driver::armAnswerTimer(bool cancel)
@@ -1221,9 +814,14 @@ void Driver::armAnswerTimer(bool cancel)
     return;
   }
   std::optional<Clock::time_point> due;
+  if (cancel)
   {
-    std::lock_guard<std::mutex> lock(cancel ? trajectory_results_mutex_ : tool_contact_mutex_);
-    due = (cancel ? cancel_watch_ : tool_contact_end_watch_).due();
+    std::lock_guard<std::mutex> lock(trajectory_results_mutex_);
+    due = cancel_watch_.due();
+  }
+  else
+  {
+    due = tool_contact_->answerDue();
   }
   boost::asio::steady_timer& timer = cancel ? timers_->cancel_answers : timers_->end_answers;
   if (!due)
@@ -1260,11 +858,7 @@ void Driver::onAnswersDue(bool cancel)
     }
     else
     {
-      std::lock_guard<std::mutex> contact_lock(tool_contact_mutex_);
-      if (const std::optional<ConfirmationWatch::Overdue> overdue = tool_contact_end_watch_.takeOverdue(now))
-      {
-        toolContactEndUnconfirmedLocked(*overdue);
-      }
+      tool_contact_->checkAnswer(now, servers_.get());
     }
   }
   armAnswerTimer(cancel);
@@ -1274,7 +868,7 @@ void Driver::cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
 {
   // The oldest ones, as many as still owe their answer (one answered meanwhile is no longer outstanding); a
   // trajectory started after the CANCEL owes nothing and runs on.
-  const int abandoned = servers_->loop->abandonTrajectories(true, overdue.owed);
+  const int abandoned = servers_->loop().abandonTrajectories(true, overdue.owed);
   if (abandoned > 0)
   {
     counters_.trajectories_cancel_unconfirmed += static_cast<uint64_t>(abandoned);
@@ -1286,23 +880,6 @@ void Driver::cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
             "robot again; a result it still sends is ignored) and the arm may still be moving",
         counters_.trajectories_lost);
   }
-}
-
-void Driver::toolContactEndUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
-{
-  if (tool_contact_state_ != ToolContactState::ENDING)
-  {
-    return;  // answered meanwhile
-  }
-  ++counters_.tool_contact_ends_unconfirmed;
-  // Its answer, should it still come, is taken for this detection, not for the next one.
-  ++tool_contact_answers_abandoned_;
-  toolContactLostLocked(
-      "the robot did not answer the end of tool contact detection within " +
-          std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(overdue.timeout).count()) +
-          " ms (confirmation_timeout): the driver ended it; a result the robot still sends for it is "
-          "ignored",
-      servers_ ? servers_->loop.get() : nullptr);
 }
 
 void Driver::scheduleStartRetry(std::chrono::milliseconds after)
@@ -1351,6 +928,8 @@ void Driver::sendProgramFor(uint64_t generation, const RobotProgramSettings& pro
   {
     return;
   }
+  // One send at a time: one for servers that are gone must not reach the robot after this one.
+  timers_->program_send.cancel("superseded by a send for newer servers");
   timers_->program_send = startProgramSendToSecondaryInterface(
       *io_thread_, robot_ip, config_.program_template, program, config_.secondary_interface_port,
       config_.secondary_interface_timeout, [this, generation, program, robot_ip](const Status& sent) {
@@ -1396,20 +975,20 @@ void Driver::countProgramSend(const Status& sent, const std::string& robot_ip)
 bool Driver::robotConnected() const
 {
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ && servers_->loop->robotConnected();
+  return servers_ && servers_->loop().robotConnected();
 }
 
 bool Driver::trajectoryConnected() const
 {
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ && servers_->reverse_interface->isRobotConnected() &&
-         servers_->trajectory_interface->isRobotConnected();
+  return servers_ && servers_->reverseInterface().isRobotConnected() &&
+         servers_->trajectoryInterface().isRobotConnected();
 }
 
 bool Driver::scriptCommandConnected() const
 {
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ && servers_->script_commands->isRobotConnected();
+  return servers_ && servers_->scriptCommands().isRobotConnected();
 }
 
 ControlMode Driver::activeMode() const
@@ -1419,13 +998,19 @@ ControlMode Driver::activeMode() const
     return ControlMode::TOOL_IN_CONTACT;
   }
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ ? servers_->loop->activeMode() : ControlMode::UNINITIALIZED;
+  return servers_ ? servers_->loop().activeMode() : ControlMode::UNINITIALIZED;
 }
 
 DriverStatistics Driver::statistics() const
 {
   DriverStatistics statistics = counters_;
   statistics.tool_contact = toolContactState();
+  const ToolContactCounters contact = tool_contact_->counters();
+  statistics.refused_tool_contact_requests = contact.refused_requests;
+  statistics.tool_contacts = contact.contacts;
+  statistics.tool_contacts_lost = contact.lost;
+  statistics.unexpected_tool_contact_results = contact.unexpected_results;
+  statistics.tool_contact_ends_unconfirmed = contact.ends_unconfirmed;
   {
     std::shared_lock<std::shared_mutex> lock(servers_mutex_);
     statistics.servers_running = servers_ != nullptr;
@@ -1433,39 +1018,33 @@ DriverStatistics Driver::statistics() const
     statistics.robot_ip = settings_.robot_ip;
     if (servers_)
     {
-      statistics.reverse_port = servers_->reverse_interface->port();
-      statistics.trajectory_port = servers_->trajectory_interface->port();
-      statistics.script_sender_port = servers_->script_sender->port();
-      statistics.script_command_port = servers_->script_commands->port();
-      statistics.script_command_connected = servers_->script_commands->isRobotConnected();
-      statistics.robot_connected = servers_->reverse_interface->isRobotConnected();
+      statistics.reverse_port = servers_->reverseInterface().port();
+      statistics.trajectory_port = servers_->trajectoryInterface().port();
+      statistics.script_sender_port = servers_->scriptSender().port();
+      statistics.script_command_port = servers_->scriptCommands().port();
+      statistics.script_command_connected = servers_->scriptCommands().isRobotConnected();
+      statistics.robot_connected = servers_->reverseInterface().isRobotConnected();
       statistics.trajectory_connected =
-          statistics.robot_connected && servers_->trajectory_interface->isRobotConnected();
-      statistics.robot_address = servers_->reverse_interface->robotConnection().address;
+          statistics.robot_connected && servers_->trajectoryInterface().isRobotConnected();
+      statistics.robot_address = servers_->reverseInterface().robotConnection().address;
       statistics.active_mode = statistics.tool_contact == ToolContactState::IN_CONTACT ? ControlMode::TOOL_IN_CONTACT
-                                                                                       : servers_->loop->activeMode();
-      statistics.streaming_thread = servers_->loop->realtimeStatus();
-      statistics.reverse = servers_->reverse_interface->statistics();
-      statistics.trajectory = servers_->trajectory_interface->statistics();
-      statistics.script_sender = servers_->script_sender->statistics();
-      statistics.script_commands = servers_->script_commands->statistics();
-      statistics.streaming = servers_->loop->statistics();
+                                                                                       : servers_->loop().activeMode();
+      statistics.streaming_thread = servers_->loop().realtimeStatus();
+      statistics.reverse = servers_->reverseInterface().statistics();
+      statistics.trajectory = servers_->trajectoryInterface().statistics();
+      statistics.script_sender = servers_->scriptSender().statistics();
+      statistics.script_commands = servers_->scriptCommands().statistics();
+      statistics.streaming = servers_->loop().statistics();
     }
   }
-  statistics.safety_stopped = safety_stopped_.load();
-  statistics.robot_paced = robot_step_pacing_.recentlyPaced(StreamingLoop::Clock::now());
-  {
-    std::lock_guard<std::mutex> lock(robot_state_mutex_);
-    statistics.robot_state_enabled = rtde_client_ != nullptr;
-    if (rtde_client_)
-    {
-      statistics.robot_state = rtde_client_->statistics();
-      if (rtde_client_->isStreaming())
-      {
-        statistics.latest_robot_state = latest_usable_state_;
-      }
-    }
-  }
+  const RobotStateLinkStatistics robot_state = robot_state_->statistics();
+  statistics.safety_stopped = robot_state.safety_stopped;
+  statistics.robot_paced = robot_state.paced;
+  statistics.robot_state_enabled = robot_state.enabled;
+  statistics.robot_state = robot_state.client;
+  statistics.latest_robot_state = robot_state.latest;
+  statistics.robot_states_non_finite = robot_state.non_finite;
+  statistics.robot_states_out_of_order = robot_state.out_of_order;
   return statistics;
 }
 

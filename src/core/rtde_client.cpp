@@ -436,6 +436,8 @@ private:
       readMore(session);
       return;
     }
+    // The answer came: what fails from here on says so itself (the next request sets its own prefix).
+    failure_prefix_.clear();
     (this->*on_answer_)(answer);
     if (current(session) && phase_ == Phase::STREAMING)
     {
@@ -508,13 +510,15 @@ private:
     return Status::failure("no data package for " + std::to_string(config_.data_timeout.count()) + " ms");
   }
 
-  /// Ends the session with @p message unless it is re-armed first.
+  /// Ends the session with @p message unless it is re-armed first. A wait whose completion was already queued when the
+  /// timer was re-armed finds its arm number stale.
   void armDeadline(uint64_t session, std::chrono::milliseconds timeout, const std::string& message)
   {
     deadline_message_ = message;
     deadline_.expires_after(timeout);
-    deadline_.async_wait([self = shared_from_this(), session](const error_code& ec) {
-      if (!ec && self->current(session))
+    const uint64_t arm = ++deadline_arm_;
+    deadline_.async_wait([self = shared_from_this(), session, arm](const error_code& ec) {
+      if (!ec && self->current(session) && arm == self->deadline_arm_)
       {
         self->endSession(Status::failure(self->deadline_message_));
       }
@@ -525,8 +529,9 @@ private:
   void armDataDeadline(uint64_t session)
   {
     deadline_.expires_at(last_data_ + config_.data_timeout);
-    deadline_.async_wait([self = shared_from_this(), session](const error_code& ec) {
-      if (ec || !self->current(session))
+    const uint64_t arm = ++deadline_arm_;
+    deadline_.async_wait([self = shared_from_this(), session, arm](const error_code& ec) {
+      if (ec || !self->current(session) || arm != self->deadline_arm_)
       {
         return;
       }
@@ -540,8 +545,9 @@ private:
       {
         // Bytes wait to be read (this thread was busy elsewhere): the read that takes them decides.
         self->deadline_.expires_after(std::chrono::milliseconds(1));
-        self->deadline_.async_wait([self, session](const error_code& retry_ec) {
-          if (!retry_ec && self->current(session))
+        const uint64_t retry_arm = ++self->deadline_arm_;
+        self->deadline_.async_wait([self, session, retry_arm](const error_code& retry_ec) {
+          if (!retry_ec && self->current(session) && retry_arm == self->deadline_arm_)
           {
             self->armDataDeadline(session);
           }
@@ -672,6 +678,8 @@ private:
   Phase phase_ = Phase::CONNECTING;
   std::string where_;
   std::string deadline_message_;
+  /// Counts the deadline's arms: only the last one's wait may act.
+  uint64_t deadline_arm_ = 0;
   /// Put before the reason of a failure while the current request waits (which step failed).
   std::string failure_prefix_;
   PackageType awaited_ = PackageType::REQUEST_PROTOCOL_VERSION;
@@ -711,6 +719,8 @@ RtdeClient::RtdeClient(RtdeClientConfig config, Callbacks callbacks)
 {
   checkConfig(config);
   io_thread_ = config.io_thread ? config.io_thread : std::make_shared<IoThread>("ur_rtde", config.log_handler);
+  // The thread is held here, not by what its own handlers keep alive: the last of those may go on that thread.
+  config.io_thread.reset();
   impl_ = std::make_shared<Impl>(std::move(config), std::move(callbacks), *io_thread_);
   impl_->start();
 }

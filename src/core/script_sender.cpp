@@ -377,6 +377,8 @@ private:
 ScriptSender::ScriptSender(ScriptSenderConfig config, std::string program_template, RobotProgramSettings settings)
   : io_thread_(config.io_thread ? config.io_thread : std::make_shared<IoThread>("ur_io", config.log_handler))
 {
+  // The thread is held here, not by what its own handlers keep alive: the last of those may go on that thread.
+  config.io_thread.reset();
   impl_ = std::make_shared<Impl>(std::move(config), std::move(program_template), std::move(settings), *io_thread_);
   impl_->start();
 }
@@ -440,11 +442,13 @@ private:
     WRITE,
   };
 
+  /// A wait whose completion was already queued when the timer was re-armed finds its arm number stale.
   void armDeadline()
   {
     timer_.expires_after(timeout_);
-    timer_.async_wait([self = shared_from_this()](const error_code& ec) {
-      if (!ec)
+    const uint64_t arm = ++deadline_arm_;
+    timer_.async_wait([self = shared_from_this(), arm](const error_code& ec) {
+      if (!ec && arm == self->deadline_arm_)
       {
         self->onDeadline();
       }
@@ -578,6 +582,7 @@ private:
   const std::chrono::milliseconds timeout_;
   const std::function<void(const Status&)> done_;
   Step step_ = Step::CONNECT;
+  uint64_t deadline_arm_ = 0;
   std::string program_;
   std::array<uint8_t, 512> discard_{};
   std::size_t greeting_bytes_ = 0;

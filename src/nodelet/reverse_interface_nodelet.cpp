@@ -239,7 +239,15 @@ void ReverseInterfaceNodelet::armStatusTimer()
     {
       return;
     }
-    onStatusTimer();
+    try
+    {
+      onStatusTimer();
+    }
+    catch (const std::exception& error)
+    {
+      // Logged, and the status goes on: one failed update must not end them all.
+      NODELET_ERROR_STREAM("the status update failed: " << error.what());
+    }
     // On the period's grid; a period missed (a slow reconfigure) is not made up for with a burst.
     const auto now = std::chrono::steady_clock::now();
     const auto next = status_timer_->timer.expiry() + STATUS_PERIOD;

@@ -11,6 +11,8 @@
 #include "test_helpers.h"
 #include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/robot_server.h"
+#include "ur_reverse_interface/core/rtde_client.h"
+#include "ur_reverse_interface/core/script_sender.h"
 
 using namespace ur_reverse_interface::core;
 using namespace ur_reverse_interface::core::testing_helpers;
@@ -161,4 +163,29 @@ TEST(IoThread, AServerDestroyedInACallbackOfAnotherOnTheSameThreadClosesAtOnce)
   RobotServerConfig again = serverOn(io_thread, "again", log);
   again.port = victim_port;
   EXPECT_NO_THROW(RobotServer(again, RobotServer::Callbacks{})) << log.all();
+}
+
+TEST(IoThread, WhatRunsOnTheThreadHoldsNoReferenceToIt)
+{
+  // The last reference to an IoThread must never go on that thread (it would be stopped on itself, which terminates):
+  // a server, the script sender and the RTDE client hold theirs outside what their handlers keep alive.
+  LogCapture log;
+  auto io_thread = std::make_shared<IoThread>("ur_test_io", log.handler());
+  RobotServer server(serverOn(io_thread, "server", log), RobotServer::Callbacks{});
+  EXPECT_EQ(io_thread.use_count(), 2);
+  ScriptSenderConfig sender_config;
+  sender_config.port = 0;
+  sender_config.bind_address = "127.0.0.1";
+  sender_config.log_handler = log.handler();
+  sender_config.io_thread = io_thread;
+  ScriptSender sender(std::move(sender_config), shippedProgramTemplate(),
+                      ur_reverse_interface::loopback::programOnLoopback(50001, 50003, 50004, E_SERIES_STEP_TIME));
+  EXPECT_EQ(io_thread.use_count(), 3);
+  RtdeClientConfig rtde_config;
+  rtde_config.robot_ip = "127.0.0.1";
+  rtde_config.port = 1;  // nobody there: it keeps trying
+  rtde_config.log_handler = log.handler();
+  rtde_config.io_thread = io_thread;
+  RtdeClient client(std::move(rtde_config), RtdeClient::Callbacks{});
+  EXPECT_EQ(io_thread.use_count(), 4);
 }

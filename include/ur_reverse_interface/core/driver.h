@@ -20,149 +20,26 @@
 
 #include "ur_reverse_interface/core/confirmation_watch.h"
 #include "ur_reverse_interface/core/counter.h"
+#include "ur_reverse_interface/core/driver_settings.h"
 #include "ur_reverse_interface/core/frame_codec.h"
 #include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/reverse_interface.h"
 #include "ur_reverse_interface/core/robot_program.h"
-#include "ur_reverse_interface/core/robot_state_screen.h"
-#include "ur_reverse_interface/core/robot_step_pacing.h"
-#include "ur_reverse_interface/core/rtde_client.h"
+#include "ur_reverse_interface/core/robot_state_link.h"
 #include "ur_reverse_interface/core/script_command_interface.h"
 #include "ur_reverse_interface/core/script_sender.h"
+#include "ur_reverse_interface/core/server_generation.h"
 #include "ur_reverse_interface/core/status.h"
 #include "ur_reverse_interface/core/streaming_loop.h"
+#include "ur_reverse_interface/core/tool_contact.h"
 #include "ur_reverse_interface/core/trajectory_point_interface.h"
 
 namespace ur_reverse_interface
 {
 namespace core
 {
-/// Settings fixed for the life of a Driver.
-struct DriverConfig
-{
-  /// The robot's control period: 2 ms (e-Series) or 8 ms (CB3).
-  std::chrono::milliseconds step_time = E_SERIES_STEP_TIME;
-  /// The robot program with its placeholders (loadRobotProgramTemplate()); must not be empty.
-  std::string program_template;
-  /// Local address every server listens on; empty: all IPv4 interfaces.
-  std::string bind_address;
-  /// Send the program to robot_ip's secondary interface whenever the servers start (no URCap on the robot).
-  bool headless_mode = false;
-  uint16_t secondary_interface_port = DEFAULT_SECONDARY_INTERFACE_PORT;
-  /// Bound of one attempt to send the program to the secondary interface.
-  std::chrono::milliseconds secondary_interface_timeout{ 1000 };
-  /// A server start that failed (port taken) and a headless program send that failed are retried this often.
-  std::chrono::milliseconds retry_interval{ 1000 };
-  /// Receives every log line; empty: stderr.
-  LogHandler log_handler;
-};
-
-/// Reading the robot's state from its RTDE interface (Driver::configure()); a change restarts only the RTDE client.
-struct RobotStateSettings
-{
-  /// Read the state from robot_ip's RTDE interface (robot_ip is then required).
-  bool enabled = false;
-  uint16_t port = rtde::DEFAULT_RTDE_PORT;
-  /// Data packages per second; 0: the robot's control rate.
-  double frequency = 0.0;
-  /// A robot silent for this long is taken as gone; the client connects again every reconnect_interval.
-  std::chrono::milliseconds data_timeout{ 500 };
-  std::chrono::milliseconds reconnect_interval{ 1000 };
-  /// Pace the streaming loop by the robot: while one state arrives per control step and the loop streams at the
-  /// robot's control rate, its regular cycles follow the robot's steps (StreamingLoop::onRobotStep()); otherwise, and
-  /// whenever the states stop, the PC's clock.
-  bool pace_streaming = true;
-
-  bool operator==(const RobotStateSettings& other) const
-  {
-    return enabled == other.enabled && port == other.port && frequency == other.frequency &&
-           data_timeout == other.data_timeout && reconnect_interval == other.reconnect_interval &&
-           pace_streaming == other.pace_streaming;
-  }
-  bool operator!=(const RobotStateSettings& other) const
-  {
-    return !(*this == other);
-  }
-};
-
-/// How long the robot program may take to answer a trajectory CANCEL or the END of tool contact, by default: it stops
-/// the arm first (stopj at 4 rad/s^2: under a second from full speed), then answers.
-constexpr std::chrono::milliseconds DEFAULT_CONFIRMATION_TIMEOUT{ 5000 };
-/// The range DriverSettings::confirmation_timeout is taken in.
-constexpr std::chrono::milliseconds MIN_CONFIRMATION_TIMEOUT{ 500 };
-constexpr std::chrono::milliseconds MAX_CONFIRMATION_TIMEOUT{ 60000 };
-
-/// Settings that may change while the driver runs (Driver::configure()).
-struct DriverSettings
-{
-  /// Ports of the reverse interface, the trajectory point interface, the script sender and the script command
-  /// interface; 0 picks a free port.
-  uint16_t reverse_port = DEFAULT_REVERSE_PORT;
-  uint16_t trajectory_port = DEFAULT_TRAJECTORY_PORT;
-  uint16_t script_sender_port = DEFAULT_SCRIPT_SENDER_PORT;
-  uint16_t script_command_port = DEFAULT_SCRIPT_COMMAND_PORT;
-  /// The robot's address: only it may connect (empty: any address), and headless mode sends the program there.
-  std::string robot_ip;
-  /// What the script sender fills into the program. Its ports and step time are the driver's own (filled in). Its
-  /// robot_software_version also decides which script commands the robot runs (checkScriptCommandSupported()).
-  RobotProgramSettings program;
-  /// The streaming loop's settings; they change without new servers.
-  StreamingConfig streaming;
-  /// The robot's state over RTDE; it changes without new servers.
-  RobotStateSettings robot_state;
-  /// How long the robot program may take to answer a trajectory CANCEL (each outstanding trajectory's result) or the
-  /// END of tool contact. An answer overdue ends what waits for it on the driver's side, with the reason: every
-  /// outstanding trajectory with FAILURE (abandoned: a CANCEL goes again, and results that still come are taken as
-  /// theirs), the detection with CANCELED. It changes without new servers, from the next request on.
-  std::chrono::milliseconds confirmation_timeout = DEFAULT_CONFIRMATION_TIMEOUT;
-
-  /// Whether @p other needs new servers: any setting but the streaming and robot state ones differs.
-  bool needsNewServers(const DriverSettings& other) const;
-
-  /**
-   * @brief Settings for a robot (or the URScript simulator) on this machine: every server on a free port (read them
-   *        back from DriverStatistics), the program told to connect to 127.0.0.1, streaming at the robot's rate
-   *        (one frame per control step of @p step_time) with the shipped read timeout.
-   */
-  static DriverSettings onLoopback(std::chrono::milliseconds step_time);
-};
-
-/**
- * @brief Checks the robot state settings: robot_ip set when enabled, a frequency of 0 (the robot's rate) or one that
- *        sends two states within the data timeout, a positive data timeout and reconnect interval.
- */
-Status validateRobotStateSettings(const DriverSettings& settings);
-
-/// Checks confirmation_timeout: within [MIN_CONFIRMATION_TIMEOUT, MAX_CONFIRMATION_TIMEOUT].
-Status validateConfirmationTimeout(const DriverSettings& settings);
-
-/// The ports the servers bound (all 0: the servers stopped).
-struct ServerPorts
-{
-  uint16_t reverse = 0;
-  uint16_t trajectory = 0;
-  uint16_t script_sender = 0;
-  uint16_t script_command = 0;
-};
-
-/// Where tool contact detection stands (Driver::toolContactState()).
-enum class ToolContactState
-{
-  /// Not watching.
-  OFF,
-  /// START_TOOL_CONTACT was sent: the robot watches for a contact.
-  WATCHING,
-  /// END_TOOL_CONTACT was sent while watching: the robot's answer (CANCELED, or SUCCESS for a contact first, which
-  /// leads to IN_CONTACT as well) is due.
-  ENDING,
-  /// The robot reported a contact: it stopped, went back to where the contact began and ignores motion frames; motion
-  /// commands are refused until endToolContact().
-  IN_CONTACT,
-};
-
-const char* toString(ToolContactState state);
 
 /// What the driver tells its owner. Each is called on a driver thread and must not call back into the Driver.
 struct DriverCallbacks
@@ -278,7 +155,7 @@ struct DriverStatistics
  * loop has its own thread ("ur_stream"); the RTDE client has its own ("ur_rtde"), which delivers the robot's state and
  * takes the servers' shared lock when the safety state changes. doc/threading.md has the lock order.
  */
-class Driver
+class Driver : private ServerGenerationEvents
 {
 public:
   using Clock = StreamingLoop::Clock;
@@ -374,14 +251,13 @@ public:
   }
 
 private:
-  struct Servers;
   struct Timers;
 
   /// Servers out of service, closed with no lock held: closing them waits for the I/O thread, whose handlers take the
   /// driver's locks.
   struct RetiredServers
   {
-    std::unique_ptr<Servers> servers;
+    std::unique_ptr<ServerGeneration> servers;
     /// Trajectories that were running on them.
     int lost = 0;
     /// A failed start: a robot had connected to one of them.
@@ -397,6 +273,15 @@ private:
   void closeRetiredServers(RetiredServers retired, const std::string& why);
   /// Closes what a failed start left; no lock held.
   void closeFailedStart(RetiredServers failed_start);
+  /// @name The servers' events (ServerGenerationEvents), on the I/O thread; the frames sent on the streaming thread.
+  /// @{
+  void onRobotProgramConnection(ServerGeneration& generation, bool connected, uint64_t connection_id) override;
+  void onTrajectoryResult(ServerGeneration& generation, TrajectoryResult result) override;
+  void onTrajectorySocketClosed(ServerGeneration& generation) override;
+  void onToolContactResult(ServerGeneration& generation, ToolContactResult result) override;
+  void onScriptCommandSocketClosed(ServerGeneration& generation) override;
+  void onFrameSent(const ReverseFrame& frame) override;
+  /// @}
   /// Ends @p count trajectories with FAILURE and @p reason, the oldest first, counted in @p counted_in;
   /// trajectory_results_mutex_ held.
   void failTrajectories(int count, const std::string& reason, Counter& counted_in);
@@ -408,48 +293,31 @@ private:
   Status withLoop(Action&& action);
   template <typename Action>
   Status withScriptCommands(Action&& action);
-  /// A result from the robot on the script command interface's thread; @p loop is the servers' loop.
-  void onToolContactResult(ToolContactResult result, StreamingLoop& loop);
-  /// Ends a detection the robot can no longer report on (CANCELED with @p reason) and the hold of @p loop (if any).
-  void toolContactLost(const std::string& reason, StreamingLoop* loop);
-  /// toolContactLost() with tool_contact_mutex_ held.
-  void toolContactLostLocked(const std::string& reason, StreamingLoop* loop);
-  /// endToolContact() (@p also_in_contact) or cancelToolContact().
-  Status endToolContactIf(bool also_in_contact);
-  /// tool_contact_mutex_ held.
-  void setToolContactState(ToolContactState state);
-  /// Starts, restarts or stops the RTDE client for @p settings; robot_state_config_mutex_ held and no other lock (an
-  /// old client closes on the I/O thread, whose handlers take them). @p forget_safety_stop: with the client off,
-  /// release a safety stop's hold (the state is no longer read), else keep it for the next servers. @return failure
-  /// when the client could not start.
-  Status applyRobotStateSettingsLocked(const DriverSettings& settings, bool forget_safety_stop);
-  void onRobotState(const rtde::RobotState& state);
-  /// Robot pacing: tells the loop of a robot step when a usable state came @p since_last, one control step, after
-  /// the one before (RobotStateScreen).
-  void paceLoop(std::optional<double> since_last);
+  /// @name The robot state link's callbacks, on the I/O thread.
+  /// @{
+  /// A usable state marks a robot step: the loop follows it while it streams at the robot's control rate.
+  bool onRobotStep(Clock::time_point now);
+  void onSafetyStopForgotten();
+  /// @}
   /// The safety state changed to @p stopped (safety mode @p mode): trajectories, the running command and the hold.
   void onSafetyChange(bool stopped, int32_t mode);
   /// Headless mode: sends the program of the servers of @p generation to @p robot_ip, on the I/O thread, retried every
   /// retry_interval while those servers run.
   void requestProgramSend(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip);
-  /// @p watch (cancel_watch_ or tool_contact_end_watch_, its lock held) waits for @p answers_owed answers from now on.
-  void awaitAnswers(ConfirmationWatch& watch, int answers_owed);
-  /// The robot gave one of the answers @p watch (its lock held) waits for; @p nothing_more_owed: nothing is left to
-  /// answer.
-  void answerCame(ConfirmationWatch& watch, bool nothing_more_owed);
+  /// A CANCEL went: the robot owes @p answers_owed answers from now on. trajectory_results_mutex_ held.
+  void awaitCancelAnswers(int answers_owed);
+  /// The robot answered a CANCEL; @p nothing_more_owed: nothing is left to answer. trajectory_results_mutex_ held.
+  void cancelAnswerCame(bool nothing_more_owed);
   /// From the next wait on, the robot has @p timeout for an answer.
   void applyConfirmationTimeout(std::chrono::milliseconds timeout);
   /// @name On the I/O thread.
   /// @{
-  /// Arms the timer of cancel_watch_ (@p cancel) or of tool_contact_end_watch_ for when its answer is due.
+  /// Arms the timer of cancel_watch_ (@p cancel) or of the tool contact END's answer for when it is due.
   void armAnswerTimer(bool cancel);
   void onAnswersDue(bool cancel);
   /// The robot did not answer a CANCEL in time: the trajectories that still owe their answer end. servers_mutex_ and
   /// trajectory_results_mutex_ held, servers running.
   void cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue);
-  /// The robot did not answer the END of tool contact in time: the detection ends. servers_mutex_ and
-  /// tool_contact_mutex_ held.
-  void toolContactEndUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue);
   void retryStart();
   void sendProgramFor(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip);
   /// @}
@@ -467,7 +335,7 @@ private:
   /// Commands hold it shared while they use the servers; configure(), stopServers() and a start retry exclusively,
   /// never while servers close (RetiredServers).
   mutable std::shared_mutex servers_mutex_;
-  std::unique_ptr<Servers> servers_;
+  std::unique_ptr<ServerGeneration> servers_;
   /// The settings last accepted, and whether servers should run for them (false after stopServers()).
   DriverSettings settings_;
   bool wanted_ = false;
@@ -475,26 +343,14 @@ private:
   /// Serializes trajectories: the points and START of one never interleave with another's, and none starts between
   /// cancelTrajectoryOf()'s check and its CANCEL.
   std::mutex trajectory_mutex_;
-  /// Guards tool_contact_state_; held while START or END is sent, so a result cannot overtake the state change, and
-  /// while on_tool_contact_result runs, so a result reaches the owner before the next detection can start. The
-  /// realtime command path never takes it: motion is held in the streaming loop (holdMotion()).
-  mutable std::mutex tool_contact_mutex_;
-  ToolContactState tool_contact_state_ = ToolContactState::OFF;
-  /// Answers to ENDs the driver stopped waiting for, still to come on this connection (taken first: results come in
-  /// order); under tool_contact_mutex_.
-  int tool_contact_answers_abandoned_ = 0;
-  /// tool_contact_state_ for readers that must not wait for a send (statistics, activeMode()).
-  std::atomic<ToolContactState> tool_contact_state_view_{ ToolContactState::OFF };
+  /// Tool contact detection (its own lock: after servers_mutex_, never with trajectory_results_mutex_).
+  std::unique_ptr<ToolContact> tool_contact_;
 
   /// Held through configure() and stopServers() (before servers_mutex_), so the servers and the RTDE client follow the
   /// newest settings; the one lock held while something closes on the I/O thread, so no handler there may take it.
   std::mutex robot_state_config_mutex_;
-  /// Guards the RTDE client pointer, the settings it runs with and latest_usable_state_; held only briefly, never with
-  /// servers_mutex_.
-  mutable std::mutex robot_state_mutex_;
-  std::unique_ptr<RtdeClient> rtde_client_;
-  RobotStateSettings robot_state_settings_;
-  std::string robot_state_ip_;
+  /// The robot's state over RTDE, the safety stop and robot pacing.
+  std::unique_ptr<RobotStateLink> robot_state_;
   /// Held from the loop's decision whose trajectory a result is (or how many are lost) to its on_trajectory_result
   /// calls: the owner gets the results in the order of their trajectories. Taken after servers_mutex_
   /// (cancelTrajectoryOf(): after trajectory_mutex_ alone). executeTrajectory() holds it while START is
@@ -503,25 +359,13 @@ private:
   /// The owners of the started trajectories whose result has not been delivered, the oldest first; under
   /// trajectory_results_mutex_.
   std::list<uint64_t> trajectory_owners_;
-  std::atomic<bool> safety_stopped_{ false };
-  std::atomic<bool> pace_streaming_{ true };
-  /// The I/O thread's (replaced only while no RTDE client runs): which states are acted on, and the safety stop's
-  /// debounce. safety_stopped_ changes on the I/O thread only.
-  RobotStateScreen state_screen_{ 1 };
-  /// The newest state the screen let through in the current stream.
-  std::optional<rtde::RobotState> latest_usable_state_;
-  LogThrottle refused_state_throttle_;
   /// Safety stops and their ends, each on its own: every one gets through, unless a peer flips them more than twice a
   /// second (a stop's line is never held back by a release's).
   LogThrottle safety_stop_log_throttle_{ std::chrono::seconds(1), 2 };
   LogThrottle safety_release_log_throttle_{ std::chrono::seconds(1), 2 };
-  /// Which robot states align the loop's cycle with the robot's step, and when one last did.
-  RobotStepPacing robot_step_pacing_{ config_.step_time };
 
-  /// The robot's answers owed to a CANCEL (under trajectory_results_mutex_) and to an END of tool contact (under
-  /// tool_contact_mutex_); DriverSettings::confirmation_timeout.
+  /// The robot's answers owed to a CANCEL (DriverSettings::confirmation_timeout); under trajectory_results_mutex_.
   ConfirmationWatch cancel_watch_{ DEFAULT_CONFIRMATION_TIMEOUT };
-  ConfirmationWatch tool_contact_end_watch_{ DEFAULT_CONFIRMATION_TIMEOUT };
   /// Counts server starts and stops: a headless program send for servers that are gone is not retried.
   std::atomic<uint64_t> servers_generation_{ 0 };
 

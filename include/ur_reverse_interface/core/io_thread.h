@@ -52,7 +52,7 @@ public:
   /**
    * @brief Runs @p work on the thread and returns once it ran (what it throws is thrown here). On the thread itself,
    *        or once it stopped, @p work runs at once on the caller's thread. Never call it while holding a lock a
-   *        handler of this thread may wait for.
+   *        handler of this thread may wait for, nor concurrently with stop() (the owner stops the thread last).
    */
   void runAndWait(const std::function<void()>& work);
 

@@ -1,0 +1,176 @@
+#include "ur_reverse_interface/core/server_generation.h"
+
+#include <utility>
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+ServerGeneration::ServerGeneration(ServerGenerationSettings settings, ServerGenerationEvents& events)
+  : settings_(std::move(settings)), events_(events)
+{
+}
+
+ServerGeneration::~ServerGeneration()
+{
+  // The loop writes to the reverse interface, so it stops before anything is torn down.
+  if (loop_)
+  {
+    loop_->stop();
+  }
+  script_sender_.reset();
+  script_commands_.reset();
+  trajectory_interface_.reset();
+  reverse_interface_.reset();
+}
+
+void ServerGeneration::start()
+{
+  const DriverSettings& settings = settings_.settings;
+  loop_ = std::make_unique<StreamingLoop>(
+      settings.streaming, settings_.step_time,
+      [this](const CheckedFrame& frame, uint64_t connection_id) {
+        const bool sent = reverse_interface_->writeFrame(frame, connection_id);
+        if (sent)
+        {
+          events_.onFrameSent(frame);
+        }
+        return sent;
+      },
+      settings_.log_handler);
+  loop_->setRobotReadiness([this] { return reverse_interface_->robotCanTakeFrame(); });
+  if (settings_.safety_stop_reason)
+  {
+    loop_->holdMotion(settings_.safety_stop_reason, MotionHold::SAFETY_STOP);
+  }
+
+  ReverseInterfaceConfig reverse_config;
+  reverse_config.port = settings.reverse_port;
+  reverse_config.bind_address = settings_.bind_address;
+  reverse_config.robot_ip = settings.robot_ip;
+  reverse_config.step_time = settings_.step_time;
+  reverse_config.log_handler = settings_.log_handler;
+  reverse_config.io_thread = settings_.io_thread;
+  reverse_interface_ =
+      std::make_unique<ReverseInterface>(reverse_config, [this](bool running, const ConnectionInfo& connection) {
+        events_.onRobotProgramConnection(*this, running, connection.id);
+      });
+
+  TrajectoryPointInterfaceConfig trajectory_config;
+  trajectory_config.port = settings.trajectory_port;
+  trajectory_config.bind_address = settings_.bind_address;
+  trajectory_config.robot_ip = settings.robot_ip;
+  trajectory_config.log_handler = settings_.log_handler;
+  trajectory_config.io_thread = settings_.io_thread;
+  trajectory_interface_ = std::make_unique<TrajectoryPointInterface>(
+      trajectory_config, [this](TrajectoryResult result) { events_.onTrajectoryResult(*this, result); },
+      [this](bool connected) {
+        if (!connected)
+        {
+          events_.onTrajectorySocketClosed(*this);
+        }
+      });
+
+  ScriptCommandInterfaceConfig command_config;
+  command_config.port = settings.script_command_port;
+  command_config.bind_address = settings_.bind_address;
+  command_config.robot_ip = settings.robot_ip;
+  command_config.robot_software_version = settings.program.robot_software_version;
+  command_config.log_handler = settings_.log_handler;
+  command_config.io_thread = settings_.io_thread;
+  script_commands_ = std::make_unique<ScriptCommandInterface>(
+      command_config, [this](ToolContactResult result) { events_.onToolContactResult(*this, result); },
+      [this](bool connected) {
+        if (!connected)
+        {
+          events_.onScriptCommandSocketClosed(*this);
+        }
+      });
+
+  ScriptSenderConfig sender_config;
+  sender_config.port = settings.script_sender_port;
+  sender_config.bind_address = settings_.bind_address;
+  sender_config.robot_ip = settings.robot_ip;
+  sender_config.log_handler = settings_.log_handler;
+  sender_config.io_thread = settings_.io_thread;
+  program_ = settings.program;
+  program_.reverse_port = reverse_interface_->port();
+  program_.trajectory_port = trajectory_interface_->port();
+  program_.script_command_port = script_commands_->port();
+  program_.step_time = settings_.step_time;
+  script_sender_ = std::make_unique<ScriptSender>(sender_config, settings_.program_template, program_);
+  loop_->start();
+}
+
+StreamingLoop& ServerGeneration::loop()
+{
+  return *loop_;
+}
+
+ReverseInterface& ServerGeneration::reverseInterface()
+{
+  return *reverse_interface_;
+}
+
+TrajectoryPointInterface& ServerGeneration::trajectoryInterface()
+{
+  return *trajectory_interface_;
+}
+
+ScriptCommandInterface& ServerGeneration::scriptCommands()
+{
+  return *script_commands_;
+}
+
+ScriptSender& ServerGeneration::scriptSender()
+{
+  return *script_sender_;
+}
+
+bool ServerGeneration::robotConnected() const
+{
+  return loop_ && loop_->robotConnected();
+}
+
+const RobotProgramSettings& ServerGeneration::program() const
+{
+  return program_;
+}
+
+const std::string& ServerGeneration::robotIp() const
+{
+  return settings_.settings.robot_ip;
+}
+
+ServerPorts ServerGeneration::ports() const
+{
+  ServerPorts ports;
+  ports.reverse = reverse_interface_->port();
+  ports.trajectory = trajectory_interface_->port();
+  ports.script_sender = script_sender_->port();
+  ports.script_command = script_commands_->port();
+  return ports;
+}
+
+Status ServerGeneration::sendToolContactStart()
+{
+  return script_commands_->startToolContact();
+}
+
+Status ServerGeneration::sendToolContactEnd()
+{
+  return script_commands_->endToolContact();
+}
+
+void ServerGeneration::holdForToolContact(const char* reason)
+{
+  loop_->holdMotion(reason);
+}
+
+void ServerGeneration::releaseToolContactHold()
+{
+  loop_->releaseMotion();
+}
+
+}  // namespace core
+}  // namespace ur_reverse_interface
