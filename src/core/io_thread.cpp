@@ -95,6 +95,11 @@ void IoThread::runAndWait(const std::function<void()>& work)
   finished.get();
 }
 
+void IoThread::post(std::function<void()> work)
+{
+  asio::post(state_->io, std::move(work));
+}
+
 void IoThread::stop()
 {
   if (inThisThread())
@@ -108,6 +113,50 @@ void IoThread::stop()
   state_->work.reset();
   state_->io.stop();
   state_->thread.join();
+}
+
+struct IoTimer::State
+{
+  State(asio::io_context& io, std::function<void()> due) : timer(io), on_due(std::move(due))
+  {
+  }
+  asio::steady_timer timer;
+  const std::function<void()> on_due;
+  uint64_t arm = 0;
+};
+
+IoTimer::IoTimer(IoThread& io_thread, std::function<void()> on_due)
+  : state_(std::make_shared<State>(io_thread.context(), std::move(on_due)))
+{
+}
+
+IoTimer::~IoTimer()
+{
+  ++state_->arm;  // a completion already queued calls nothing
+  state_->timer.cancel();
+}
+
+void IoTimer::armAt(Clock::time_point due)
+{
+  state_->timer.expires_at(due);
+  const uint64_t arm = ++state_->arm;
+  state_->timer.async_wait([state = state_, arm](const boost::system::error_code& ec) {
+    if (!ec && arm == state->arm)
+    {
+      state->on_due();
+    }
+  });
+}
+
+void IoTimer::cancel()
+{
+  ++state_->arm;
+  state_->timer.cancel();
+}
+
+IoTimer::Clock::time_point IoTimer::expiry() const
+{
+  return state_->timer.expiry();
 }
 
 }  // namespace core

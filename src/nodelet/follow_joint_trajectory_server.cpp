@@ -1,7 +1,6 @@
 #include "ur_reverse_interface/nodelet/follow_joint_trajectory_server.h"
 
 #include <algorithm>
-#include <boost/asio.hpp>
 #include <chrono>
 
 #include "ur_reverse_interface/core/action_wake_schedule.h"
@@ -56,22 +55,13 @@ FollowJointTrajectoryServer::~FollowJointTrajectoryServer()
   shutdown();
 }
 
-/// The timer of the next wake the schedule gives; on the timers thread only.
-struct FollowJointTrajectoryServer::WakeTimer
-{
-  explicit WakeTimer(boost::asio::io_context& io) : timer(io)
-  {
-  }
-  boost::asio::steady_timer timer;
-};
-
 void FollowJointTrajectoryServer::start(ros::NodeHandle& nh, core::Driver* driver, const std::string& no_driver_reason,
                                         core::IoThread& timers)
 {
   driver_ = driver;
   no_driver_reason_ = no_driver_reason;
   timers_ = &timers;
-  wake_timer_ = std::make_unique<WakeTimer>(timers.context());
+  wake_timer_ = std::make_unique<core::IoTimer>(timers, [this] { settle(); });
   {
     std::lock_guard<std::mutex> lock(mutex_);
     running_ = true;
@@ -93,7 +83,7 @@ void FollowJointTrajectoryServer::shutdown()
   cancelOnRobot(lock, apply(execution_.shutdown()));
   lock.unlock();
   // A settle already posted finds running_ false; none runs after this.
-  timers_->runAndWait([this] { wake_timer_->timer.cancel(); });
+  timers_->runAndWait([this] { wake_timer_->cancel(); });
   action_server_.reset();
 }
 
@@ -144,7 +134,7 @@ std::vector<uint64_t> FollowJointTrajectoryServer::apply(const core::ExecutionEf
   if (effects.wake && running_ && !settle_posted_)
   {
     settle_posted_ = true;
-    boost::asio::post(timers_->context(), [this] { settle(); });
+    timers_->post([this] { settle(); });
   }
   return effects.cancel_on_robot;
 }
@@ -297,25 +287,11 @@ void FollowJointTrajectoryServer::settle()
       goals_.at(id).publishFeedback(mapping::feedbackOf(*monitor, settings_.execution.joint_names, ros::Time::now()));
     }
   }
-  if (!running_)
-  {
-    return;
-  }
+  // Also after a shutdown meanwhile (the lock was let go to call the driver): the wake then finds nothing to do.
   const auto until_start = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
       std::chrono::duration<double>(execution_.secondsUntilStart(ros::Time::now().toSec())));
   const auto wake_at = wake_schedule_.nextWake(execution_.phase(), std::chrono::steady_clock::now(), until_start);
-  if (!wake_at)
-  {
-    wake_timer_->timer.cancel();
-    return;
-  }
-  wake_timer_->timer.expires_at(*wake_at);
-  wake_timer_->timer.async_wait([this](const boost::system::error_code& ec) {
-    if (!ec)
-    {
-      settle();
-    }
-  });
+  wake_at ? wake_timer_->armAt(*wake_at) : wake_timer_->cancel();
 }
 
 }  // namespace ur_reverse_interface

@@ -5,7 +5,6 @@
 #include <std_msgs/Float64.h>
 #include <tf2_eigen/tf2_eigen.h>
 
-#include <boost/asio.hpp>
 #include <chrono>
 #include <cmath>
 #include <pluginlib/class_list_macros.hpp>
@@ -28,14 +27,6 @@ namespace
 {
 constexpr std::chrono::milliseconds STATUS_PERIOD{ 50 };
 }  // namespace
-
-struct ReverseInterfaceNodelet::StatusTimer
-{
-  explicit StatusTimer(boost::asio::io_context& io) : timer(io)
-  {
-  }
-  boost::asio::steady_timer timer;
-};
 
 ReverseInterfaceNodelet::ReverseInterfaceNodelet() = default;
 
@@ -225,35 +216,25 @@ void ReverseInterfaceNodelet::onInit()
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
   trajectory_action_->start(nh, driver_.get(), no_driver_reason_, *ros_timers_);
 #endif
-  status_timer_ = std::make_unique<StatusTimer>(ros_timers_->context());
-  boost::asio::post(ros_timers_->context(), [this] {
-    status_timer_->timer.expires_after(STATUS_PERIOD);
-    armStatusTimer();
-  });
+  status_timer_ = std::make_unique<core::IoTimer>(*ros_timers_, [this] { onStatusDue(); });
+  ros_timers_->post([this] { status_timer_->armAt(std::chrono::steady_clock::now() + STATUS_PERIOD); });
 }
 
-void ReverseInterfaceNodelet::armStatusTimer()
+void ReverseInterfaceNodelet::onStatusDue()
 {
-  status_timer_->timer.async_wait([this](const boost::system::error_code& ec) {
-    if (ec)
-    {
-      return;
-    }
-    try
-    {
-      onStatusTimer();
-    }
-    catch (const std::exception& error)
-    {
-      // Logged, and the status goes on: one failed update must not end them all.
-      NODELET_ERROR_STREAM("the status update failed: " << error.what());
-    }
-    // On the period's grid; a period missed (a slow reconfigure) is not made up for with a burst.
-    const auto now = std::chrono::steady_clock::now();
-    const auto next = status_timer_->timer.expiry() + STATUS_PERIOD;
-    status_timer_->timer.expires_at(next > now ? next : now + STATUS_PERIOD);
-    armStatusTimer();
-  });
+  try
+  {
+    onStatusTimer();
+  }
+  catch (const std::exception& error)
+  {
+    // Logged, and the status goes on: one failed update must not end them all.
+    NODELET_ERROR_STREAM("the status update failed: " << error.what());
+  }
+  // On the period's grid; a period missed (a slow reconfigure) is not made up for with a burst.
+  const auto now = std::chrono::steady_clock::now();
+  const auto next = status_timer_->expiry() + STATUS_PERIOD;
+  status_timer_->armAt(next > now ? next : now + STATUS_PERIOD);
 }
 
 bool ReverseInterfaceNodelet::onResendRobotProgram(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
@@ -815,6 +796,8 @@ void ReverseInterfaceNodelet::onTrajectoryResult(core::TrajectoryResult result, 
   {
     trajectory_action_->onTrajectoryResult(owner, result, reason);
   }
+#else
+  static_cast<void>(owner);  // no action to pass it to
 #endif
 }
 

@@ -189,3 +189,30 @@ TEST(IoThread, WhatRunsOnTheThreadHoldsNoReferenceToIt)
   RtdeClient client(std::move(rtde_config), RtdeClient::Callbacks{});
   EXPECT_EQ(io_thread.use_count(), 4);
 }
+
+TEST(IoTimer, CallsOnTheThreadWhenDueAndArmingAgainReplacesTheTime)
+{
+  IoThread io_thread("ur_test_io");
+  EventRecorder<std::string> calls;
+  IoTimer timer(io_thread, [&] { calls.record("due on " + nameOfThisThread()); });
+  const auto now = IoTimer::Clock::now();
+  io_thread.runAndWait([&] {
+    timer.armAt(now + std::chrono::hours(1));
+    timer.armAt(now);  // replaces the hour
+  });
+  ASSERT_TRUE(calls.waitForCount(1));
+  EXPECT_EQ(calls.events()[0], "due on ur_test_io");
+  io_thread.runAndWait([&] { EXPECT_EQ(timer.expiry(), now); });
+
+  io_thread.runAndWait([&] {
+    timer.armAt(now);
+    timer.cancel();
+  });
+  bool idle = false;
+  // Work posted after the cancel runs after what the timer would have done; nothing more was called.
+  io_thread.runAndWait([&] { idle = true; });
+  io_thread.runAndWait([] {});
+  EXPECT_TRUE(idle);
+  EXPECT_EQ(calls.events().size(), 1u);
+  io_thread.stop();
+}

@@ -5,6 +5,7 @@
  */
 #pragma once
 
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -56,12 +57,42 @@ public:
    */
   void runAndWait(const std::function<void()>& work);
 
+  /// Runs @p work on the thread later, in the order posted; never at once, not even on the thread itself.
+  void post(std::function<void()> work);
+
   /// Stops the thread and joins it; idempotent. Not on the thread itself.
   void stop();
 
 private:
   struct State;
   std::unique_ptr<State> state_;
+};
+
+/**
+ * @brief A timer on an IoThread that calls @p on_due there when it is due.
+ *
+ * Arming it again replaces the time, and a wait whose completion was already queued then calls nothing. Arm, cancel
+ * and destroy it on the I/O thread, or destroy it once the thread stopped; its handlers keep what they use alive.
+ */
+class IoTimer
+{
+public:
+  using Clock = std::chrono::steady_clock;
+
+  IoTimer(IoThread& io_thread, std::function<void()> on_due);
+  ~IoTimer();
+
+  IoTimer(const IoTimer&) = delete;
+  IoTimer& operator=(const IoTimer&) = delete;
+
+  void armAt(Clock::time_point due);
+  void cancel();
+  /// The time it was last armed for.
+  Clock::time_point expiry() const;
+
+private:
+  struct State;
+  std::shared_ptr<State> state_;
 };
 
 }  // namespace core

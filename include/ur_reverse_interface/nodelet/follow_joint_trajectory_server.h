@@ -98,7 +98,6 @@ private:
 
   void onGoal(GoalHandle handle);
   void onCancel(GoalHandle handle);
-  struct WakeTimer;
   /// Settles the active goal and arms the next wake; on the timers thread.
   void settle();
   /// Tells the clients what @p effects say (a rejection counted as @p refused_as: what the driver's refusal meant,
@@ -136,7 +135,8 @@ private:
   /// Goals refused: their mapping, the robot's state, or the driver's refusal to start them.
   std::atomic<uint64_t> rejected_{ 0 };
   core::IoThread* timers_ = nullptr;
-  std::unique_ptr<WakeTimer> wake_timer_;
+  /// The next wake the schedule gives.
+  std::unique_ptr<core::IoTimer> wake_timer_;
 };
 
 }  // namespace ur_reverse_interface

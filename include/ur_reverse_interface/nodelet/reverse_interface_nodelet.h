@@ -136,7 +136,8 @@ private:
   bool onResendRobotProgram(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
   /// Every STATUS_PERIOD on the timers thread: pending settings, bound ports, sent frames, control mode, diagnostics.
   void onStatusTimer();
-  void armStatusTimer();
+  /// The status timer's: onStatusTimer(), then the next period armed.
+  void onStatusDue();
   void updateDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   // Parameters read once at start.
@@ -155,8 +156,7 @@ private:
   /// The nodelet's timers thread ("ur_ros_timers"): the status and the trajectory goal's wakes, steady-clock timed and
   /// independent of the manager's queue. Stopped before the driver goes.
   std::shared_ptr<core::IoThread> ros_timers_;
-  struct StatusTimer;
-  std::unique_ptr<StatusTimer> status_timer_;
+  std::unique_ptr<core::IoTimer> status_timer_;
   /// Everything that talks to the robot; null when the robot program could not be loaded (no_driver_reason_ says why).
   std::unique_ptr<core::Driver> driver_;
   std::string no_driver_reason_;
