@@ -4,7 +4,9 @@
 
 #include <atomic>
 #include <boost/asio.hpp>
-#include <future>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
 #include <stdexcept>
 
 namespace ur_reverse_interface
@@ -79,20 +81,31 @@ void IoThread::runAndWait(const std::function<void()>& work)
     work();
     return;
   }
-  std::promise<void> done;
-  std::future<void> finished = done.get_future();
-  asio::post(state_->io, [&work, &done] {
+  // A mutex and a condition variable, not a promise: ThreadSanitizer sees what they order (libstdc++'s future waits
+  // on a futex it does not see, and reported the work's writes as racing with the caller's).
+  std::mutex mutex;
+  std::condition_variable ran;
+  bool done = false;
+  std::exception_ptr error;
+  asio::post(state_->io, [&] {
     try
     {
       work();
-      done.set_value();
     }
     catch (...)
     {
-      done.set_exception(std::current_exception());
+      error = std::current_exception();
     }
+    std::lock_guard<std::mutex> lock(mutex);
+    done = true;
+    ran.notify_one();  // under the lock: the caller cannot return (and destroy these) before it is done
   });
-  finished.get();
+  std::unique_lock<std::mutex> lock(mutex);
+  ran.wait(lock, [&] { return done; });
+  if (error)
+  {
+    std::rethrow_exception(error);
+  }
 }
 
 void IoThread::post(std::function<void()> work)
