@@ -1,7 +1,6 @@
 #include "ur_reverse_interface/core/driver.h"
 
 #include <algorithm>
-#include <boost/asio.hpp>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -38,20 +37,42 @@ std::string yesNo(bool value)
 /// The driver's timers and its headless program send, on the I/O thread and touched there only.
 struct Driver::Timers
 {
-  explicit Timers(boost::asio::io_context& io)
-    : start_retry(io), cancel_answers(io), end_answers(io), program_send_retry(io)
+  Timers(IoThread& io_thread, Driver& driver)
+    : start_retry(io_thread, [&driver] { driver.retryStart(); }),
+      cancel_answers(io_thread, [&driver] { driver.onCancelAnswersDue(); }),
+      tool_contact_answer(io_thread, [&driver] { driver.onToolContactAnswerDue(); }),
+      program_send_retry(io_thread, [&driver] { driver.sendProgram(); })
   {
   }
 
-  boost::asio::steady_timer start_retry;
+  IoTimer start_retry;
   /// Due when the robot's answers to a CANCEL are, and its answer to the END of tool contact (ConfirmationWatch).
-  boost::asio::steady_timer cancel_answers;
-  boost::asio::steady_timer end_answers;
-  boost::asio::steady_timer program_send_retry;
+  IoTimer cancel_answers;
+  IoTimer tool_contact_answer;
+  IoTimer program_send_retry;
+  /// Headless mode: the program to send, for the servers of which generation, to which address.
+  uint64_t program_generation = 0;
+  RobotProgramSettings program;
+  std::string program_robot_ip;
   ProgramSend program_send;
   /// Set by the destructor: nothing is armed or started any more.
   bool closed = false;
 };
+
+namespace
+{
+void armOrCancel(IoTimer& timer, const std::optional<IoTimer::Clock::time_point>& due)
+{
+  if (due)
+  {
+    timer.armAt(*due);
+  }
+  else
+  {
+    timer.cancel();
+  }
+}
+}  // namespace
 
 Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
   : config_(std::move(config)), callbacks_(std::move(callbacks)), program_send_throttle_(std::chrono::seconds(10))
@@ -66,33 +87,18 @@ Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
                                 " ms is outside [1, 200] ms");
   }
   io_thread_ = std::make_shared<IoThread>("ur_io", config_.log_handler);
-  timers_ = std::make_unique<Timers>(io_thread_->context());
+  timers_ = std::make_unique<Timers>(*io_thread_, *this);
   RobotStateLink::Callbacks link;
   link.on_safety_change = [this](bool stopped, int32_t mode) { onSafetyChange(stopped, mode); };
   link.on_safety_stop_forgotten = [this] { onSafetyStopForgotten(); };
   link.on_robot_step = [this](Clock::time_point now) { return onRobotStep(now); };
-  link.on_state = [this](const rtde::RobotState& state, bool safety_stopped) {
-    if (callbacks_.on_robot_state)
-    {
-      callbacks_.on_robot_state(state, safety_stopped);
-    }
-  };
-  link.on_stream = [this](bool streaming, const std::string& reason) {
-    if (callbacks_.on_robot_state_stream)
-    {
-      callbacks_.on_robot_state_stream(streaming, reason);
-    }
-  };
+  link.on_state = callbacks_.on_robot_state;
+  link.on_stream = callbacks_.on_robot_state_stream;
   robot_state_ = std::make_unique<RobotStateLink>(io_thread_, config_.step_time, config_.log_handler, link);
   ToolContact::Callbacks contact;
-  contact.on_result = [this](ToolContactResult result, const std::string& reason) {
-    if (callbacks_.on_tool_contact_result)
-    {
-      callbacks_.on_tool_contact_result(result, reason);
-    }
-  };
+  contact.on_result = callbacks_.on_tool_contact_result;
   contact.on_answer_due = [this](ToolContact::Clock::time_point) {
-    boost::asio::post(io_thread_->context(), [this] { armAnswerTimer(false); });
+    io_thread_->post([this] { armToolContactAnswer(); });
   };
   tool_contact_ =
       std::make_unique<ToolContact>(config_.step_time, DEFAULT_CONFIRMATION_TIMEOUT, config_.log_handler, contact);
@@ -104,7 +110,7 @@ Driver::~Driver()
     timers_->closed = true;
     timers_->start_retry.cancel();
     timers_->cancel_answers.cancel();
-    timers_->end_answers.cancel();
+    timers_->tool_contact_answer.cancel();
     timers_->program_send_retry.cancel();
     timers_->program_send.cancel("the driver is shutting down");
   });
@@ -373,7 +379,7 @@ Driver::RetiredServers Driver::retireServersLocked()
   retired.lost = servers_->loop().setRobotConnected(false);
   retired.servers = std::move(servers_);
   ++servers_generation_;  // a headless program send for them is not retried
-  boost::asio::post(io_thread_->context(), [this] {
+  io_thread_->post([this] {
     if (!timers_->closed)
     {
       timers_->program_send_retry.cancel();
@@ -782,7 +788,13 @@ ToolContactState Driver::toolContactState() const
 void Driver::awaitCancelAnswers(int answers_owed)
 {
   cancel_watch_.requested(Clock::now(), answers_owed);
-  boost::asio::post(io_thread_->context(), [this] { armAnswerTimer(true); });
+  io_thread_->post([this] {
+    std::lock_guard<std::mutex> lock(trajectory_results_mutex_);
+    if (!timers_->closed)
+    {
+      armOrCancel(timers_->cancel_answers, cancel_watch_.due());
+    }
+  });
 }
 
 void Driver::cancelAnswerCame(bool nothing_more_owed)
@@ -807,38 +819,31 @@ void Driver::applyConfirmationTimeout(std::chrono::milliseconds timeout)
   tool_contact_->setConfirmationTimeout(timeout);
 }
 
-void Driver::armAnswerTimer(bool cancel)
+void Driver::onCancelAnswersDue()
 {
   if (timers_->closed)
   {
     return;
   }
-  std::optional<Clock::time_point> due;
-  if (cancel)
+  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+  const std::optional<ConfirmationWatch::Overdue> overdue = cancel_watch_.takeOverdue(Clock::now());
+  if (overdue && servers_)
   {
-    std::lock_guard<std::mutex> lock(trajectory_results_mutex_);
-    due = cancel_watch_.due();
+    cancelUnconfirmedLocked(*overdue);
   }
-  else
-  {
-    due = tool_contact_->answerDue();
-  }
-  boost::asio::steady_timer& timer = cancel ? timers_->cancel_answers : timers_->end_answers;
-  if (!due)
-  {
-    timer.cancel();
-    return;
-  }
-  timer.expires_at(*due);
-  timer.async_wait([this, cancel](const boost::system::error_code& ec) {
-    if (!ec)
-    {
-      onAnswersDue(cancel);
-    }
-  });
+  armOrCancel(timers_->cancel_answers, cancel_watch_.due());
 }
 
-void Driver::onAnswersDue(bool cancel)
+void Driver::armToolContactAnswer()
+{
+  if (!timers_->closed)
+  {
+    armOrCancel(timers_->tool_contact_answer, tool_contact_->answerDue());
+  }
+}
+
+void Driver::onToolContactAnswerDue()
 {
   if (timers_->closed)
   {
@@ -846,22 +851,9 @@ void Driver::onAnswersDue(bool cancel)
   }
   {
     std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-    const Clock::time_point now = Clock::now();
-    if (cancel)
-    {
-      std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-      const std::optional<ConfirmationWatch::Overdue> overdue = cancel_watch_.takeOverdue(now);
-      if (overdue && servers_)
-      {
-        cancelUnconfirmedLocked(*overdue);
-      }
-    }
-    else
-    {
-      tool_contact_->checkAnswer(now, servers_.get());
-    }
+    tool_contact_->checkAnswer(Clock::now(), servers_.get());
   }
-  armAnswerTimer(cancel);
+  armToolContactAnswer();
 }
 
 void Driver::cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
@@ -884,18 +876,11 @@ void Driver::cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
 
 void Driver::scheduleStartRetry(std::chrono::milliseconds after)
 {
-  boost::asio::post(io_thread_->context(), [this, after] {
-    if (timers_->closed)
+  io_thread_->post([this, after] {
+    if (!timers_->closed)
     {
-      return;
+      timers_->start_retry.armAt(Clock::now() + after);
     }
-    timers_->start_retry.expires_after(after);
-    timers_->start_retry.async_wait([this](const boost::system::error_code& ec) {
-      if (!ec)
-      {
-        retryStart();
-      }
-    });
   });
 }
 
@@ -918,21 +903,27 @@ void Driver::retryStart()
 
 void Driver::requestProgramSend(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip)
 {
-  boost::asio::post(io_thread_->context(),
-                    [this, generation, program, robot_ip] { sendProgramFor(generation, program, robot_ip); });
+  io_thread_->post([this, generation, program, robot_ip] {
+    timers_->program_generation = generation;
+    timers_->program = program;
+    timers_->program_robot_ip = robot_ip;
+    sendProgram();
+  });
 }
 
-void Driver::sendProgramFor(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip)
+void Driver::sendProgram()
 {
+  const uint64_t generation = timers_->program_generation;
   if (timers_->closed || generation != servers_generation_.load())
   {
     return;
   }
   // One send at a time: one for servers that are gone must not reach the robot after this one.
   timers_->program_send.cancel("superseded by a send for newer servers");
+  const std::string robot_ip = timers_->program_robot_ip;
   timers_->program_send = startProgramSendToSecondaryInterface(
-      *io_thread_, robot_ip, config_.program_template, program, config_.secondary_interface_port,
-      config_.secondary_interface_timeout, [this, generation, program, robot_ip](const Status& sent) {
+      *io_thread_, robot_ip, config_.program_template, timers_->program, config_.secondary_interface_port,
+      config_.secondary_interface_timeout, [this, generation, robot_ip](const Status& sent) {
         // The servers it was for are gone (or the driver is): nothing waits for its outcome.
         if (timers_->closed || generation != servers_generation_.load())
         {
@@ -947,14 +938,7 @@ void Driver::sendProgramFor(uint64_t generation, const RobotProgramSettings& pro
           return "headless mode: cannot send the robot program: " + sent.reason() + "; retrying every " +
                  std::to_string(config_.retry_interval.count()) + " ms";
         });
-        timers_->program_send_retry.expires_after(config_.retry_interval);
-        timers_->program_send_retry.async_wait(
-            [this, generation, program, robot_ip](const boost::system::error_code& ec) {
-              if (!ec)
-              {
-                sendProgramFor(generation, program, robot_ip);
-              }
-            });
+        timers_->program_send_retry.armAt(Clock::now() + config_.retry_interval);
       });
 }
 

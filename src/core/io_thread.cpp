@@ -128,6 +128,13 @@ void IoThread::stop()
   state_->thread.join();
 }
 
+std::shared_ptr<IoThread> takeOrStartIoThread(std::shared_ptr<IoThread>& configured, const std::string& name,
+                                              const LogHandler& log_handler)
+{
+  std::shared_ptr<IoThread> taken = std::move(configured);  // leaves configured empty
+  return taken ? taken : std::make_shared<IoThread>(name, log_handler);
+}
+
 struct IoTimer::State
 {
   State(asio::io_context& io, std::function<void()> due) : timer(io), on_due(std::move(due))

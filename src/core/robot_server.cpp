@@ -456,10 +456,8 @@ private:
 };
 
 RobotServer::RobotServer(RobotServerConfig config, Callbacks callbacks)
-  : io_thread_(config.io_thread ? config.io_thread : std::make_shared<IoThread>("ur_io", config.log_handler))
+  : io_thread_(takeOrStartIoThread(config.io_thread, "ur_io", config.log_handler))
 {
-  // The thread is held here, not by what its own handlers keep alive: the last of those may go on that thread.
-  config.io_thread.reset();
   impl_ = std::make_shared<Impl>(std::move(config), std::move(callbacks), *io_thread_);
   impl_->start();
 }

@@ -718,9 +718,7 @@ private:
 RtdeClient::RtdeClient(RtdeClientConfig config, Callbacks callbacks)
 {
   checkConfig(config);
-  io_thread_ = config.io_thread ? config.io_thread : std::make_shared<IoThread>("ur_rtde", config.log_handler);
-  // The thread is held here, not by what its own handlers keep alive: the last of those may go on that thread.
-  config.io_thread.reset();
+  io_thread_ = takeOrStartIoThread(config.io_thread, "ur_rtde", config.log_handler);
   impl_ = std::make_shared<Impl>(std::move(config), std::move(callbacks), *io_thread_);
   impl_->start();
 }

@@ -6,6 +6,22 @@ namespace ur_reverse_interface
 {
 namespace core
 {
+namespace
+{
+/// A server's config on @p port, with what every server of a generation shares.
+template <typename Config>
+Config serverConfig(uint16_t port, const ServerGenerationSettings& settings)
+{
+  Config config;
+  config.port = port;
+  config.bind_address = settings.bind_address;
+  config.robot_ip = settings.settings.robot_ip;
+  config.log_handler = settings.log_handler;
+  config.io_thread = settings.io_thread;
+  return config;
+}
+}  // namespace
+
 ServerGeneration::ServerGeneration(ServerGenerationSettings settings, ServerGenerationEvents& events)
   : settings_(std::move(settings)), events_(events)
 {
@@ -44,26 +60,16 @@ void ServerGeneration::start()
     loop_->holdMotion(settings_.safety_stop_reason, MotionHold::SAFETY_STOP);
   }
 
-  ReverseInterfaceConfig reverse_config;
-  reverse_config.port = settings.reverse_port;
-  reverse_config.bind_address = settings_.bind_address;
-  reverse_config.robot_ip = settings.robot_ip;
+  auto reverse_config = serverConfig<ReverseInterfaceConfig>(settings.reverse_port, settings_);
   reverse_config.step_time = settings_.step_time;
-  reverse_config.log_handler = settings_.log_handler;
-  reverse_config.io_thread = settings_.io_thread;
   reverse_interface_ =
       std::make_unique<ReverseInterface>(reverse_config, [this](bool running, const ConnectionInfo& connection) {
         events_.onRobotProgramConnection(*this, running, connection.id);
       });
 
-  TrajectoryPointInterfaceConfig trajectory_config;
-  trajectory_config.port = settings.trajectory_port;
-  trajectory_config.bind_address = settings_.bind_address;
-  trajectory_config.robot_ip = settings.robot_ip;
-  trajectory_config.log_handler = settings_.log_handler;
-  trajectory_config.io_thread = settings_.io_thread;
   trajectory_interface_ = std::make_unique<TrajectoryPointInterface>(
-      trajectory_config, [this](TrajectoryResult result) { events_.onTrajectoryResult(*this, result); },
+      serverConfig<TrajectoryPointInterfaceConfig>(settings.trajectory_port, settings_),
+      [this](TrajectoryResult result) { events_.onTrajectoryResult(*this, result); },
       [this](bool connected) {
         if (!connected)
         {
@@ -71,13 +77,8 @@ void ServerGeneration::start()
         }
       });
 
-  ScriptCommandInterfaceConfig command_config;
-  command_config.port = settings.script_command_port;
-  command_config.bind_address = settings_.bind_address;
-  command_config.robot_ip = settings.robot_ip;
+  auto command_config = serverConfig<ScriptCommandInterfaceConfig>(settings.script_command_port, settings_);
   command_config.robot_software_version = settings.program.robot_software_version;
-  command_config.log_handler = settings_.log_handler;
-  command_config.io_thread = settings_.io_thread;
   script_commands_ = std::make_unique<ScriptCommandInterface>(
       command_config, [this](ToolContactResult result) { events_.onToolContactResult(*this, result); },
       [this](bool connected) {
@@ -87,18 +88,13 @@ void ServerGeneration::start()
         }
       });
 
-  ScriptSenderConfig sender_config;
-  sender_config.port = settings.script_sender_port;
-  sender_config.bind_address = settings_.bind_address;
-  sender_config.robot_ip = settings.robot_ip;
-  sender_config.log_handler = settings_.log_handler;
-  sender_config.io_thread = settings_.io_thread;
   program_ = settings.program;
   program_.reverse_port = reverse_interface_->port();
   program_.trajectory_port = trajectory_interface_->port();
   program_.script_command_port = script_commands_->port();
   program_.step_time = settings_.step_time;
-  script_sender_ = std::make_unique<ScriptSender>(sender_config, settings_.program_template, program_);
+  script_sender_ = std::make_unique<ScriptSender>(
+      serverConfig<ScriptSenderConfig>(settings.script_sender_port, settings_), settings_.program_template, program_);
   loop_->start();
 }
 

@@ -3,6 +3,7 @@
 
 #include <dirent.h>
 #include <gtest/gtest.h>
+#include <pthread.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -133,6 +134,14 @@ private:
   std::condition_variable changed_;
   std::vector<T> events_;
 };
+
+/// The calling thread's name (what `top -H` shows).
+inline std::string nameOfThisThread()
+{
+  char name[16] = {};
+  pthread_getname_np(pthread_self(), name, sizeof name);
+  return name;
+}
 
 /// loopback::onFreeLoopbackPort(), logging to @p log.
 template <typename ServerConfig>

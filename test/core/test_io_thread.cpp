@@ -1,7 +1,5 @@
 // The I/O thread one robot's servers share: work run and waited for, names, failures, and servers that share it.
 
-#include <pthread.h>
-
 #include <atomic>
 #include <boost/asio.hpp>
 #include <memory>
@@ -19,13 +17,6 @@ using namespace ur_reverse_interface::core::testing_helpers;
 
 namespace
 {
-std::string nameOfThisThread()
-{
-  char name[16] = {};
-  pthread_getname_np(pthread_self(), name, sizeof name);
-  return name;
-}
-
 RobotServerConfig serverOn(const std::shared_ptr<IoThread>& io_thread, const std::string& name, LogCapture& log)
 {
   RobotServerConfig config;

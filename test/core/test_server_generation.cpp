@@ -1,8 +1,6 @@
 // One generation of a robot's servers (core::ServerGeneration) alone: what it binds, what it serves, the events its
 // servers tell and on which thread, and a start that fails.
 
-#include <pthread.h>
-
 #include <memory>
 #include <mutex>
 #include <string>
@@ -16,13 +14,6 @@ using namespace ur_reverse_interface::core::testing_helpers;
 
 namespace
 {
-std::string nameOfThisThread()
-{
-  char name[16] = {};
-  pthread_getname_np(pthread_self(), name, sizeof name);
-  return name;
-}
-
 /// Records each event with the thread it came on.
 class RecordedEvents : public ServerGenerationEvents
 {

@@ -15,7 +15,6 @@
 #include <optional>
 #include <shared_mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "ur_reverse_interface/core/confirmation_watch.h"
@@ -62,7 +61,7 @@ struct DriverCallbacks
   /// in order, each before the next detection can start.
   std::function<void(ToolContactResult result, const std::string& reason)> on_tool_contact_result;
   /// Every usable robot state the RTDE interface sent (RobotStateScreen: none with a NaN or infinite value, none out
-  /// of order), on the RTDE client's thread, with whether the driver holds motion for a safety stop; must not block.
+  /// of order), on the I/O thread, with whether the driver holds motion for a safety stop; must not block.
   std::function<void(const rtde::RobotState& state, bool safety_stopped)> on_robot_state;
   /// The robot state stream started (true) or ended (false, with the reason); the client connects again by itself.
   std::function<void(bool streaming, const std::string& reason)> on_robot_state_stream;
@@ -312,14 +311,17 @@ private:
   void applyConfirmationTimeout(std::chrono::milliseconds timeout);
   /// @name On the I/O thread.
   /// @{
-  /// Arms the timer of cancel_watch_ (@p cancel) or of the tool contact END's answer for when it is due.
-  void armAnswerTimer(bool cancel);
-  void onAnswersDue(bool cancel);
+  /// The robot's answers to a CANCEL are due: what is overdue ends, and the timer is armed for what is still owed.
+  void onCancelAnswersDue();
+  /// Arms the timer for the tool contact END's answer, or cancels it when none is owed.
+  void armToolContactAnswer();
+  void onToolContactAnswerDue();
   /// The robot did not answer a CANCEL in time: the trajectories that still owe their answer end. servers_mutex_ and
   /// trajectory_results_mutex_ held, servers running.
   void cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue);
   void retryStart();
-  void sendProgramFor(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip);
+  /// Sends the program last asked for (requestProgramSend()) unless its servers are gone; retried on failure.
+  void sendProgram();
   /// @}
   /// Any thread: a server start is tried again @p after from now.
   void scheduleStartRetry(std::chrono::milliseconds after);

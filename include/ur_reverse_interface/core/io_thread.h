@@ -69,6 +69,14 @@ private:
 };
 
 /**
+ * @brief The I/O thread a component runs on: the one its config gives, taken out of @p configured (so that nothing the
+ *        component's handlers keep alive holds the thread: its last reference must never go on that thread, which
+ *        would stop it on itself), or a new one named @p name.
+ */
+std::shared_ptr<IoThread> takeOrStartIoThread(std::shared_ptr<IoThread>& configured, const std::string& name,
+                                              const LogHandler& log_handler);
+
+/**
  * @brief A timer on an IoThread that calls @p on_due there when it is due.
  *
  * Arming it again replaces the time, and a wait whose completion was already queued then calls nothing. Arm, cancel

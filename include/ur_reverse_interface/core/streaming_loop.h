@@ -208,7 +208,7 @@ public:
   bool motionHeld() const;
 
   /**
-   * @brief Robot pacing: the robot's state for a control step arrived at @p at (the RTDE client's thread). The loop's
+   * @brief Robot pacing: the robot's state for a control step arrived at @p at (the driver's I/O thread). The loop's
    *        regular cycles follow the robot's steps (SendSchedule::alignTo()) instead of the PC's clock alone, which
    *        keeps the cadence between steps and takes over when they stop. Only meaningful when one state comes per
    *        control step and the loop runs at the robot's control rate. Any thread; never blocks on the loop.

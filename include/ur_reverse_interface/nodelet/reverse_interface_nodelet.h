@@ -127,7 +127,7 @@ private:
   core::Status cancelTrajectoryOf(uint64_t owner);
   void onFrameSent(const core::ReverseFrame& frame);
   void onServersChanged(const core::ServerPorts& ports);
-  /// On the RTDE client's thread: joint_states, the TCP transform, speed_scaling_factor, robot_status on change.
+  /// On the driver's I/O thread: joint_states, the TCP transform, speed_scaling_factor, robot_status on change.
   void publishRobotState(const core::rtde::RobotState& state, bool safety_stopped);
   void onRobotStateStream(bool streaming);
   void publishRobotStatus(const RobotStatus& status);
