@@ -105,6 +105,7 @@ add_library(ur_reverse_interface_core
   src/core/streaming_loop.cpp
   src/core/tool_contact.cpp
   src/core/trajectory_execution.cpp
+  src/core/trajectory_ledger.cpp
   src/core/trajectory_monitor.cpp
   src/core/trajectory_point_interface.cpp
   src/core/trajectory_start_watch.cpp
@@ -302,6 +303,7 @@ if(CATKIN_ENABLE_TESTING)
     test_streaming_loop
     test_tool_contact
     test_trajectory_execution
+    test_trajectory_ledger
     test_trajectory_monitor
     test_trajectory_point_interface
     test_trajectory_start_watch

@@ -178,7 +178,8 @@ Status Driver::configure(const DriverSettings& settings)
         return result;
       }
       settings_ = settings;
-      applyConfirmationTimeout(settings.confirmation_timeout);
+      servers_->loop().setConfirmationTimeout(settings.confirmation_timeout);
+      tool_contact_->setConfirmationTimeout(settings.confirmation_timeout);
     }
     else
     {
@@ -188,7 +189,7 @@ Status Driver::configure(const DriverSettings& settings)
         retired = retireServersLocked();
       }
       settings_ = settings;
-      applyConfirmationTimeout(settings.confirmation_timeout);
+      tool_contact_->setConfirmationTimeout(settings.confirmation_timeout);  // the new servers' loop takes it too
       wanted_ = true;
       restart = true;
     }
@@ -260,9 +261,7 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     return;
   }
   ++counters_.safety_stops;
-  int abandoned = 0;
-  // Decided and delivered in one go: results reach the owner in the order the loop assigned them.
-  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
+  std::vector<uint64_t> abandoned;
   if (servers_)
   {
     servers_->loop().holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
@@ -272,11 +271,8 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     return "the robot's safety system stopped it (safety mode " + mode_name +
            "): the running command is dropped and motion commands are refused until it is NORMAL or REDUCED again";
   });
-  if (abandoned > 0)
-  {
-    failTrajectories(abandoned, "the robot stopped in safety mode " + mode_name + " while the trajectory ran",
-                     counters_.trajectories_ended_by_safety_stop);
-  }
+  failTrajectories(abandoned, "the robot stopped in safety mode " + mode_name + " while the trajectory ran",
+                   counters_.trajectories_ended_by_safety_stop);
 }
 
 std::optional<rtde::RobotState> Driver::robotState() const
@@ -407,10 +403,10 @@ void Driver::closeRetiredServers(RetiredServers retired, const std::string& why)
   {
     callbacks_.on_robot_program_state(false);
   }
-  if (retired.lost > 0)
+  if (!retired.lost.empty())
   {
-    std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-    failTrajectories(retired.lost, why, counters_.trajectories_lost);
+    // On the I/O thread, where every other result is delivered: the owner gets them one at a time, in order.
+    io_thread_->runAndWait([&] { failTrajectories(retired.lost, why, counters_.trajectories_lost); });
   }
 }
 
@@ -425,30 +421,23 @@ void Driver::closeFailedStart(RetiredServers failed_start)
 
 void Driver::onRobotProgramConnection(ServerGeneration& generation, bool connected, uint64_t connection_id)
 {
-  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-  const int lost = generation.loop().setRobotConnected(connected, connection_id);
+  const std::vector<uint64_t> lost = generation.loop().setRobotConnected(connected, connection_id);
   if (callbacks_.on_robot_program_state)
   {
     callbacks_.on_robot_program_state(connected);
   }
-  if (lost > 0)
-  {
-    failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
-  }
+  failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
 }
 
 void Driver::onTrajectoryResult(ServerGeneration& generation, TrajectoryResult result)
 {
-  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-  const StreamingLoop::ResultOwner owner = generation.loop().onTrajectoryResult(result);
-  if (owner == StreamingLoop::ResultOwner::RUNNING)
+  const ResultClaim claim = generation.loop().onTrajectoryResult(result);
+  if (claim.whose == ResultOwner::RUNNING)
   {
-    // Only a running trajectory's result answers a CANCEL (an abandoned one's answers nothing still owed).
-    cancelAnswerCame(generation.loop().outstandingTrajectories() == 0);
-    deliverTrajectoryResult(result, "");
+    deliverTrajectoryResult(result, "", claim.owner);
     return;
   }
-  if (owner == StreamingLoop::ResultOwner::ABANDONED)
+  if (claim.whose == ResultOwner::ABANDONED)
   {
     log(LogLevel::INFO, std::string("the robot reported ") + toString(result) +
                             " for a trajectory the driver had already ended (a safety stop, or a CANCEL it had not "
@@ -466,14 +455,9 @@ void Driver::onTrajectoryResult(ServerGeneration& generation, TrajectoryResult r
 void Driver::onTrajectorySocketClosed(ServerGeneration& generation)
 {
   // No result can come on a closed trajectory socket: what runs is ended here, and a CANCEL goes to the robot program
-  // in case its reverse socket is still open.
-  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-  // Usually the whole program goes (this socket first or the reverse one): one reason for both.
-  const int lost = generation.loop().abandonTrajectories(false);
-  if (lost > 0)
-  {
-    failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
-  }
+  // in case its reverse socket is still open. Usually the whole program goes (this socket first or the reverse one):
+  // one reason for both.
+  failTrajectories(generation.loop().abandonTrajectories(false), LOST_ON_DISCONNECT, counters_.trajectories_lost);
 }
 
 void Driver::onToolContactResult(ServerGeneration& generation, ToolContactResult result)
@@ -494,31 +478,22 @@ void Driver::onFrameSent(const ReverseFrame& frame)
   }
 }
 
-void Driver::failTrajectories(int count, const std::string& reason, Counter& counted_in)
+void Driver::failTrajectories(const std::vector<uint64_t>& owners, const std::string& reason, Counter& counted_in)
 {
-  // The robot owes nothing more for these (a late result is taken as abandoned, or cannot come).
-  cancel_watch_.clear();
-  counted_in += static_cast<uint64_t>(count);
-  log(LogLevel::WARN, std::to_string(count) + " trajectory(ies) in progress: FAILURE, " + reason);
-  for (int i = 0; i < count; ++i)
+  if (owners.empty())
   {
-    deliverTrajectoryResult(TrajectoryResult::FAILURE, reason);
+    return;
+  }
+  counted_in += owners.size();
+  log(LogLevel::WARN, std::to_string(owners.size()) + " trajectory(ies) in progress: FAILURE, " + reason);
+  for (const uint64_t owner : owners)
+  {
+    deliverTrajectoryResult(TrajectoryResult::FAILURE, reason, owner);
   }
 }
 
-void Driver::deliverTrajectoryResult(TrajectoryResult result, const std::string& reason)
+void Driver::deliverTrajectoryResult(TrajectoryResult result, const std::string& reason, uint64_t owner)
 {
-  uint64_t owner = 0;
-  if (trajectory_owners_.empty())
-  {
-    log(LogLevel::ERROR, std::string("internal error: a trajectory result (") + toString(result) +
-                             ") for which no start was recorded; passed on without an owner");
-  }
-  else
-  {
-    owner = trajectory_owners_.front();
-    trajectory_owners_.pop_front();
-  }
   if (callbacks_.on_trajectory_result)
   {
     callbacks_.on_trajectory_result(result, reason, owner);
@@ -583,7 +558,6 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
       return Status::failure("the robot program is not connected to both sockets (reverse: " + yesNo(reverse) +
                              ", trajectory: " + yesNo(trajectory) + ")");
     }
-    std::list<uint64_t> owner_record{ owner };
     // Its place first: points whose START never follows would wait in the robot's socket for the next trajectory.
     uint64_t reverse_connection = 0;
     const Status reserved = loop.reserveTrajectoryStart(reverse_connection);
@@ -605,18 +579,23 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
       loop.releaseTrajectoryStart(reverse_connection);
       return written;
     }
-    Status started = Status::success();
+    // The owner is in the loop's ledger with the START, so even a result that comes at once finds it.
+    std::optional<uint64_t> replaced;
+    const Status started =
+        loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection, owner, &replaced);
+    if (started.ok())
     {
-      // Its result can come as soon as START is sent; the lock keeps it waiting until the owner is recorded, which
-      // cannot fail: its record was allocated before anything was reserved or sent.
-      std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-      started = loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection);
-      if (started.ok())
+      if (replaced)
       {
-        trajectory_owners_.splice(trajectory_owners_.end(), owner_record);
+        log(LogLevel::INFO, "trajectory replaced: owner " + std::to_string(*replaced) + "'s by owner " +
+                                std::to_string(owner) + "'s (0: no owner); the robot ends the one replaced (CANCELED)");
+      }
+      if (callbacks_.on_trajectory_started)
+      {
+        callbacks_.on_trajectory_started(owner, replaced);
       }
     }
-    if (!started.ok())
+    else
     {
       // The robot program reconnected or motion was held during the write, or START could not be queued: its points
       // must not wait for the next trajectory's START.
@@ -639,30 +618,28 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
 
 Status Driver::cancelTrajectory()
 {
-  return withLoop([this](StreamingLoop& loop) {
-    // No result between the count and the CANCEL: the answers owed are those of the trajectories it cancels.
-    std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-    const int outstanding = loop.outstandingTrajectories();
-    const Status sent = loop.cancelTrajectory();
-    if (sent.ok())
-    {
-      awaitCancelAnswers(outstanding);
-    }
-    return sent;
-  });
+  return withLoop([this](StreamingLoop& loop) { return cancelOn(loop); });
+}
+
+Status Driver::cancelOn(StreamingLoop& loop)
+{
+  const Status sent = loop.cancelTrajectory();
+  if (sent.ok())
+  {
+    io_thread_->post([this] { armCancelAnswers(); });
+  }
+  return sent;
 }
 
 Status Driver::cancelTrajectoryOf(uint64_t owner)
 {
   std::lock_guard<std::mutex> no_start_meanwhile(trajectory_mutex_);
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_ || servers_->loop().newestOutstandingTrajectory() != owner)
   {
-    std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-    if (trajectory_owners_.empty() || trajectory_owners_.back() != owner)
-    {
-      return Status::success();
-    }
+    return Status::success();  // nothing of the owner's is left to cancel
   }
-  return cancelTrajectory();
+  return cancelOn(servers_->loop());
 }
 
 Status Driver::setFreedrive(bool active)
@@ -785,38 +762,16 @@ ToolContactState Driver::toolContactState() const
   return tool_contact_->state();
 }
 
-void Driver::awaitCancelAnswers(int answers_owed)
+void Driver::armCancelAnswers()
 {
-  cancel_watch_.requested(Clock::now(), answers_owed);
-  io_thread_->post([this] {
-    std::lock_guard<std::mutex> lock(trajectory_results_mutex_);
-    if (!timers_->closed)
-    {
-      armOrCancel(timers_->cancel_answers, cancel_watch_.due());
-    }
-  });
-}
-
-void Driver::cancelAnswerCame(bool nothing_more_owed)
-{
-  // The timer is left as it is: due early, it finds nothing overdue and is armed for what is still owed.
-  if (nothing_more_owed)
+  if (timers_->closed)
   {
-    cancel_watch_.clear();
+    return;
   }
-  else
-  {
-    cancel_watch_.answered(Clock::now());
-  }
-}
-
-void Driver::applyConfirmationTimeout(std::chrono::milliseconds timeout)
-{
-  {
-    std::lock_guard<std::mutex> lock(trajectory_results_mutex_);
-    cancel_watch_.setTimeout(timeout);
-  }
-  tool_contact_->setConfirmationTimeout(timeout);
+  // The timer is left as it is when an answer comes: due early, it finds nothing overdue and is armed again for what
+  // is still owed.
+  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+  armOrCancel(timers_->cancel_answers, servers_ ? servers_->loop().cancelAnswerDue() : std::nullopt);
 }
 
 void Driver::onCancelAnswersDue()
@@ -825,14 +780,25 @@ void Driver::onCancelAnswersDue()
   {
     return;
   }
-  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-  std::lock_guard<std::mutex> results_lock(trajectory_results_mutex_);
-  const std::optional<ConfirmationWatch::Overdue> overdue = cancel_watch_.takeOverdue(Clock::now());
-  if (overdue && servers_)
   {
-    cancelUnconfirmedLocked(*overdue);
+    std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
+    if (servers_)
+    {
+      std::vector<uint64_t> abandoned;
+      const std::optional<std::chrono::milliseconds> timeout =
+          servers_->loop().abandonOverdueCancels(Clock::now(), abandoned);
+      if (timeout && !abandoned.empty())
+      {
+        counters_.trajectories_cancel_unconfirmed += abandoned.size();
+        failTrajectories(abandoned,
+                         "the robot did not answer the trajectory CANCEL within " + std::to_string(timeout->count()) +
+                             " ms (confirmation_timeout): the driver abandoned the trajectory (a CANCEL went to the "
+                             "robot again; a result it still sends is ignored) and the arm may still be moving",
+                         counters_.trajectories_lost);
+      }
+    }
   }
-  armOrCancel(timers_->cancel_answers, cancel_watch_.due());
+  armCancelAnswers();
 }
 
 void Driver::armToolContactAnswer()
@@ -854,24 +820,6 @@ void Driver::onToolContactAnswerDue()
     tool_contact_->checkAnswer(Clock::now(), servers_.get());
   }
   armToolContactAnswer();
-}
-
-void Driver::cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue)
-{
-  // The oldest ones, as many as still owe their answer (one answered meanwhile is no longer outstanding); a
-  // trajectory started after the CANCEL owes nothing and runs on.
-  const int abandoned = servers_->loop().abandonTrajectories(true, overdue.owed);
-  if (abandoned > 0)
-  {
-    counters_.trajectories_cancel_unconfirmed += static_cast<uint64_t>(abandoned);
-    failTrajectories(
-        abandoned,
-        "the robot did not answer the trajectory CANCEL within " +
-            std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(overdue.timeout).count()) +
-            " ms (confirmation_timeout): the driver abandoned the trajectory (a CANCEL went to the "
-            "robot again; a result it still sends is ignored) and the arm may still be moving",
-        counters_.trajectories_lost);
-  }
 }
 
 void Driver::scheduleStartRetry(std::chrono::milliseconds after)

@@ -55,6 +55,7 @@ void ServerGeneration::start()
       },
       settings_.log_handler);
   loop_->setRobotReadiness([this] { return reverse_interface_->robotCanTakeFrame(); });
+  loop_->setConfirmationTimeout(settings.confirmation_timeout);
   if (settings_.safety_stop_reason)
   {
     loop_->holdMotion(settings_.safety_stop_reason, MotionHold::SAFETY_STOP);

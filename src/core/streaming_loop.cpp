@@ -167,14 +167,15 @@ StreamingConfig StreamingLoop::config() const
   return config_;
 }
 
-int StreamingLoop::setRobotConnected(bool connected, uint64_t connection_id)
+std::vector<uint64_t> StreamingLoop::setRobotConnected(bool connected, uint64_t connection_id)
 {
-  int outstanding = 0;
+  std::vector<uint64_t> outstanding;
+  outstanding.reserve(TrajectoryLedger::CAPACITY);
   {
     std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
     if (connected == connected_ && connection_id == connection_id_)
     {
-      return 0;
+      return outstanding;
     }
     connected_ = connected;
     connected_for_wake_ = connected;
@@ -183,9 +184,9 @@ int StreamingLoop::setRobotConnected(bool connected, uint64_t connection_id)
     action_count_ = 0;
     reserved_starts_ = 0;
     holds_[static_cast<std::size_t>(MotionHold::TOOL_CONTACT)] = nullptr;
-    abandoned_trajectories_ = 0;
     ++connection_epoch_;
-    outstanding = outstanding_trajectories_.exchange(0);
+    ledger_.clear(outstanding);
+    outstanding_trajectories_ = 0;
   }
   {
     // The loop sleeps while no robot is connected: it wakes for the new one.
@@ -278,7 +279,7 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
 }
 
 Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
-                                  std::optional<uint64_t> reserved_on, bool starts_motion)
+                                  std::optional<uint64_t> reserved_on, bool starts_motion, LedgerEntry* ledger_entry)
 {
   // The reasons are put into words after the lock is released: the loop thread may be waiting for it.
   enum class Refusal
@@ -288,6 +289,7 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
     RESERVATION_VOID,
     QUEUE_FULL,
     HELD,
+    LEDGER_FULL,
   } refusal = Refusal::NONE;
   uint64_t sequence = 0;
   const char* held = nullptr;
@@ -310,6 +312,10 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
     {
       refusal = Refusal::QUEUE_FULL;
     }
+    else if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::START && ledger_.full())
+    {
+      refusal = Refusal::LEDGER_FULL;
+    }
     else
     {
       StreamingAction& action = actions_[(action_head_ + action_count_) % actions_.size()];
@@ -321,10 +327,14 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
       {
         --reserved_starts_;
       }
-      if (frame[FRAME_CONTROL_MODE_INDEX] == static_cast<int32_t>(ControlMode::FORWARD) &&
-          frame[FRAME_ACTION_INDEX] == static_cast<int32_t>(TrajectoryControlMessage::START))
+      if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::START)
       {
-        ++outstanding_trajectories_;
+        ledger_entry->replaced = ledger_.start(ledger_entry->owner);
+        outstanding_trajectories_ = ledger_.running();
+      }
+      else if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::CANCEL)
+      {
+        ledger_.cancelRequested(Clock::now());
       }
     }
   }
@@ -340,27 +350,33 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
                     ": the robot connection changed since its place was reserved; nothing is queued");
     case Refusal::HELD:
       return refuseHeld(what, held);
+    case Refusal::LEDGER_FULL:
+      return reject(std::string(what) + ": " + std::to_string(TrajectoryLedger::CAPACITY) +
+                    " trajectories already await their result from the robot");
     case Refusal::QUEUE_FULL:
       break;
   }
   return reject(std::string(what) + ": " + std::to_string(actions_.size()) + " actions are already waiting to be sent");
 }
 
-Status StreamingLoop::startTrajectory(int32_t point_count)
+Status StreamingLoop::startTrajectory(int32_t point_count, uint64_t owner)
 {
-  return queueTrajectoryStart(point_count, std::nullopt);
+  LedgerEntry start{ LedgerEntry::Kind::START, owner, std::nullopt };
+  return queueTrajectoryStart(point_count, std::nullopt, start);
 }
 
 Status StreamingLoop::reserveTrajectoryStart(uint64_t& connection_id)
 {
   bool connected = false;
   bool reserved = false;
+  bool ledger_full = false;
   const char* held = nullptr;
   {
     std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
     connected = connected_;
     held = heldBy();
-    if (connected && !held && action_count_ + reserved_starts_ < actions_.size())
+    ledger_full = ledger_.entries() + reserved_starts_ >= TrajectoryLedger::CAPACITY;
+    if (connected && !held && !ledger_full && action_count_ + reserved_starts_ < actions_.size())
     {
       ++reserved_starts_;
       connection_id = connection_id_;
@@ -379,6 +395,11 @@ Status StreamingLoop::reserveTrajectoryStart(uint64_t& connection_id)
   {
     return reject("trajectory start: no robot program is connected");
   }
+  if (ledger_full)
+  {
+    return reject("trajectory start: " + std::to_string(TrajectoryLedger::CAPACITY) +
+                  " trajectories already await their result from the robot");
+  }
   return reject("trajectory start: " + std::to_string(actions_.size()) + " actions are already waiting to be sent");
 }
 
@@ -388,12 +409,18 @@ bool StreamingLoop::trajectoryStartReserved(uint64_t connection_id) const
   return connected_ && reserved_starts_ > 0 && connection_id == connection_id_;
 }
 
-Status StreamingLoop::startReservedTrajectory(int32_t point_count, uint64_t connection_id)
+Status StreamingLoop::startReservedTrajectory(int32_t point_count, uint64_t connection_id, uint64_t owner,
+                                              std::optional<uint64_t>* replaced)
 {
-  const Status queued = queueTrajectoryStart(point_count, connection_id);
+  LedgerEntry start{ LedgerEntry::Kind::START, owner, std::nullopt };
+  const Status queued = queueTrajectoryStart(point_count, connection_id, start);
   if (!queued.ok())
   {
     releaseTrajectoryStart(connection_id);
+  }
+  if (replaced)
+  {
+    *replaced = start.replaced;
   }
   return queued;
 }
@@ -407,7 +434,7 @@ void StreamingLoop::releaseTrajectoryStart(uint64_t connection_id)
   }
 }
 
-Status StreamingLoop::queueTrajectoryStart(int32_t point_count, std::optional<uint64_t> reserved_on)
+Status StreamingLoop::queueTrajectoryStart(int32_t point_count, std::optional<uint64_t> reserved_on, LedgerEntry& start)
 {
   ReverseFrame frame;
   const Status status = buildTrajectoryControlFrame(
@@ -423,7 +450,7 @@ Status StreamingLoop::queueTrajectoryStart(int32_t point_count, std::optional<ui
   }
   // Refused while motion is held, even in a place reserved before the hold: a trajectory planned before a safety stop
   // or a contact must not wait in the robot's socket to run when it resumes.
-  return queueAction(frame, ControlMode::FORWARD, "trajectory start", reserved_on, true);
+  return queueAction(frame, ControlMode::FORWARD, "trajectory start", reserved_on, true, &start);
 }
 
 Status StreamingLoop::cancelTrajectory()
@@ -440,50 +467,87 @@ Status StreamingLoop::cancelTrajectory()
   {
     return reject(status.reason());
   }
-  return queueAction(frame, ControlMode::FORWARD, "trajectory cancel");
+  LedgerEntry cancel{ LedgerEntry::Kind::CANCEL, 0, std::nullopt };
+  return queueAction(frame, ControlMode::FORWARD, "trajectory cancel", std::nullopt, false, &cancel);
 }
 
-StreamingLoop::ResultOwner StreamingLoop::onTrajectoryResult(TrajectoryResult)
+ResultClaim StreamingLoop::onTrajectoryResult(TrajectoryResult, Clock::time_point now)
 {
-  // One lock for both counts: abandonTrajectories() moves trajectories from one to the other under it.
   std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
-  if (abandoned_trajectories_ > 0)
-  {
-    --abandoned_trajectories_;
-    return ResultOwner::ABANDONED;
-  }
-  if (outstanding_trajectories_ > 0)
-  {
-    --outstanding_trajectories_;
-    return ResultOwner::RUNNING;
-  }
-  return ResultOwner::NOBODY;
+  const ResultClaim claim = ledger_.takeResult(now);
+  outstanding_trajectories_ = ledger_.running();
+  return claim;
 }
 
-int StreamingLoop::abandonTrajectories(bool results_can_still_come, int at_most)
+std::vector<uint64_t> StreamingLoop::abandonTrajectories(bool results_can_still_come)
 {
-  int abandoned = 0;
+  std::vector<uint64_t> abandoned;
+  abandoned.reserve(TrajectoryLedger::CAPACITY);
   {
     std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
-    abandoned = std::min(outstanding_trajectories_.load(), std::max(0, at_most));
-    outstanding_trajectories_ -= abandoned;
     // Without a way for results to come (the trajectory socket closed), none is waited for, earlier ones neither.
-    abandoned_trajectories_ = results_can_still_come ? abandoned_trajectories_ + abandoned : 0;
+    ledger_.abandon(abandoned, results_can_still_come);
+    outstanding_trajectories_ = ledger_.running();
   }
-  if (abandoned > 0)
+  if (!abandoned.empty())
   {
-    ReverseFrame frame;
-    const Status built = buildTrajectoryControlFrame(
-        TrajectoryControlMessage::CANCEL, 0,
-        validReadTimeout(ControlMode::FORWARD, config().keepalive_timeout, step_time_), frame);
-    // A CANCEL that cannot be queued (no robot, a full queue) is logged by queueAction; the robot program then ends
-    // the trajectory on its own, and its result is still taken as abandoned.
-    if (built.ok())
-    {
-      (void)queueAction(frame, ControlMode::FORWARD, "trajectory cancel of abandoned trajectories");
-    }
+    queueCancelOfAbandoned();
   }
   return abandoned;
+}
+
+void StreamingLoop::setConfirmationTimeout(std::chrono::milliseconds timeout)
+{
+  std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
+  ledger_.setConfirmationTimeout(timeout);
+}
+
+std::optional<StreamingLoop::Clock::time_point> StreamingLoop::cancelAnswerDue() const
+{
+  std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
+  return ledger_.cancelAnswerDue();
+}
+
+std::optional<std::chrono::milliseconds> StreamingLoop::abandonOverdueCancels(Clock::time_point now,
+                                                                              std::vector<uint64_t>& abandoned)
+{
+  const std::size_t before = abandoned.size();
+  abandoned.reserve(before + TrajectoryLedger::CAPACITY);
+  std::optional<TrajectoryLedger::Clock::duration> timeout;
+  {
+    std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
+    timeout = ledger_.abandonOverdue(now, abandoned);
+    outstanding_trajectories_ = ledger_.running();
+  }
+  if (abandoned.size() > before)
+  {
+    queueCancelOfAbandoned();
+  }
+  if (!timeout)
+  {
+    return std::nullopt;
+  }
+  return std::chrono::duration_cast<std::chrono::milliseconds>(*timeout);
+}
+
+std::optional<uint64_t> StreamingLoop::newestOutstandingTrajectory() const
+{
+  std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
+  return ledger_.newestRunning();
+}
+
+void StreamingLoop::queueCancelOfAbandoned()
+{
+  ReverseFrame frame;
+  const Status built = buildTrajectoryControlFrame(
+      TrajectoryControlMessage::CANCEL, 0,
+      validReadTimeout(ControlMode::FORWARD, config().keepalive_timeout, step_time_), frame);
+  // A CANCEL that cannot be queued (no robot, a full queue) is logged by queueAction; the robot program then ends
+  // the trajectory on its own, and its result is still taken as abandoned.
+  if (built.ok())
+  {
+    (void)queueAction(frame, ControlMode::FORWARD, "trajectory cancel of abandoned trajectories");
+  }
 }
 
 Status StreamingLoop::setFreedrive(bool active)

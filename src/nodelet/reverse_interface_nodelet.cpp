@@ -96,6 +96,7 @@ core::DriverCallbacks ReverseInterfaceNodelet::driverCallbacks()
   callbacks.on_trajectory_result = [this](core::TrajectoryResult result, const std::string& reason, uint64_t owner) {
     onTrajectoryResult(result, reason, owner);
   };
+  callbacks.on_trajectory_started = [this](uint64_t owner, std::optional<uint64_t>) { onTrajectoryStarted(owner); };
   callbacks.on_frame_sent = [this](const core::ReverseFrame& frame) { onFrameSent(frame); };
   callbacks.on_servers_changed = [this](const core::ServerPorts& ports) { onServersChanged(ports); };
   callbacks.on_tool_contact_result = [this](core::ToolContactResult result, const std::string& reason) {
@@ -722,20 +723,20 @@ void ReverseInterfaceNodelet::onJointTrajectory(const trajectory_msgs::JointTraj
 
 core::Status ReverseInterfaceNodelet::startTrajectory(const std::vector<core::TrajectoryPoint>& points, uint64_t owner)
 {
-  std::lock_guard<std::mutex> one_start_at_a_time(trajectory_start_mutex_);
-  const core::Status started = driver_->executeTrajectory(points, owner);
-  if (!started.ok())
-  {
-    return started;
-  }
+  return driver_->executeTrajectory(points, owner);
+}
+
+void ReverseInterfaceNodelet::onTrajectoryStarted(uint64_t owner)
+{
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
   if (owner == 0)
   {
-    // Still under the start lock: no goal can start between this trajectory and the goal's end.
+    // Under the driver's trajectory lock: no goal can start between this trajectory and the goal's end.
     trajectory_action_->onTopicTrajectoryStarted();
   }
+#else
+  static_cast<void>(owner);  // no action to tell
 #endif
-  return started;
 }
 
 core::Status ReverseInterfaceNodelet::cancelTrajectoryOf(uint64_t owner)

@@ -263,10 +263,10 @@ TEST_F(StreamingLoopTest, TrajectoryStartKeepaliveAndResult)
   EXPECT_EQ(cycleAt(2ms), Frames{});
   EXPECT_EQ(cycleAt(50ms), (Frames{ { 200, 0, 0, 0, 0, 0, 0, 3 } })) << "NOOP keepalive while it runs";
   EXPECT_EQ(loop_.activeMode(), ControlMode::FORWARD);
-  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS), StreamingLoop::ResultOwner::RUNNING);
+  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS).whose, ResultOwner::RUNNING);
   EXPECT_EQ(loop_.outstandingTrajectories(), 0);
   EXPECT_EQ(cycleAt(52ms), Frames{ IDLE_KEEPALIVE }) << "back to IDLE once the result is in";
-  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS), StreamingLoop::ResultOwner::NOBODY)
+  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS).whose, ResultOwner::NOBODY)
       << "a result for nothing that runs";
   EXPECT_EQ(loop_.outstandingTrajectories(), 0);
   EXPECT_FALSE(loop_.startTrajectory(0).ok());
@@ -292,21 +292,84 @@ TEST_F(StreamingLoopTest, AbandonedTrajectoriesAreCanceledOnTheRobotAndTheirResu
   connect();
   ASSERT_TRUE(loop_.startTrajectory(2).ok());
   EXPECT_EQ(cycleAt(0ms), (Frames{ { 200, 1, 2, 0, 0, 0, 0, 3 } }));
-  EXPECT_EQ(loop_.abandonTrajectories(), 1);
+  EXPECT_EQ(loop_.abandonTrajectories().size(), 1u);
   EXPECT_EQ(loop_.outstandingTrajectories(), 0);
   EXPECT_EQ(cycleAt(2ms), (Frames{ { 200, -1, 0, 0, 0, 0, 0, 3 } })) << "the robot is told to cancel";
-  EXPECT_EQ(loop_.abandonTrajectories(), 0) << "nothing is outstanding any more";
+  EXPECT_EQ(loop_.abandonTrajectories().size(), 0u) << "nothing is outstanding any more";
   ASSERT_TRUE(loop_.startTrajectory(1).ok());
-  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::CANCELED), StreamingLoop::ResultOwner::ABANDONED)
+  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::CANCELED).whose, ResultOwner::ABANDONED)
       << "results come in the order of their STARTs: the abandoned one's first";
-  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS), StreamingLoop::ResultOwner::RUNNING);
-  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS), StreamingLoop::ResultOwner::NOBODY);
+  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS).whose, ResultOwner::RUNNING);
+  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::SUCCESS).whose, ResultOwner::NOBODY);
 
   ASSERT_TRUE(loop_.startTrajectory(1).ok());
-  EXPECT_EQ(loop_.abandonTrajectories(), 1);
+  EXPECT_EQ(loop_.abandonTrajectories().size(), 1u);
   connect(CONNECTION + 1);
-  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::CANCELED), StreamingLoop::ResultOwner::NOBODY)
+  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::CANCELED).whose, ResultOwner::NOBODY)
       << "a new connection owes nothing of the old one";
+}
+
+TEST_F(StreamingLoopTest, EachResultNamesItsTrajectorysOwnerAndAStartNamesWhatItReplaces)
+{
+  connect();
+  uint64_t connection = 0;
+  ASSERT_TRUE(loop_.reserveTrajectoryStart(connection).ok());
+  std::optional<uint64_t> replaced{ 99 };
+  ASSERT_TRUE(loop_.startReservedTrajectory(2, connection, 11, &replaced).ok());
+  EXPECT_FALSE(replaced.has_value()) << "nothing ran";
+  ASSERT_TRUE(loop_.reserveTrajectoryStart(connection).ok());
+  ASSERT_TRUE(loop_.startReservedTrajectory(2, connection, 12, &replaced).ok());
+  EXPECT_EQ(replaced, std::optional<uint64_t>(11));
+  EXPECT_EQ(loop_.newestOutstandingTrajectory(), std::optional<uint64_t>(12));
+  const ResultClaim first = loop_.onTrajectoryResult(TrajectoryResult::CANCELED);
+  EXPECT_EQ(first.whose, ResultOwner::RUNNING);
+  EXPECT_EQ(first.owner, 11u);
+  EXPECT_EQ(loop_.abandonTrajectories(), std::vector<uint64_t>{ 12 });
+  EXPECT_FALSE(loop_.newestOutstandingTrajectory().has_value());
+}
+
+TEST_F(StreamingLoopTest, ACancelOwesTheRobotsAnswerUntilTheResultComes)
+{
+  connect();
+  ASSERT_TRUE(loop_.startTrajectory(2, 5).ok());
+  EXPECT_FALSE(loop_.cancelAnswerDue().has_value());
+  loop_.setConfirmationTimeout(2000ms);
+  const Clock::time_point before = Clock::now();
+  ASSERT_TRUE(loop_.cancelTrajectory().ok());
+  const std::optional<Clock::time_point> due = loop_.cancelAnswerDue();
+  ASSERT_TRUE(due.has_value());
+  EXPECT_GE(*due, before + 2000ms);
+  std::vector<uint64_t> abandoned;
+  EXPECT_FALSE(loop_.abandonOverdueCancels(*due - 1ms, abandoned).has_value());
+  const auto timeout = loop_.abandonOverdueCancels(*due, abandoned);
+  ASSERT_TRUE(timeout.has_value());
+  EXPECT_EQ(*timeout, 2000ms);
+  EXPECT_EQ(abandoned, std::vector<uint64_t>{ 5 });
+  EXPECT_EQ(loop_.outstandingTrajectories(), 0);
+  EXPECT_EQ(cycleAt(0ms), (Frames{ { 200, 1, 2, 0, 0, 0, 0, 3 } }));
+  EXPECT_EQ(cycleAt(2ms), (Frames{ { 200, -1, 0, 0, 0, 0, 0, 3 } })) << "the CANCEL asked for";
+  EXPECT_EQ(cycleAt(4ms), (Frames{ { 200, -1, 0, 0, 0, 0, 0, 3 } })) << "and the one for the abandoned trajectory";
+  EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::CANCELED).whose, ResultOwner::ABANDONED);
+}
+
+TEST_F(StreamingLoopTest, NoPlaceIsReservedWhileTheLedgerIsFull)
+{
+  connect();
+  std::size_t started = 0;
+  for (; started < TrajectoryLedger::CAPACITY; ++started)
+  {
+    uint64_t connection = 0;
+    ASSERT_TRUE(loop_.reserveTrajectoryStart(connection).ok());
+    ASSERT_TRUE(loop_.startReservedTrajectory(1, connection, started + 1).ok());
+    cycleAt(std::chrono::milliseconds(2 * started));  // one action out per cycle: the queue does not fill
+  }
+  uint64_t connection = 0;
+  const Status refused = loop_.reserveTrajectoryStart(connection);
+  EXPECT_FALSE(refused.ok());
+  EXPECT_NE(refused.reason().find("await their result"), std::string::npos) << refused.reason();
+  EXPECT_FALSE(loop_.startTrajectory(1).ok());
+  loop_.onTrajectoryResult(TrajectoryResult::CANCELED);
+  EXPECT_TRUE(loop_.reserveTrajectoryStart(connection).ok()) << "a result frees a place";
 }
 
 TEST_F(StreamingLoopTest, AStartInAPlaceReservedBeforeAHoldIsRefused)
@@ -399,8 +462,8 @@ TEST_F(StreamingLoopTest, AConnectionChangeClearsEverything)
   connect(1);
   ASSERT_TRUE(command(ControlMode::SPEEDJ, { 1, 1, 1, 1, 1, 1 }, 0ms).ok());
   ASSERT_TRUE(loop_.startTrajectory(4).ok());
-  EXPECT_EQ(loop_.setRobotConnected(false), 1) << "the trajectory the robot can no longer report";
-  EXPECT_EQ(loop_.setRobotConnected(false), 0) << "no change";
+  EXPECT_EQ(loop_.setRobotConnected(false).size(), 1u) << "the trajectory the robot can no longer report";
+  EXPECT_EQ(loop_.setRobotConnected(false).size(), 0u) << "no change";
   EXPECT_EQ(cycleAt(1ms), Frames{});
   connect(2);
   EXPECT_EQ(cycleAt(2ms), Frames{ IDLE_KEEPALIVE }) << "the reconnected robot gets no stale command";

@@ -13,6 +13,13 @@ namespace ur_reverse_interface
 {
 namespace core
 {
+/// How long the robot program may take to answer a trajectory CANCEL or the END of tool contact, by default: it stops
+/// the arm first (stopj at 4 rad/s^2: under a second from full speed), then answers.
+constexpr std::chrono::milliseconds DEFAULT_CONFIRMATION_TIMEOUT{ 5000 };
+/// The range DriverSettings::confirmation_timeout is taken in.
+constexpr std::chrono::milliseconds MIN_CONFIRMATION_TIMEOUT{ 500 };
+constexpr std::chrono::milliseconds MAX_CONFIRMATION_TIMEOUT{ 60000 };
+
 /**
  * @brief One kind of request the robot program answers (a CANCEL with its trajectories' results, an END of tool
  *        contact with the detection's result), and by when its answers are due.

@@ -9,7 +9,6 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
-#include <list>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -48,9 +47,14 @@ struct DriverCallbacks
   /// A trajectory ended. @p reason empty: the robot reported @p result; else FAILURE from the driver, because the
   /// robot can no longer report (it disconnected, the servers restarted or stopped) or because the robot's safety
   /// system stopped it (a result the robot still sends for it is then ignored). @p owner: the tag executeTrajectory()
-  /// was given for this trajectory. One call per started trajectory, in the order they started, always with the
-  /// driver's trajectory results lock held: it must not call executeTrajectory() or cancelTrajectoryOf().
+  /// was given for this trajectory (the trajectory ledger keeps it with the trajectory). One call per started
+  /// trajectory, on the I/O thread, one at a time, in the order they started.
   std::function<void(TrajectoryResult result, const std::string& reason, uint64_t owner)> on_trajectory_result;
+  /// @p owner's trajectory started (its START is queued); @p replaced: the owner of the trajectory it replaces on the
+  /// robot (the robot ends that one, CANCELED), nothing when none ran. On the thread that called executeTrajectory(),
+  /// before it returns, with the driver's trajectory lock held: no other trajectory starts until it returns, and it
+  /// must not call executeTrajectory() or cancelTrajectoryOf().
+  std::function<void(uint64_t owner, std::optional<uint64_t> replaced)> on_trajectory_started;
   /// Every frame written to the robot, on the thread that wrote it, one call at a time; must not block.
   std::function<void(const ReverseFrame& frame)> on_frame_sent;
   /// The servers started (with the ports they bound) or stopped (all ports 0).
@@ -149,10 +153,10 @@ struct DriverStatistics
  * the robot), drops the running command and refuses motion until the robot is back in NORMAL or REDUCED.
  *
  * Threads: commands may come from any thread, concurrently; they take a shared lock on the servers, a restart the
- * exclusive one. One I/O thread ("ur_io") runs every server's connections, delivers connection changes and results,
- * retries a failed server start, watches the robot's answers and sends the program in headless mode; the streaming
- * loop has its own thread ("ur_stream"); the RTDE client has its own ("ur_rtde"), which delivers the robot's state and
- * takes the servers' shared lock when the safety state changes. doc/threading.md has the lock order.
+ * exclusive one. One I/O thread ("ur_io") runs every server's connections and the RTDE client, delivers connection
+ * changes, results and the robot's state, retries a failed server start, watches the robot's answers and sends the
+ * program in headless mode; the streaming loop has its own thread ("ur_stream"). Which trajectory a result is for is
+ * the streaming loop's TrajectoryLedger's to say. doc/threading.md has the lock order.
  */
 class Driver : private ServerGenerationEvents
 {
@@ -257,8 +261,8 @@ private:
   struct RetiredServers
   {
     std::unique_ptr<ServerGeneration> servers;
-    /// Trajectories that were running on them.
-    int lost = 0;
+    /// The owners of the trajectories that were running on them.
+    std::vector<uint64_t> lost;
     /// A failed start: a robot had connected to one of them.
     bool robot_was_connected = false;
   };
@@ -281,11 +285,13 @@ private:
   void onScriptCommandSocketClosed(ServerGeneration& generation) override;
   void onFrameSent(const ReverseFrame& frame) override;
   /// @}
-  /// Ends @p count trajectories with FAILURE and @p reason, the oldest first, counted in @p counted_in;
-  /// trajectory_results_mutex_ held.
-  void failTrajectories(int count, const std::string& reason, Counter& counted_in);
-  /// Passes the oldest running trajectory's result to its owner; trajectory_results_mutex_ held.
-  void deliverTrajectoryResult(TrajectoryResult result, const std::string& reason);
+  /// Ends the trajectories of @p owners (the oldest first) with FAILURE and @p reason, counted in @p counted_in; on the
+  /// I/O thread.
+  void failTrajectories(const std::vector<uint64_t>& owners, const std::string& reason, Counter& counted_in);
+  /// Passes a trajectory's result to its owner; on the I/O thread.
+  void deliverTrajectoryResult(TrajectoryResult result, const std::string& reason, uint64_t owner);
+  /// Queues a CANCEL on @p loop and arms the timer for the answers it is owed; servers_mutex_ held.
+  Status cancelOn(StreamingLoop& loop);
   /// Why commands fail while no servers run; servers_mutex_ held.
   Status serversDown() const;
   template <typename Action>
@@ -303,22 +309,15 @@ private:
   /// Headless mode: sends the program of the servers of @p generation to @p robot_ip, on the I/O thread, retried every
   /// retry_interval while those servers run.
   void requestProgramSend(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip);
-  /// A CANCEL went: the robot owes @p answers_owed answers from now on. trajectory_results_mutex_ held.
-  void awaitCancelAnswers(int answers_owed);
-  /// The robot answered a CANCEL; @p nothing_more_owed: nothing is left to answer. trajectory_results_mutex_ held.
-  void cancelAnswerCame(bool nothing_more_owed);
-  /// From the next wait on, the robot has @p timeout for an answer.
-  void applyConfirmationTimeout(std::chrono::milliseconds timeout);
   /// @name On the I/O thread.
   /// @{
+  /// Arms the timer for the next answer owed to a CANCEL (StreamingLoop::cancelAnswerDue()), or cancels it.
+  void armCancelAnswers();
   /// The robot's answers to a CANCEL are due: what is overdue ends, and the timer is armed for what is still owed.
   void onCancelAnswersDue();
   /// Arms the timer for the tool contact END's answer, or cancels it when none is owed.
   void armToolContactAnswer();
   void onToolContactAnswerDue();
-  /// The robot did not answer a CANCEL in time: the trajectories that still owe their answer end. servers_mutex_ and
-  /// trajectory_results_mutex_ held, servers running.
-  void cancelUnconfirmedLocked(const ConfirmationWatch::Overdue& overdue);
   void retryStart();
   /// Sends the program last asked for (requestProgramSend()) unless its servers are gone; retried on failure.
   void sendProgram();
@@ -345,7 +344,7 @@ private:
   /// Serializes trajectories: the points and START of one never interleave with another's, and none starts between
   /// cancelTrajectoryOf()'s check and its CANCEL.
   std::mutex trajectory_mutex_;
-  /// Tool contact detection (its own lock: after servers_mutex_, never with trajectory_results_mutex_).
+  /// Tool contact detection (its own lock, after servers_mutex_).
   std::unique_ptr<ToolContact> tool_contact_;
 
   /// Held through configure() and stopServers() (before servers_mutex_), so the servers and the RTDE client follow the
@@ -353,21 +352,11 @@ private:
   std::mutex robot_state_config_mutex_;
   /// The robot's state over RTDE, the safety stop and robot pacing.
   std::unique_ptr<RobotStateLink> robot_state_;
-  /// Held from the loop's decision whose trajectory a result is (or how many are lost) to its on_trajectory_result
-  /// calls: the owner gets the results in the order of their trajectories. Taken after servers_mutex_
-  /// (cancelTrajectoryOf(): after trajectory_mutex_ alone). executeTrajectory() holds it while START is
-  /// queued, so the owner is recorded before a result can come.
-  std::mutex trajectory_results_mutex_;
-  /// The owners of the started trajectories whose result has not been delivered, the oldest first; under
-  /// trajectory_results_mutex_.
-  std::list<uint64_t> trajectory_owners_;
   /// Safety stops and their ends, each on its own: every one gets through, unless a peer flips them more than twice a
   /// second (a stop's line is never held back by a release's).
   LogThrottle safety_stop_log_throttle_{ std::chrono::seconds(1), 2 };
   LogThrottle safety_release_log_throttle_{ std::chrono::seconds(1), 2 };
 
-  /// The robot's answers owed to a CANCEL (DriverSettings::confirmation_timeout); under trajectory_results_mutex_.
-  ConfirmationWatch cancel_watch_{ DEFAULT_CONFIRMATION_TIMEOUT };
   /// Counts server starts and stops: a headless program send for servers that are gone is not retried.
   std::atomic<uint64_t> servers_generation_{ 0 };
 

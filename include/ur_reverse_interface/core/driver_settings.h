@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "ur_reverse_interface/core/confirmation_watch.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
 #include "ur_reverse_interface/core/robot_program.h"
@@ -67,13 +68,6 @@ struct RobotStateSettings
     return !(*this == other);
   }
 };
-
-/// How long the robot program may take to answer a trajectory CANCEL or the END of tool contact, by default: it stops
-/// the arm first (stopj at 4 rad/s^2: under a second from full speed), then answers.
-constexpr std::chrono::milliseconds DEFAULT_CONFIRMATION_TIMEOUT{ 5000 };
-/// The range DriverSettings::confirmation_timeout is taken in.
-constexpr std::chrono::milliseconds MIN_CONFIRMATION_TIMEOUT{ 500 };
-constexpr std::chrono::milliseconds MAX_CONFIRMATION_TIMEOUT{ 60000 };
 
 /// Settings that may change while the driver runs (Driver::configure()).
 struct DriverSettings

@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "ur_reverse_interface/core/counter.h"
 #include "ur_reverse_interface/core/frame_chooser.h"
@@ -27,6 +28,7 @@
 #include "ur_reverse_interface/core/send_schedule.h"
 #include "ur_reverse_interface/core/status.h"
 #include "ur_reverse_interface/core/streaming_config.h"
+#include "ur_reverse_interface/core/trajectory_ledger.h"
 
 namespace ur_reverse_interface
 {
@@ -140,9 +142,9 @@ public:
 
   /// Tells the loop whether a robot program is connected, and which connection (ConnectionInfo::id). Any change
   /// clears the setpoint and the queued actions, so nothing meant for one connection reaches the next.
-  /// @return the trajectories that were outstanding on the connection that ended (they will get no result from the
-  ///         robot), 0 when nothing changed.
-  int setRobotConnected(bool connected, uint64_t connection_id = 0);
+  /// @return the owners of the trajectories that were outstanding on the connection that ended (they will get no result
+  ///         from the robot), the oldest first; none when nothing changed.
+  std::vector<uint64_t> setRobotConnected(bool connected, uint64_t connection_id = 0);
   bool robotConnected() const;
 
   /**
@@ -153,8 +155,9 @@ public:
    */
   Status setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received = Clock::now());
 
-  /// Queues FORWARD START with the number of points the caller then sends on the trajectory socket.
-  Status startTrajectory(int32_t point_count);
+  /// Queues FORWARD START with the number of points the caller then sends on the trajectory socket, for @p owner (a
+  /// tag passed back with its result, onTrajectoryResult()).
+  Status startTrajectory(int32_t point_count, uint64_t owner = 0);
   /// Reserves a place in the action queue for one START, so that once the caller has sent a trajectory's points its
   /// START cannot be refused for a full queue (points without their START would wait in the robot's socket for the
   /// next trajectory). Fails when no robot is connected or the queue is full. A connection change voids it.
@@ -162,32 +165,42 @@ public:
   Status reserveTrajectoryStart(uint64_t& connection_id);
   /// Whether a place reserved on @p connection_id still holds (the robot has not reconnected since).
   bool trajectoryStartReserved(uint64_t connection_id) const;
-  /// Queues START in a place reserved on @p connection_id; fails (and gives the place back) when the connection
-  /// changed since, or for an invalid @p point_count.
-  Status startReservedTrajectory(int32_t point_count, uint64_t connection_id);
+  /// Queues START for @p owner in a place reserved on @p connection_id; fails (and gives the place back) when the
+  /// connection changed since, or for an invalid @p point_count. @p replaced, when given, is set to the owner of the
+  /// trajectory this one replaces on the robot (TrajectoryLedger::start()).
+  Status startReservedTrajectory(int32_t point_count, uint64_t connection_id, uint64_t owner = 0,
+                                 std::optional<uint64_t>* replaced = nullptr);
   /// Gives back a place reserved on @p connection_id that will not be used (nothing when the connection changed).
   void releaseTrajectoryStart(uint64_t connection_id);
-  /// Queues FORWARD CANCEL.
+  /// Queues FORWARD CANCEL; every trajectory outstanding then owes the robot's answer within the confirmation
+  /// timeout (cancelAnswerDue()).
   Status cancelTrajectory();
-  /// Whose a trajectory result from the robot is (onTrajectoryResult()).
-  enum class ResultOwner
-  {
-    RUNNING,    ///< an outstanding trajectory's: pass it on
-    ABANDONED,  ///< a trajectory's the driver already ended (abandonTrajectories()): nobody waits for it
-    NOBODY,     ///< nothing the PC started
-  };
-  /// Reports a result from the trajectory socket; the loop leaves FORWARD when no trajectory is outstanding. Results
-  /// come in the order of their STARTs, so those of abandoned trajectories are taken first.
-  ResultOwner onTrajectoryResult(TrajectoryResult result);
+  /// Reports a result from the trajectory socket at @p now: whose it is (the ledger's oldest entry); the loop leaves
+  /// FORWARD when no trajectory is outstanding.
+  ResultClaim onTrajectoryResult(TrajectoryResult result, Clock::time_point now = Clock::now());
   /**
    * @brief Ends every outstanding trajectory on the driver's side (the robot stopped for safety, or its trajectory
    *        socket closed): they no longer count as outstanding, a CANCEL is queued for the robot (it ends them there,
    *        whenever it reads it), and their late results are taken as ABANDONED while @p results_can_still_come
    *        (false: none can come, so none is waited for, earlier abandoned ones neither).
-   * @param at_most only the oldest this many (results come in the order of their STARTs).
-   * @return how many there were.
+   * @return the owners of the trajectories ended, the oldest first.
    */
-  int abandonTrajectories(bool results_can_still_come = true, int at_most = std::numeric_limits<int>::max());
+  std::vector<uint64_t> abandonTrajectories(bool results_can_still_come = true);
+  /// The time the robot is given for each answer to a CANCEL (DriverSettings::confirmation_timeout), from the next wait
+  /// on.
+  void setConfirmationTimeout(std::chrono::milliseconds timeout);
+  /// When the robot's next answer to a CANCEL is due; nothing while none is owed.
+  std::optional<Clock::time_point> cancelAnswerDue() const;
+  /**
+   * @brief At @p now, whether the robot's answer to a CANCEL is overdue: if so, the trajectories that still owe it
+   *        are abandoned as abandonTrajectories() does (a trajectory started after the CANCEL runs on), and their
+   *        owners are appended to @p abandoned. Told once.
+   * @return the time the robot had for the answer; nothing when none is overdue.
+   */
+  std::optional<std::chrono::milliseconds> abandonOverdueCancels(Clock::time_point now,
+                                                                 std::vector<uint64_t>& abandoned);
+  /// The owner of the newest trajectory still outstanding; nothing when none is.
+  std::optional<uint64_t> newestOutstandingTrajectory() const;
   /// Queues FREEDRIVE START (true) or STOP (false); NOOP keepalives follow while active.
   Status setFreedrive(bool active);
   /// Queues IDLE: no motion.
@@ -233,13 +246,30 @@ private:
 
   /// @param reserved_on when set, the action takes a place reserved on that connection.
   /// @param starts_motion refused while motion is held (holdMotion()).
+  /// What a queued action does to the trajectory ledger.
+  struct LedgerEntry
+  {
+    enum class Kind
+    {
+      START,   ///< records @p owner's trajectory (what it replaced goes to @p replaced)
+      CANCEL,  ///< the running trajectories owe their answer
+    } kind;
+    uint64_t owner = 0;
+    std::optional<uint64_t> replaced;
+  };
+  /// @param reserved_on when set, the action takes a place reserved on that connection.
+  /// @param starts_motion refused while motion is held (holdMotion()).
+  /// @param ledger_entry recorded in the ledger with the action, under the same lock.
   Status queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
-                     std::optional<uint64_t> reserved_on = std::nullopt, bool starts_motion = false);
+                     std::optional<uint64_t> reserved_on = std::nullopt, bool starts_motion = false,
+                     LedgerEntry* ledger_entry = nullptr);
+  /// Queues the CANCEL that ends abandoned trajectories on the robot.
+  void queueCancelOfAbandoned();
   /// Counts and words a refusal for a held motion.
   Status refuseHeld(const char* what, const char* reason);
   /// The first cause's reason that holds motion (holdMotion()); nullptr while none does. input_mutex_ held.
   const char* heldBy() const;
-  Status queueTrajectoryStart(int32_t point_count, std::optional<uint64_t> reserved_on);
+  Status queueTrajectoryStart(int32_t point_count, std::optional<uint64_t> reserved_on, LedgerEntry& start);
   Status reject(const std::string& reason);
   enum class InputsRead
   {
@@ -276,8 +306,8 @@ private:
   uint64_t connection_epoch_ = 0;
   /// Why motion is held, per cause (holdMotion()); nullptr where it is not.
   std::array<const char*, 2> holds_{};
-  /// Trajectories ended by abandonTrajectories() whose results the robot has not sent yet.
-  int abandoned_trajectories_ = 0;
+  /// The trajectories started on this connection until their results, and the answers owed to a CANCEL.
+  TrajectoryLedger ledger_{ DEFAULT_CONFIRMATION_TIMEOUT };
 
   // Loop-side state: only the thread running cycle() touches these.
   /// The inputs as of the last cycle that could read them.
@@ -290,6 +320,7 @@ private:
   /// cycle (a setpoint), or waits its turn in the action queue, one per cycle; new input above it needs a cycle.
   uint64_t loop_seen_sequence_ = 0;
   std::atomic<int32_t> active_mode_{ static_cast<int32_t>(ControlMode::UNINITIALIZED) };
+  /// ledger_.running() as the loop thread reads it without input_mutex_ (written with the ledger).
   std::atomic<int> outstanding_trajectories_{ 0 };
 
   LogThrottle write_failure_throttle_;

@@ -123,6 +123,9 @@ private:
   /// Starts @p points on the robot for @p owner (0: the joint_trajectory topic, else a goal of the trajectory action);
   /// the driver passes the owner back with the result.
   core::Status startTrajectory(const std::vector<core::TrajectoryPoint>& points, uint64_t owner);
+  /// A trajectory started for @p owner (the driver's on_trajectory_started): one from the joint_trajectory topic ends
+  /// the running goal (FollowJointTrajectoryServer::onTopicTrajectoryStarted()).
+  void onTrajectoryStarted(uint64_t owner);
   /// Cancels @p owner's trajectory on the robot while it is the newest one started (Driver::cancelTrajectoryOf()).
   core::Status cancelTrajectoryOf(uint64_t owner);
   void onFrameSent(const core::ReverseFrame& frame);
@@ -165,9 +168,6 @@ private:
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
   std::unique_ptr<FollowJointTrajectoryServer> trajectory_action_;
 #endif
-  /// One trajectory start at a time, so that a topic trajectory and the end of the goal it replaces go together
-  /// (FollowJointTrajectoryServer::onTopicTrajectoryStarted()): no goal can start between them.
-  std::mutex trajectory_start_mutex_;
   std::mutex bound_ports_mutex_;  // guards bound_ports_ and bound_ports_changed_
   core::ServerPorts bound_ports_;
   bool bound_ports_changed_ = false;
