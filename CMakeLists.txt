@@ -79,6 +79,7 @@ add_library(ur_reverse_interface_core
   src/core/driver.cpp
   src/core/driver_settings.cpp
   src/core/frame_chooser.cpp
+  src/core/headless_program_sender.cpp
   src/core/frame_codec.cpp
   src/core/frames_in_flight.cpp
   src/core/io_thread.cpp
@@ -108,6 +109,7 @@ add_library(ur_reverse_interface_core
   src/core/trajectory_ledger.cpp
   src/core/trajectory_monitor.cpp
   src/core/trajectory_point_interface.cpp
+  src/core/trajectory_runner.cpp
   src/core/trajectory_start_watch.cpp
 )
 target_include_directories(ur_reverse_interface_core PUBLIC
@@ -286,6 +288,7 @@ if(CATKIN_ENABLE_TESTING)
     test_core_driver
     test_frame_chooser
     test_frames_in_flight
+    test_headless_program_sender
     test_io_thread
     test_protocol_and_codec
     test_read_timeout
@@ -306,6 +309,7 @@ if(CATKIN_ENABLE_TESTING)
     test_trajectory_ledger
     test_trajectory_monitor
     test_trajectory_point_interface
+    test_trajectory_runner
     test_trajectory_start_watch
   )
   foreach(test_name ${CORE_TESTS})

@@ -1,14 +1,9 @@
 #include "ur_reverse_interface/core/driver.h"
 
-#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <utility>
-
-#include "format_number.h"
-#include "ur_reverse_interface/core/read_timeout.h"
-#include "ur_reverse_interface/core/spline_speed.h"
 
 namespace ur_reverse_interface
 {
@@ -28,20 +23,15 @@ constexpr const char* CONTACT_LOST_ON_STOP = "the driver stopped its servers whi
 constexpr const char* SAFETY_STOP_REASON =
     "the robot's safety system stopped it (see its safety mode); motion waits until it is NORMAL or REDUCED again";
 
-std::string yesNo(bool value)
-{
-  return value ? "yes" : "no";
-}
 }  // namespace
 
-/// The driver's timers and its headless program send, on the I/O thread and touched there only.
+/// The driver's timers, on the I/O thread and touched there only.
 struct Driver::Timers
 {
   Timers(IoThread& io_thread, Driver& driver)
     : start_retry(io_thread, [&driver] { driver.retryStart(); }),
       cancel_answers(io_thread, [&driver] { driver.onCancelAnswersDue(); }),
-      tool_contact_answer(io_thread, [&driver] { driver.onToolContactAnswerDue(); }),
-      program_send_retry(io_thread, [&driver] { driver.sendProgram(); })
+      tool_contact_answer(io_thread, [&driver] { driver.onToolContactAnswerDue(); })
   {
   }
 
@@ -49,12 +39,6 @@ struct Driver::Timers
   /// Due when the robot's answers to a CANCEL are, and its answer to the END of tool contact (ConfirmationWatch).
   IoTimer cancel_answers;
   IoTimer tool_contact_answer;
-  IoTimer program_send_retry;
-  /// Headless mode: the program to send, for the servers of which generation, to which address.
-  uint64_t program_generation = 0;
-  RobotProgramSettings program;
-  std::string program_robot_ip;
-  ProgramSend program_send;
   /// Set by the destructor: nothing is armed or started any more.
   bool closed = false;
 };
@@ -75,7 +59,7 @@ void armOrCancel(IoTimer& timer, const std::optional<IoTimer::Clock::time_point>
 }  // namespace
 
 Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
-  : config_(std::move(config)), callbacks_(std::move(callbacks)), program_send_throttle_(std::chrono::seconds(10))
+  : config_(std::move(config)), callbacks_(std::move(callbacks))
 {
   if (config_.program_template.empty())
   {
@@ -87,7 +71,14 @@ Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
                                 " ms is outside [1, 200] ms");
   }
   io_thread_ = std::make_shared<IoThread>("ur_io", config_.log_handler);
+  trajectories_ = std::make_unique<TrajectoryRunner>(
+      config_.log_handler,
+      TrajectoryRunner::Callbacks{ callbacks_.on_trajectory_result, callbacks_.on_trajectory_started });
   timers_ = std::make_unique<Timers>(*io_thread_, *this);
+  headless_program_ = std::make_unique<HeadlessProgramSender>(
+      *io_thread_,
+      HeadlessProgramSenderConfig{ config_.program_template, config_.secondary_interface_port,
+                                   config_.secondary_interface_timeout, config_.retry_interval, config_.log_handler });
   RobotStateLink::Callbacks link;
   link.on_safety_change = [this](bool stopped, int32_t mode) { onSafetyChange(stopped, mode); };
   link.on_safety_stop_forgotten = [this] { onSafetyStopForgotten(); };
@@ -111,9 +102,8 @@ Driver::~Driver()
     timers_->start_retry.cancel();
     timers_->cancel_answers.cancel();
     timers_->tool_contact_answer.cancel();
-    timers_->program_send_retry.cancel();
-    timers_->program_send.cancel("the driver is shutting down");
   });
+  headless_program_->close();
   stopServers();
   // Nothing uses the thread any more: what is still pending there is only the completions of what was closed.
   io_thread_->stop();
@@ -128,40 +118,21 @@ Status Driver::configure(const DriverSettings& settings)
 {
   // All of it before anything changes: a refused value leaves the running servers, the connected robot and the
   // settings in effect as they were.
-  struct Check
+  if (const std::optional<SettingsRefusal> refusal = checkDriverSettings(settings, config_.step_time))
   {
-    const char* what;
-    Status status;
-    /// Why nothing runs when the refused settings were the first (nothing in effect to keep).
-    const char* stopped_because;
-  };
-  const Check checks[] = {
-    { "the streaming settings", validateStreamingConfig(settings.streaming, config_.step_time),
-      "refused the streaming settings: " },
-    { "the robot program settings", validateRobotProgramTuning(settings.program),
-      "script sender: the robot program is not usable: " },
-    { "the robot state settings", validateRobotStateSettings(settings), "refused the robot state settings: " },
-    { "the confirmation timeout", validateConfirmationTimeout(settings), "refused the confirmation timeout: " },
-  };
-  for (const auto& [what, status, stopped_because] : checks)
-  {
-    if (!status.ok())
+    ++counters_.refused_settings;
+    bool running = false;
     {
-      ++counters_.refused_settings;
-      const std::string refusal = std::string("refused ") + what + ": " + status.reason();
-      bool running = false;
+      std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+      running = servers_ != nullptr;
+      if (!running)
       {
-        std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-        running = servers_ != nullptr;
-        if (!running)
-        {
-          start_error_ = stopped_because + status.reason();
-        }
+        start_error_ = refusal->stopped_because;
       }
-      log(LogLevel::ERROR,
-          refusal + (running ? "; the previous settings stay in effect" : "; the servers stay stopped"));
-      return status;
     }
+    log(LogLevel::ERROR, std::string("refused ") + refusal->what + ": " + refusal->status.reason() +
+                             (running ? "; the previous settings stay in effect" : "; the servers stay stopped"));
+    return refusal->status;
   }
   // Held for the whole call: the servers and the RTDE client end up on the same, newest settings.
   std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);
@@ -271,8 +242,7 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     return "the robot's safety system stopped it (safety mode " + mode_name +
            "): the running command is dropped and motion commands are refused until it is NORMAL or REDUCED again";
   });
-  failTrajectories(abandoned, "the robot stopped in safety mode " + mode_name + " while the trajectory ran",
-                   counters_.trajectories_ended_by_safety_stop);
+  trajectories_->endedBySafetyStop(abandoned, mode_name);
 }
 
 std::optional<rtde::RobotState> Driver::robotState() const
@@ -337,7 +307,6 @@ Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers
   }
 
   servers_ = std::move(servers);
-  const uint64_t generation = ++servers_generation_;
   start_error_.clear();
   ++counters_.server_starts;
   const ServerPorts ports = servers_->ports();
@@ -358,7 +327,7 @@ Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers
     }
     else
     {
-      requestProgramSend(generation, servers_->program(), settings.robot_ip);
+      headless_program_->send(servers_->program(), settings.robot_ip);
     }
   }
   return Status::success();
@@ -374,14 +343,7 @@ Driver::RetiredServers Driver::retireServersLocked()
   // The servers go without their disconnect callbacks, so the loop is told here.
   retired.lost = servers_->loop().setRobotConnected(false);
   retired.servers = std::move(servers_);
-  ++servers_generation_;  // a headless program send for them is not retried
-  io_thread_->post([this] {
-    if (!timers_->closed)
-    {
-      timers_->program_send_retry.cancel();
-      timers_->program_send.cancel("the servers it was for are gone");
-    }
-  });
+  headless_program_->forget();  // a send for them stops, and is not retried
   return retired;
 }
 
@@ -406,7 +368,7 @@ void Driver::closeRetiredServers(RetiredServers retired, const std::string& why)
   if (!retired.lost.empty())
   {
     // On the I/O thread, where every other result is delivered: the owner gets them one at a time, in order.
-    io_thread_->runAndWait([&] { failTrajectories(retired.lost, why, counters_.trajectories_lost); });
+    io_thread_->runAndWait([&] { trajectories_->lost(retired.lost, why); });
   }
 }
 
@@ -426,30 +388,12 @@ void Driver::onRobotProgramConnection(ServerGeneration& generation, bool connect
   {
     callbacks_.on_robot_program_state(connected);
   }
-  failTrajectories(lost, LOST_ON_DISCONNECT, counters_.trajectories_lost);
+  trajectories_->lost(lost, LOST_ON_DISCONNECT);
 }
 
 void Driver::onTrajectoryResult(ServerGeneration& generation, TrajectoryResult result)
 {
-  const ResultClaim claim = generation.loop().onTrajectoryResult(result);
-  if (claim.whose == ResultOwner::RUNNING)
-  {
-    deliverTrajectoryResult(result, "", claim.owner);
-    return;
-  }
-  if (claim.whose == ResultOwner::ABANDONED)
-  {
-    log(LogLevel::INFO, std::string("the robot reported ") + toString(result) +
-                            " for a trajectory the driver had already ended (a safety stop, or a CANCEL it had not "
-                            "answered in time)");
-    return;
-  }
-  // Counted, not passed on: nothing the PC started is waiting for it.
-  ++counters_.unexpected_trajectory_results;
-  unexpected_result_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
-    return std::string("the robot reported a trajectory result (") + toString(result) +
-           ") while none was running; ignored";
-  });
+  trajectories_->onResult(generation, result);
 }
 
 void Driver::onTrajectorySocketClosed(ServerGeneration& generation)
@@ -457,7 +401,7 @@ void Driver::onTrajectorySocketClosed(ServerGeneration& generation)
   // No result can come on a closed trajectory socket: what runs is ended here, and a CANCEL goes to the robot program
   // in case its reverse socket is still open. Usually the whole program goes (this socket first or the reverse one):
   // one reason for both.
-  failTrajectories(generation.loop().abandonTrajectories(false), LOST_ON_DISCONNECT, counters_.trajectories_lost);
+  trajectories_->lost(generation.loop().abandonTrajectories(false), LOST_ON_DISCONNECT);
 }
 
 void Driver::onToolContactResult(ServerGeneration& generation, ToolContactResult result)
@@ -475,28 +419,6 @@ void Driver::onFrameSent(const ReverseFrame& frame)
   if (callbacks_.on_frame_sent)
   {
     callbacks_.on_frame_sent(frame);
-  }
-}
-
-void Driver::failTrajectories(const std::vector<uint64_t>& owners, const std::string& reason, Counter& counted_in)
-{
-  if (owners.empty())
-  {
-    return;
-  }
-  counted_in += owners.size();
-  log(LogLevel::WARN, std::to_string(owners.size()) + " trajectory(ies) in progress: FAILURE, " + reason);
-  for (const uint64_t owner : owners)
-  {
-    deliverTrajectoryResult(TrajectoryResult::FAILURE, reason, owner);
-  }
-}
-
-void Driver::deliverTrajectoryResult(TrajectoryResult result, const std::string& reason, uint64_t owner)
-{
-  if (callbacks_.on_trajectory_result)
-  {
-    callbacks_.on_trajectory_result(result, reason, owner);
   }
 }
 
@@ -529,91 +451,23 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
 {
   if (points.empty() || points.size() > static_cast<std::size_t>(std::numeric_limits<int32_t>::max()))
   {
-    ++counters_.refused_trajectories;
+    trajectories_->refused();
     return Status::failure("a trajectory needs between 1 and 2^31-1 points, not " + std::to_string(points.size()));
   }
   std::lock_guard<std::mutex> one_trajectory_at_a_time(trajectory_mutex_);
-  // A spline segment the arm cannot follow is refused before anything is sent (the robot program refuses it too, but
-  // only when it comes to it, after the points before it have moved the arm). The first segment starts at the arm's
-  // target only when the arm rests there: one that replaces a running trajectory starts where the robot stops that.
   const std::optional<rtde::RobotState> state = robotState();
-  const bool at_rest =
-      state && state->has(rtde::OutputVariable::TARGET_Q) && rtde::jointTargetsAtRest(*state).value_or(false);
-  const Status status = withLoop([&](StreamingLoop& loop) {
-    std::optional<Vector6d> arm_target;
-    if (at_rest && loop.outstandingTrajectories() == 0)
-    {
-      arm_target = state->target_q;
-    }
-    const Status feasible = checkSplineSpeeds(points, arm_target, settings_.program.max_joint_speed);
-    if (!feasible.ok())
-    {
-      log(LogLevel::ERROR, "trajectory refused, nothing was sent: " + feasible.reason());
-      return feasible;
-    }
-    const bool reverse = servers_->reverseInterface().isRobotConnected();
-    const bool trajectory = servers_->trajectoryInterface().isRobotConnected();
-    if (!reverse || !trajectory)
-    {
-      return Status::failure("the robot program is not connected to both sockets (reverse: " + yesNo(reverse) +
-                             ", trajectory: " + yesNo(trajectory) + ")");
-    }
-    // Its place first: points whose START never follows would wait in the robot's socket for the next trajectory.
-    uint64_t reverse_connection = 0;
-    const Status reserved = loop.reserveTrajectoryStart(reverse_connection);
-    if (!reserved.ok())
-    {
-      return reserved;
-    }
-    // The points go to the trajectory connection of the program that holds the reservation, and only there.
-    const uint64_t trajectory_connection = servers_->trajectoryInterface().robotConnection().id;
-    if (trajectory_connection == 0 || !loop.trajectoryStartReserved(reverse_connection))
-    {
-      loop.releaseTrajectoryStart(reverse_connection);
-      return Status::failure("the robot program reconnected while the trajectory was being sent; nothing was sent");
-    }
-    // The points go before START: the robot reads them only after the START frame, which announces their number.
-    const Status written = servers_->trajectoryInterface().sendTrajectoryPoints(points, trajectory_connection);
-    if (!written.ok())
-    {
-      loop.releaseTrajectoryStart(reverse_connection);
-      return written;
-    }
-    // The owner is in the loop's ledger with the START, so even a result that comes at once finds it.
-    std::optional<uint64_t> replaced;
-    const Status started =
-        loop.startReservedTrajectory(static_cast<int32_t>(points.size()), reverse_connection, owner, &replaced);
-    if (started.ok())
-    {
-      if (replaced)
-      {
-        log(LogLevel::INFO, "trajectory replaced: owner " + std::to_string(*replaced) + "'s by owner " +
-                                std::to_string(owner) + "'s (0: no owner); the robot ends the one replaced (CANCELED)");
-      }
-      if (callbacks_.on_trajectory_started)
-      {
-        callbacks_.on_trajectory_started(owner, replaced);
-      }
-    }
-    else
-    {
-      // The robot program reconnected or motion was held during the write, or START could not be queued: its points
-      // must not wait for the next trajectory's START.
-      servers_->trajectoryInterface().dropConnection(
-          trajectory_connection, "the START of the trajectory just sent cannot follow its points (" + started.reason() +
-                                     "); its points must not be executed by the next trajectory");
-    }
-    return started;
-  });
-  if (status.ok())
+  std::optional<Vector6d> arm_target;
+  if (state && state->has(rtde::OutputVariable::TARGET_Q) && rtde::jointTargetsAtRest(*state).value_or(false))
   {
-    ++counters_.trajectories_started;
+    arm_target = state->target_q;
   }
-  else
+  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+  if (!servers_)
   {
-    ++counters_.refused_trajectories;
+    trajectories_->refused();
+    return serversDown();
   }
-  return status;
+  return trajectories_->start(*servers_, points, owner, arm_target, settings_.program.max_joint_speed);
 }
 
 Status Driver::cancelTrajectory()
@@ -674,11 +528,7 @@ Status Driver::sendProgramToRobot()
   {
     return Status::failure("sending the program to the robot needs robot_ip");
   }
-  const Status sent =
-      sendProgramToSecondaryInterface(robot_ip, config_.program_template, program, config_.secondary_interface_port,
-                                      config_.secondary_interface_timeout);
-  countProgramSend(sent, robot_ip);
-  return sent;
+  return headless_program_->sendNow(program, robot_ip);
 }
 
 Status Driver::zeroFtSensor()
@@ -784,18 +634,7 @@ void Driver::onCancelAnswersDue()
     std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
     if (servers_)
     {
-      std::vector<uint64_t> abandoned;
-      const std::optional<std::chrono::milliseconds> timeout =
-          servers_->loop().abandonOverdueCancels(Clock::now(), abandoned);
-      if (timeout && !abandoned.empty())
-      {
-        counters_.trajectories_cancel_unconfirmed += abandoned.size();
-        failTrajectories(abandoned,
-                         "the robot did not answer the trajectory CANCEL within " + std::to_string(timeout->count()) +
-                             " ms (confirmation_timeout): the driver abandoned the trajectory (a CANCEL went to the "
-                             "robot again; a result it still sends is ignored) and the arm may still be moving",
-                         counters_.trajectories_lost);
-      }
+      trajectories_->endUnansweredCancels(*servers_, Clock::now());
     }
   }
   armCancelAnswers();
@@ -849,61 +688,6 @@ void Driver::retryStart()
   closeFailedStart(std::move(failed_start));
 }
 
-void Driver::requestProgramSend(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip)
-{
-  io_thread_->post([this, generation, program, robot_ip] {
-    timers_->program_generation = generation;
-    timers_->program = program;
-    timers_->program_robot_ip = robot_ip;
-    sendProgram();
-  });
-}
-
-void Driver::sendProgram()
-{
-  const uint64_t generation = timers_->program_generation;
-  if (timers_->closed || generation != servers_generation_.load())
-  {
-    return;
-  }
-  // One send at a time: one for servers that are gone must not reach the robot after this one.
-  timers_->program_send.cancel("superseded by a send for newer servers");
-  const std::string robot_ip = timers_->program_robot_ip;
-  timers_->program_send = startProgramSendToSecondaryInterface(
-      *io_thread_, robot_ip, config_.program_template, timers_->program, config_.secondary_interface_port,
-      config_.secondary_interface_timeout, [this, generation, robot_ip](const Status& sent) {
-        // The servers it was for are gone (or the driver is): nothing waits for its outcome.
-        if (timers_->closed || generation != servers_generation_.load())
-        {
-          return;
-        }
-        countProgramSend(sent, robot_ip);
-        if (sent.ok())
-        {
-          return;
-        }
-        program_send_throttle_.log(config_.log_handler, LogLevel::WARN, [&] {
-          return "headless mode: cannot send the robot program: " + sent.reason() + "; retrying every " +
-                 std::to_string(config_.retry_interval.count()) + " ms";
-        });
-        timers_->program_send_retry.armAt(Clock::now() + config_.retry_interval);
-      });
-}
-
-void Driver::countProgramSend(const Status& sent, const std::string& robot_ip)
-{
-  if (sent.ok())
-  {
-    ++counters_.programs_sent_to_robot;
-    log(LogLevel::INFO, "sent the robot program to the secondary interface at " + robot_ip + ":" +
-                            std::to_string(config_.secondary_interface_port));
-  }
-  else
-  {
-    ++counters_.failed_program_sends;
-  }
-}
-
 bool Driver::robotConnected() const
 {
   std::shared_lock<std::shared_mutex> lock(servers_mutex_);
@@ -936,6 +720,16 @@ ControlMode Driver::activeMode() const
 DriverStatistics Driver::statistics() const
 {
   DriverStatistics statistics = counters_;
+  const TrajectoryCounters trajectories = trajectories_->counters();
+  statistics.trajectories_started = trajectories.started;
+  statistics.refused_trajectories = trajectories.refused;
+  statistics.trajectories_lost = trajectories.lost;
+  statistics.unexpected_trajectory_results = trajectories.unexpected_results;
+  statistics.trajectories_cancel_unconfirmed = trajectories.cancel_unconfirmed;
+  statistics.trajectories_ended_by_safety_stop = trajectories.ended_by_safety_stop;
+  const ProgramSendCounters program_sends = headless_program_->counters();
+  statistics.programs_sent_to_robot = program_sends.sent;
+  statistics.failed_program_sends = program_sends.failed;
   statistics.tool_contact = toolContactState();
   const ToolContactCounters contact = tool_contact_->counters();
   statistics.refused_tool_contact_requests = contact.refused_requests;
@@ -950,23 +744,7 @@ DriverStatistics Driver::statistics() const
     statistics.robot_ip = settings_.robot_ip;
     if (servers_)
     {
-      statistics.reverse_port = servers_->reverseInterface().port();
-      statistics.trajectory_port = servers_->trajectoryInterface().port();
-      statistics.script_sender_port = servers_->scriptSender().port();
-      statistics.script_command_port = servers_->scriptCommands().port();
-      statistics.script_command_connected = servers_->scriptCommands().isRobotConnected();
-      statistics.robot_connected = servers_->reverseInterface().isRobotConnected();
-      statistics.trajectory_connected =
-          statistics.robot_connected && servers_->trajectoryInterface().isRobotConnected();
-      statistics.robot_address = servers_->reverseInterface().robotConnection().address;
-      statistics.active_mode = statistics.tool_contact == ToolContactState::IN_CONTACT ? ControlMode::TOOL_IN_CONTACT
-                                                                                       : servers_->loop().activeMode();
-      statistics.streaming_thread = servers_->loop().realtimeStatus();
-      statistics.reverse = servers_->reverseInterface().statistics();
-      statistics.trajectory = servers_->trajectoryInterface().statistics();
-      statistics.script_sender = servers_->scriptSender().statistics();
-      statistics.script_commands = servers_->scriptCommands().statistics();
-      statistics.streaming = servers_->loop().statistics();
+      servers_->reportTo(statistics);
     }
   }
   const RobotStateLinkStatistics robot_state = robot_state_->statistics();

@@ -83,5 +83,27 @@ bool DriverSettings::needsNewServers(const DriverSettings& other) const
          a.robot_software_version != b.robot_software_version;
 }
 
+std::optional<SettingsRefusal> checkDriverSettings(const DriverSettings& settings, std::chrono::milliseconds step_time)
+{
+  const SettingsRefusal checks[] = {
+    { "the streaming settings", validateStreamingConfig(settings.streaming, step_time),
+      "refused the streaming settings: " },
+    { "the robot program settings", validateRobotProgramTuning(settings.program),
+      "script sender: the robot program is not usable: " },
+    { "the robot state settings", validateRobotStateSettings(settings), "refused the robot state settings: " },
+    { "the confirmation timeout", validateConfirmationTimeout(settings), "refused the confirmation timeout: " },
+  };
+  for (const SettingsRefusal& check : checks)
+  {
+    if (!check.status.ok())
+    {
+      SettingsRefusal refusal = check;
+      refusal.stopped_because += check.status.reason();
+      return refusal;
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace core
 }  // namespace ur_reverse_interface

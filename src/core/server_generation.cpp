@@ -149,6 +149,26 @@ ServerPorts ServerGeneration::ports() const
   return ports;
 }
 
+void ServerGeneration::reportTo(DriverStatistics& statistics)
+{
+  statistics.reverse_port = reverse_interface_->port();
+  statistics.trajectory_port = trajectory_interface_->port();
+  statistics.script_sender_port = script_sender_->port();
+  statistics.script_command_port = script_commands_->port();
+  statistics.script_command_connected = script_commands_->isRobotConnected();
+  statistics.robot_connected = reverse_interface_->isRobotConnected();
+  statistics.trajectory_connected = statistics.robot_connected && trajectory_interface_->isRobotConnected();
+  statistics.robot_address = reverse_interface_->robotConnection().address;
+  statistics.active_mode =
+      statistics.tool_contact == ToolContactState::IN_CONTACT ? ControlMode::TOOL_IN_CONTACT : loop_->activeMode();
+  statistics.streaming_thread = loop_->realtimeStatus();
+  statistics.reverse = reverse_interface_->statistics();
+  statistics.trajectory = trajectory_interface_->statistics();
+  statistics.script_sender = script_sender_->statistics();
+  statistics.script_commands = script_commands_->statistics();
+  statistics.streaming = loop_->statistics();
+}
+
 Status ServerGeneration::sendToolContactStart()
 {
   return script_commands_->startToolContact();

@@ -19,7 +19,9 @@
 #include "ur_reverse_interface/core/confirmation_watch.h"
 #include "ur_reverse_interface/core/counter.h"
 #include "ur_reverse_interface/core/driver_settings.h"
+#include "ur_reverse_interface/core/driver_statistics.h"
 #include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/headless_program_sender.h"
 #include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
@@ -33,6 +35,7 @@
 #include "ur_reverse_interface/core/streaming_loop.h"
 #include "ur_reverse_interface/core/tool_contact.h"
 #include "ur_reverse_interface/core/trajectory_point_interface.h"
+#include "ur_reverse_interface/core/trajectory_runner.h"
 
 namespace ur_reverse_interface
 {
@@ -69,71 +72,6 @@ struct DriverCallbacks
   std::function<void(const rtde::RobotState& state, bool safety_stopped)> on_robot_state;
   /// The robot state stream started (true) or ended (false, with the reason); the client connects again by itself.
   std::function<void(bool streaming, const std::string& reason)> on_robot_state_stream;
-};
-
-/// A snapshot of the driver's state and counters (Driver::statistics()).
-struct DriverStatistics
-{
-  bool servers_running = false;
-  /// Why the servers do not run (empty while they do).
-  std::string start_error;
-  uint16_t reverse_port = 0;
-  uint16_t trajectory_port = 0;
-  uint16_t script_sender_port = 0;
-  uint16_t script_command_port = 0;
-  std::string robot_ip;
-  /// The robot program on the reverse socket, and on both sockets (what a trajectory needs).
-  bool robot_connected = false;
-  bool trajectory_connected = false;
-  /// The robot program on the script command socket.
-  bool script_command_connected = false;
-  ToolContactState tool_contact = ToolContactState::OFF;
-  std::string robot_address;
-  ControlMode active_mode = ControlMode::UNINITIALIZED;
-  RealtimeStatus streaming_thread;
-  /// Counters of the running servers and loop (they start from zero with new servers).
-  ReverseInterfaceStatistics reverse;
-  TrajectoryPointInterfaceStatistics trajectory;
-  ScriptSenderStatistics script_sender;
-  ScriptCommandInterfaceStatistics script_commands;
-  StreamingStatistics streaming;
-  /// Counters over the driver's life.
-  Counter server_starts;
-  Counter failed_server_starts;
-  Counter refused_settings;
-  Counter trajectories_started;
-  Counter refused_trajectories;
-  Counter trajectories_lost;
-  Counter unexpected_trajectory_results;
-  Counter programs_sent_to_robot;
-  Counter failed_program_sends;
-  /// Tool contact: starts and ends refused (state, or the interface refused), contacts the robot reported, detections
-  /// the driver ended because the robot could not report, and results that came while no detection was on. Motion
-  /// refused while the tool is in contact: streaming.refused_while_held.
-  Counter refused_tool_contact_requests;
-  Counter tool_contacts;
-  Counter tool_contacts_lost;
-  Counter unexpected_tool_contact_results;
-  /// Answers the robot did not give within confirmation_timeout: trajectories ended (FAILURE) because their CANCEL was
-  /// not answered, and ends of tool contact (CANCELED) not answered. Also counted in trajectories_lost and
-  /// tool_contacts_lost.
-  Counter trajectories_cancel_unconfirmed;
-  Counter tool_contact_ends_unconfirmed;
-  /// The robot's state over RTDE: whether it is read, the client's counters, and the newest state while it streams.
-  bool robot_state_enabled = false;
-  RtdeClientStatistics robot_state;
-  std::optional<rtde::RobotState> latest_robot_state;
-  /// The robot's safety system stopped it (an RTDE safety mode other than NORMAL or REDUCED): motion is refused.
-  bool safety_stopped = false;
-  /// The streaming loop's cycles follow the robot's steps now (a step aligned them within the last five steps).
-  bool robot_paced = false;
-  /// Times the robot entered a safety stop, and the trajectories that ended with FAILURE because of one.
-  Counter safety_stops;
-  Counter trajectories_ended_by_safety_stop;
-  /// Robot states not acted on (not published, followed or paced by): a NaN or infinite value, a timestamp not after
-  /// the last usable one.
-  Counter robot_states_non_finite;
-  Counter robot_states_out_of_order;
 };
 
 /**
@@ -285,11 +223,6 @@ private:
   void onScriptCommandSocketClosed(ServerGeneration& generation) override;
   void onFrameSent(const ReverseFrame& frame) override;
   /// @}
-  /// Ends the trajectories of @p owners (the oldest first) with FAILURE and @p reason, counted in @p counted_in; on the
-  /// I/O thread.
-  void failTrajectories(const std::vector<uint64_t>& owners, const std::string& reason, Counter& counted_in);
-  /// Passes a trajectory's result to its owner; on the I/O thread.
-  void deliverTrajectoryResult(TrajectoryResult result, const std::string& reason, uint64_t owner);
   /// Queues a CANCEL on @p loop and arms the timer for the answers it is owed; servers_mutex_ held.
   Status cancelOn(StreamingLoop& loop);
   /// Why commands fail while no servers run; servers_mutex_ held.
@@ -306,9 +239,6 @@ private:
   /// @}
   /// The safety state changed to @p stopped (safety mode @p mode): trajectories, the running command and the hold.
   void onSafetyChange(bool stopped, int32_t mode);
-  /// Headless mode: sends the program of the servers of @p generation to @p robot_ip, on the I/O thread, retried every
-  /// retry_interval while those servers run.
-  void requestProgramSend(uint64_t generation, const RobotProgramSettings& program, const std::string& robot_ip);
   /// @name On the I/O thread.
   /// @{
   /// Arms the timer for the next answer owed to a CANCEL (StreamingLoop::cancelAnswerDue()), or cancels it.
@@ -319,12 +249,9 @@ private:
   void armToolContactAnswer();
   void onToolContactAnswerDue();
   void retryStart();
-  /// Sends the program last asked for (requestProgramSend()) unless its servers are gone; retried on failure.
-  void sendProgram();
   /// @}
   /// Any thread: a server start is tried again @p after from now.
   void scheduleStartRetry(std::chrono::milliseconds after);
-  void countProgramSend(const Status& sent, const std::string& robot_ip);
   void log(LogLevel level, const std::string& message) const;
 
   const DriverConfig config_;
@@ -332,6 +259,8 @@ private:
   /// The robot's I/O thread: every server's connections, the timers, the headless program send. Stopped last.
   std::shared_ptr<IoThread> io_thread_;
   std::unique_ptr<Timers> timers_;
+  /// Headless mode's program send, and the one asked for (sendProgramToRobot()).
+  std::unique_ptr<HeadlessProgramSender> headless_program_;
 
   /// Commands hold it shared while they use the servers; configure(), stopServers() and a start retry exclusively,
   /// never while servers close (RetiredServers).
@@ -344,6 +273,8 @@ private:
   /// Serializes trajectories: the points and START of one never interleave with another's, and none starts between
   /// cancelTrajectoryOf()'s check and its CANCEL.
   std::mutex trajectory_mutex_;
+  /// Starts trajectories and ends each one for its owner.
+  std::unique_ptr<TrajectoryRunner> trajectories_;
   /// Tool contact detection (its own lock, after servers_mutex_).
   std::unique_ptr<ToolContact> tool_contact_;
 
@@ -357,13 +288,8 @@ private:
   LogThrottle safety_stop_log_throttle_{ std::chrono::seconds(1), 2 };
   LogThrottle safety_release_log_throttle_{ std::chrono::seconds(1), 2 };
 
-  /// Counts server starts and stops: a headless program send for servers that are gone is not retried.
-  std::atomic<uint64_t> servers_generation_{ 0 };
-
   /// The counters over the driver's life; statistics() fills in the rest of its snapshot.
   DriverStatistics counters_;
-  LogThrottle unexpected_result_throttle_;
-  LogThrottle program_send_throttle_;
 };
 
 }  // namespace core

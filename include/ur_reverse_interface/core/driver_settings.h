@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "ur_reverse_interface/core/confirmation_watch.h"
@@ -112,6 +113,23 @@ Status validateRobotStateSettings(const DriverSettings& settings);
 
 /// Checks confirmation_timeout: within [MIN_CONFIRMATION_TIMEOUT, MAX_CONFIRMATION_TIMEOUT].
 Status validateConfirmationTimeout(const DriverSettings& settings);
+
+/// A part of DriverSettings refused (checkDriverSettings()).
+struct SettingsRefusal
+{
+  /// Which part, for the log ("the streaming settings").
+  const char* what = "";
+  Status status;
+  /// Why nothing runs, when the refused settings are the first (there are none in effect to keep).
+  std::string stopped_because;
+};
+
+/**
+ * @brief Every check of @p settings before any of them is applied: the streaming settings (for @p step_time), the
+ *        robot program's tuning, the robot state settings, the confirmation timeout.
+ * @return the first part refused; nothing when all of them are usable.
+ */
+std::optional<SettingsRefusal> checkDriverSettings(const DriverSettings& settings, std::chrono::milliseconds step_time);
 
 /// The ports the servers bound (all 0: the servers stopped).
 struct ServerPorts

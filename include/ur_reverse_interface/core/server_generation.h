@@ -11,6 +11,7 @@
 #include <string>
 
 #include "ur_reverse_interface/core/driver_settings.h"
+#include "ur_reverse_interface/core/driver_statistics.h"
 #include "ur_reverse_interface/core/io_thread.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol.h"
@@ -105,6 +106,8 @@ public:
   const RobotProgramSettings& program() const;
   const std::string& robotIp() const;
   ServerPorts ports() const;
+  /// Fills in what these servers and their loop report: ports, connections, the active mode and their counters.
+  void reportTo(DriverStatistics& statistics);
 
   Status sendToolContactStart() override;
   Status sendToolContactEnd() override;
