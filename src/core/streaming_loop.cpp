@@ -281,67 +281,71 @@ Status StreamingLoop::setRealtimeCommand(ControlMode mode, const Vector6d& value
 Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
                                   std::optional<uint64_t> reserved_on, bool starts_motion, LedgerEntry* ledger_entry)
 {
-  // The reasons are put into words after the lock is released: the loop thread may be waiting for it.
-  enum class Refusal
-  {
-    NONE,
-    NOT_CONNECTED,
-    RESERVATION_VOID,
-    QUEUE_FULL,
-    HELD,
-    LEDGER_FULL,
-  } refusal = Refusal::NONE;
-  uint64_t sequence = 0;
-  const char* held = nullptr;
+  QueueOutcome outcome;
   {
     std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
-    if (!connected_)
+    outcome = queueActionLocked(frame, resulting_mode, reserved_on, starts_motion, ledger_entry);
+  }
+  return finishQueue(outcome, what);
+}
+
+StreamingLoop::QueueOutcome StreamingLoop::queueActionLocked(const ReverseFrame& frame, ControlMode resulting_mode,
+                                                             std::optional<uint64_t> reserved_on, bool starts_motion,
+                                                             LedgerEntry* ledger_entry)
+{
+  QueueOutcome outcome;
+  if (!connected_)
+  {
+    outcome.refusal = Refusal::NOT_CONNECTED;
+  }
+  else if (starts_motion && heldBy())
+  {
+    outcome.refusal = Refusal::HELD;
+    outcome.held = heldBy();
+  }
+  else if (reserved_on && (reserved_starts_ == 0 || *reserved_on != connection_id_))
+  {
+    outcome.refusal = Refusal::RESERVATION_VOID;
+  }
+  else if (!reserved_on && action_count_ + reserved_starts_ >= actions_.size())
+  {
+    outcome.refusal = Refusal::QUEUE_FULL;
+  }
+  else if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::START && ledger_.full())
+  {
+    outcome.refusal = Refusal::LEDGER_FULL;
+  }
+  else
+  {
+    StreamingAction& action = actions_[(action_head_ + action_count_) % actions_.size()];
+    action.frame = frame;
+    action.resulting_mode = resulting_mode;
+    action.sequence = outcome.sequence = ++sequence_;
+    ++action_count_;
+    if (reserved_on)
     {
-      refusal = Refusal::NOT_CONNECTED;
+      --reserved_starts_;
     }
-    else if (starts_motion && heldBy())
+    if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::START)
     {
-      refusal = Refusal::HELD;
-      held = heldBy();
+      ledger_entry->replaced = ledger_.start(ledger_entry->owner);
+      outstanding_trajectories_ = ledger_.running();
     }
-    else if (reserved_on && (reserved_starts_ == 0 || *reserved_on != connection_id_))
+    else if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::CANCEL)
     {
-      refusal = Refusal::RESERVATION_VOID;
-    }
-    else if (!reserved_on && action_count_ + reserved_starts_ >= actions_.size())
-    {
-      refusal = Refusal::QUEUE_FULL;
-    }
-    else if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::START && ledger_.full())
-    {
-      refusal = Refusal::LEDGER_FULL;
-    }
-    else
-    {
-      StreamingAction& action = actions_[(action_head_ + action_count_) % actions_.size()];
-      action.frame = frame;
-      action.resulting_mode = resulting_mode;
-      action.sequence = sequence = ++sequence_;
-      ++action_count_;
-      if (reserved_on)
-      {
-        --reserved_starts_;
-      }
-      if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::START)
-      {
-        ledger_entry->replaced = ledger_.start(ledger_entry->owner);
-        outstanding_trajectories_ = ledger_.running();
-      }
-      else if (ledger_entry && ledger_entry->kind == LedgerEntry::Kind::CANCEL)
-      {
-        ledger_.cancelRequested(Clock::now());
-      }
+      ledger_.cancelRequested(Clock::now());
     }
   }
-  switch (refusal)
+  return outcome;
+}
+
+Status StreamingLoop::finishQueue(const QueueOutcome& outcome, const char* what)
+{
+  // The reasons are put into words after the lock is released: the loop thread may be waiting for it.
+  switch (outcome.refusal)
   {
     case Refusal::NONE:
-      onNewInput(sequence);
+      onNewInput(outcome.sequence);
       return Status::success();
     case Refusal::NOT_CONNECTED:
       return reject(std::string(what) + ": no robot program is connected; nothing is queued");
@@ -349,10 +353,10 @@ Status StreamingLoop::queueAction(const ReverseFrame& frame, ControlMode resulti
       return reject(std::string(what) +
                     ": the robot connection changed since its place was reserved; nothing is queued");
     case Refusal::HELD:
-      return refuseHeld(what, held);
+      return refuseHeld(what, outcome.held);
     case Refusal::LEDGER_FULL:
       return reject(std::string(what) + ": " + std::to_string(TrajectoryLedger::CAPACITY) +
-                    " trajectories already await their result from the robot");
+                    " trajectories (abandoned ones included) already await their result from the robot");
     case Refusal::QUEUE_FULL:
       break;
   }
@@ -483,17 +487,41 @@ std::vector<uint64_t> StreamingLoop::abandonTrajectories(bool results_can_still_
 {
   std::vector<uint64_t> abandoned;
   abandoned.reserve(TrajectoryLedger::CAPACITY);
-  {
-    std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
-    // Without a way for results to come (the trajectory socket closed), none is waited for, earlier ones neither.
-    ledger_.abandon(abandoned, results_can_still_come);
-    outstanding_trajectories_ = ledger_.running();
-  }
-  if (!abandoned.empty())
-  {
-    queueCancelOfAbandoned();
-  }
+  abandonAndCancel(abandoned, [&] { ledger_.abandon(abandoned, results_can_still_come); });
   return abandoned;
+}
+
+template <typename Abandon>
+void StreamingLoop::abandonAndCancel(std::vector<uint64_t>& abandoned, Abandon&& abandon)
+{
+  const ReverseFrame cancel = cancelFrame();
+  const std::size_t before = abandoned.size();
+  QueueOutcome outcome;
+  {
+    // One lock for both: no START can come between the ledger's change and the CANCEL that ends what it abandoned
+    // (that START would be cancelled on the robot by a CANCEL it does not owe).
+    std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
+    abandon();
+    outstanding_trajectories_ = ledger_.running();
+    if (abandoned.size() == before)
+    {
+      return;
+    }
+    outcome = queueActionLocked(cancel, ControlMode::FORWARD, std::nullopt, false, nullptr);
+  }
+  // A CANCEL that cannot be queued (no robot, a full queue) is logged here; the robot program then ends the
+  // trajectory on its own, and its result is still taken as abandoned.
+  (void)finishQueue(outcome, "trajectory cancel of abandoned trajectories");
+}
+
+ReverseFrame StreamingLoop::cancelFrame() const
+{
+  ReverseFrame frame{};
+  // Cannot fail: CANCEL with no points and a read timeout validReadTimeout() chose.
+  (void)buildTrajectoryControlFrame(TrajectoryControlMessage::CANCEL, 0,
+                                    validReadTimeout(ControlMode::FORWARD, config().keepalive_timeout, step_time_),
+                                    frame);
+  return frame;
 }
 
 void StreamingLoop::setConfirmationTimeout(std::chrono::milliseconds timeout)
@@ -511,18 +539,9 @@ std::optional<StreamingLoop::Clock::time_point> StreamingLoop::cancelAnswerDue()
 std::optional<std::chrono::milliseconds> StreamingLoop::abandonOverdueCancels(Clock::time_point now,
                                                                               std::vector<uint64_t>& abandoned)
 {
-  const std::size_t before = abandoned.size();
-  abandoned.reserve(before + TrajectoryLedger::CAPACITY);
+  abandoned.reserve(abandoned.size() + TrajectoryLedger::CAPACITY);
   std::optional<TrajectoryLedger::Clock::duration> timeout;
-  {
-    std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
-    timeout = ledger_.abandonOverdue(now, abandoned);
-    outstanding_trajectories_ = ledger_.running();
-  }
-  if (abandoned.size() > before)
-  {
-    queueCancelOfAbandoned();
-  }
+  abandonAndCancel(abandoned, [&] { timeout = ledger_.abandonOverdue(now, abandoned); });
   if (!timeout)
   {
     return std::nullopt;
@@ -534,20 +553,6 @@ std::optional<uint64_t> StreamingLoop::newestOutstandingTrajectory() const
 {
   std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
   return ledger_.newestRunning();
-}
-
-void StreamingLoop::queueCancelOfAbandoned()
-{
-  ReverseFrame frame;
-  const Status built = buildTrajectoryControlFrame(
-      TrajectoryControlMessage::CANCEL, 0,
-      validReadTimeout(ControlMode::FORWARD, config().keepalive_timeout, step_time_), frame);
-  // A CANCEL that cannot be queued (no robot, a full queue) is logged by queueAction; the robot program then ends
-  // the trajectory on its own, and its result is still taken as abandoned.
-  if (built.ok())
-  {
-    (void)queueAction(frame, ControlMode::FORWARD, "trajectory cancel of abandoned trajectories");
-  }
 }
 
 Status StreamingLoop::setFreedrive(bool active)

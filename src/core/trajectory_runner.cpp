@@ -86,9 +86,11 @@ Status TrajectoryRunner::sendAndStart(ServerGeneration& servers, const std::vect
   }
   if (replaced)
   {
-    logTo(log_handler_, LogLevel::INFO,
-          "trajectory replaced: owner " + std::to_string(*replaced) + "'s by owner " + std::to_string(owner) +
-              "'s (0: no owner); the robot ends the one replaced (CANCELED)");
+    // A publisher that replaces its trajectory at a high rate gets a line a second.
+    replaced_log_throttle_.log(log_handler_, LogLevel::INFO, [&] {
+      return "trajectory replaced: owner " + std::to_string(*replaced) + "'s by owner " + std::to_string(owner) +
+             "'s (0: no owner); the robot ends the one replaced (CANCELED)";
+    });
   }
   if (callbacks_.on_started)
   {

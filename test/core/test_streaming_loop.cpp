@@ -349,7 +349,19 @@ TEST_F(StreamingLoopTest, ACancelOwesTheRobotsAnswerUntilTheResultComes)
   EXPECT_EQ(cycleAt(0ms), (Frames{ { 200, 1, 2, 0, 0, 0, 0, 3 } }));
   EXPECT_EQ(cycleAt(2ms), (Frames{ { 200, -1, 0, 0, 0, 0, 0, 3 } })) << "the CANCEL asked for";
   EXPECT_EQ(cycleAt(4ms), (Frames{ { 200, -1, 0, 0, 0, 0, 0, 3 } })) << "and the one for the abandoned trajectory";
+  EXPECT_EQ(cycleAt(6ms), Frames{ IDLE_KEEPALIVE }) << "no third CANCEL: nothing runs, IDLE";
   EXPECT_EQ(loop_.onTrajectoryResult(TrajectoryResult::CANCELED).whose, ResultOwner::ABANDONED);
+
+  // An answer in time ends the wait.
+  ASSERT_TRUE(loop_.startTrajectory(2, 6).ok());
+  ASSERT_TRUE(loop_.cancelTrajectory().ok());
+  ASSERT_TRUE(loop_.cancelAnswerDue().has_value());
+  const ResultClaim answer = loop_.onTrajectoryResult(TrajectoryResult::CANCELED);
+  EXPECT_EQ(answer.owner, 6u);
+  EXPECT_FALSE(loop_.cancelAnswerDue().has_value());
+  abandoned.clear();
+  EXPECT_FALSE(loop_.abandonOverdueCancels(*due + 1h, abandoned).has_value());
+  EXPECT_TRUE(abandoned.empty());
 }
 
 TEST_F(StreamingLoopTest, NoPlaceIsReservedWhileTheLedgerIsFull)
@@ -367,9 +379,13 @@ TEST_F(StreamingLoopTest, NoPlaceIsReservedWhileTheLedgerIsFull)
   const Status refused = loop_.reserveTrajectoryStart(connection);
   EXPECT_FALSE(refused.ok());
   EXPECT_NE(refused.reason().find("await their result"), std::string::npos) << refused.reason();
-  EXPECT_FALSE(loop_.startTrajectory(1).ok());
+  const Status unreserved = loop_.startTrajectory(1);
+  EXPECT_FALSE(unreserved.ok());
+  EXPECT_NE(unreserved.reason().find("await their result"), std::string::npos) << unreserved.reason();
   loop_.onTrajectoryResult(TrajectoryResult::CANCELED);
-  EXPECT_TRUE(loop_.reserveTrajectoryStart(connection).ok()) << "a result frees a place";
+  ASSERT_TRUE(loop_.reserveTrajectoryStart(connection).ok()) << "a result frees a place";
+  uint64_t second = 0;
+  EXPECT_FALSE(loop_.reserveTrajectoryStart(second).ok()) << "the reserved place counts: the last one is taken";
 }
 
 TEST_F(StreamingLoopTest, AStartInAPlaceReservedBeforeAHoldIsRefused)

@@ -51,12 +51,15 @@ struct DriverCallbacks
   /// robot can no longer report (it disconnected, the servers restarted or stopped) or because the robot's safety
   /// system stopped it (a result the robot still sends for it is then ignored). @p owner: the tag executeTrajectory()
   /// was given for this trajectory (the trajectory ledger keeps it with the trajectory). One call per started
-  /// trajectory, on the I/O thread, one at a time, in the order they started.
+  /// trajectory, on the I/O thread, one at a time; those of one set of servers in the order they started. At a
+  /// safety stop or an unanswered CANCEL the servers' shared lock is held: it must not call the Driver. configure(),
+  /// stopServers() and the destructor wait for the FAILUREs of the servers they close: their caller must not hold a
+  /// lock this callback takes.
   std::function<void(TrajectoryResult result, const std::string& reason, uint64_t owner)> on_trajectory_result;
   /// @p owner's trajectory started (its START is queued); @p replaced: the owner of the trajectory it replaces on the
   /// robot (the robot ends that one, CANCELED), nothing when none ran. On the thread that called executeTrajectory(),
-  /// before it returns, with the driver's trajectory lock held: no other trajectory starts until it returns, and it
-  /// must not call executeTrajectory() or cancelTrajectoryOf().
+  /// before it returns, with the driver's trajectory lock and the servers' shared lock held: no other trajectory
+  /// starts until it returns, and it must not call the Driver.
   std::function<void(uint64_t owner, std::optional<uint64_t> replaced)> on_trajectory_started;
   /// Every frame written to the robot, on the thread that wrote it, one call at a time; must not block.
   std::function<void(const ReverseFrame& frame)> on_frame_sent;
@@ -127,15 +130,16 @@ public:
   /**
    * @brief Sends @p points on the trajectory socket, then START with their number. Needs the program on both sockets.
    * @param owner the caller's tag for this trajectory (0: none), passed back with its result (on_trajectory_result)
-   *        and taken by cancelTrajectoryOf(). It is recorded before START is queued, so even a result that comes
-   *        before this returns carries it.
+   *        and taken by cancelTrajectoryOf(). The streaming loop's ledger records it with the START, under one lock, so
+   *        even a result that comes before this returns carries it.
    */
   Status executeTrajectory(const std::vector<TrajectoryPoint>& points, uint64_t owner = 0);
   /// Sends CANCEL for whatever trajectory runs.
   Status cancelTrajectory();
   /// Sends CANCEL only if the newest trajectory that has not ended is @p owner's (0: one started without a tag).
-  /// Success without sending anything when it ended or a newer one replaced it (nothing of @p owner's is left to
-  /// cancel); no trajectory can start between the check and the CANCEL. Owners should tag each trajectory anew.
+  /// Success without sending anything when it ended, a newer one replaced it, or no servers run (nothing of @p owner's
+  /// is left to cancel: what ran on servers that went ends with FAILURE); no trajectory can start between the check
+  /// and the CANCEL. Owners should tag each trajectory anew.
   Status cancelTrajectoryOf(uint64_t owner);
   Status setFreedrive(bool active);
   /// IDLE: no motion.

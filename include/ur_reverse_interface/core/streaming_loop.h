@@ -11,7 +11,6 @@
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
-#include <limits>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -244,8 +243,6 @@ public:
 private:
   static constexpr std::size_t ACTION_QUEUE_CAPACITY = 32;
 
-  /// @param reserved_on when set, the action takes a place reserved on that connection.
-  /// @param starts_motion refused while motion is held (holdMotion()).
   /// What a queued action does to the trajectory ledger.
   struct LedgerEntry
   {
@@ -263,8 +260,32 @@ private:
   Status queueAction(const ReverseFrame& frame, ControlMode resulting_mode, const char* what,
                      std::optional<uint64_t> reserved_on = std::nullopt, bool starts_motion = false,
                      LedgerEntry* ledger_entry = nullptr);
-  /// Queues the CANCEL that ends abandoned trajectories on the robot.
-  void queueCancelOfAbandoned();
+  enum class Refusal
+  {
+    NONE,
+    NOT_CONNECTED,
+    RESERVATION_VOID,
+    QUEUE_FULL,
+    HELD,
+    LEDGER_FULL,
+  };
+  /// What queueActionLocked() did: the action's sequence number, or why it was refused.
+  struct QueueOutcome
+  {
+    Refusal refusal = Refusal::NONE;
+    uint64_t sequence = 0;
+    const char* held = nullptr;
+  };
+  /// queueAction()'s decision and queue insert; input_mutex_ held.
+  QueueOutcome queueActionLocked(const ReverseFrame& frame, ControlMode resulting_mode,
+                                 std::optional<uint64_t> reserved_on, bool starts_motion, LedgerEntry* ledger_entry);
+  /// After input_mutex_ is released: wakes the loop for a queued action, or words and counts the refusal as @p what.
+  Status finishQueue(const QueueOutcome& outcome, const char* what);
+  /// Runs @p abandon (a ledger change that appends the owners it abandoned to @p abandoned) and, when it abandoned
+  /// any, queues the CANCEL that ends them on the robot, in one input_mutex_ section.
+  template <typename Abandon>
+  void abandonAndCancel(std::vector<uint64_t>& abandoned, Abandon&& abandon);
+  ReverseFrame cancelFrame() const;
   /// Counts and words a refusal for a held motion.
   Status refuseHeld(const char* what, const char* reason);
   /// The first cause's reason that holds motion (holdMotion()); nullptr while none does. input_mutex_ held.

@@ -91,6 +91,7 @@ private:
   const Callbacks callbacks_;
   TrajectoryCounters counters_;
   LogThrottle unexpected_result_throttle_;
+  LogThrottle replaced_log_throttle_;
 };
 
 }  // namespace core

@@ -84,7 +84,8 @@ public:
 
   /// Goal @p owner's trajectory ended on the robot (the driver's on_trajectory_result, in order).
   void onTrajectoryResult(uint64_t owner, core::TrajectoryResult result, const std::string& reason);
-  /// A trajectory from the joint_trajectory topic started: it replaced the running goal's, which is aborted.
+  /// A trajectory from the joint_trajectory topic started: it replaced the running goal's, which is aborted. Called
+  /// under the driver's trajectory and servers locks (on_trajectory_started): it takes only this adapter's lock.
   void onTopicTrajectoryStarted();
   /// Every robot state (the driver's on_robot_state); must not block.
   void onRobotState(const core::rtde::RobotState& state);
