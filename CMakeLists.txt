@@ -172,7 +172,8 @@ if(control_msgs_FOUND)
 endif()
 
 add_library(ur_reverse_interface_driver_nodelet src/nodelet/reverse_interface_nodelet.cpp
-            src/nodelet/script_command_services.cpp)
+            src/nodelet/driver_status.cpp src/nodelet/nodelet_parameters.cpp src/nodelet/realtime_command_inputs.cpp
+            src/nodelet/robot_state_topics.cpp src/nodelet/script_command_services.cpp src/nodelet/trajectory_topics.cpp)
 target_include_directories(ur_reverse_interface_driver_nodelet SYSTEM PUBLIC ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(ur_reverse_interface_driver_nodelet PUBLIC ur_reverse_interface_ros_mapping
                       ${TRAJECTORY_ACTION_LIBRARY} ${catkin_LIBRARIES})
