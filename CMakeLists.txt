@@ -76,46 +76,48 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 ## Core: the ROS-free layer. It must include and link nothing from ROS (test: core_is_ros_free).
 ###########
 add_library(ur_reverse_interface_core
-  src/core/driver.cpp
-  src/core/driver_settings.cpp
-  src/core/frame_chooser.cpp
-  src/core/headless_program_sender.cpp
-  src/core/frame_codec.cpp
-  src/core/frames_in_flight.cpp
-  src/core/io_thread.cpp
   src/core/logging.cpp
-  src/core/protocol.cpp
-  src/core/read_timeout.cpp
-  src/core/realtime_thread.cpp
-  src/core/request_line_reader.cpp
-  src/core/reverse_interface.cpp
-  src/core/robot_program.cpp
-  src/core/robot_server.cpp
-  src/core/robot_state_link.cpp
-  src/core/robot_state_screen.cpp
-  src/core/robot_step_pacing.cpp
-  src/core/rtde_client.cpp
-  src/core/rtde_protocol.cpp
-  src/core/script_command_codec.cpp
-  src/core/script_command_interface.cpp
-  src/core/script_sender.cpp
-  src/core/server_generation.cpp
-  src/core/software_version.cpp
-  src/core/spline_speed.cpp
-  src/core/streaming_config.cpp
-  src/core/streaming_loop.cpp
-  src/core/tool_contact.cpp
-  src/core/trajectory_execution.cpp
-  src/core/trajectory_ledger.cpp
-  src/core/trajectory_monitor.cpp
-  src/core/trajectory_point_interface.cpp
-  src/core/trajectory_runner.cpp
-  src/core/trajectory_start_watch.cpp
+  src/core/driver/driver.cpp
+  src/core/driver/driver_settings.cpp
+  src/core/driver/headless_program_sender.cpp
+  src/core/driver/robot_state_link.cpp
+  src/core/driver/robot_state_screen.cpp
+  src/core/driver/server_generation.cpp
+  src/core/driver/tool_contact.cpp
+  src/core/driver/trajectory_runner.cpp
+  src/core/execution/trajectory_execution.cpp
+  src/core/execution/trajectory_monitor.cpp
+  src/core/execution/trajectory_start_watch.cpp
+  src/core/protocol/frame_codec.cpp
+  src/core/protocol/protocol.cpp
+  src/core/protocol/read_timeout.cpp
+  src/core/protocol/request_line_reader.cpp
+  src/core/protocol/robot_program.cpp
+  src/core/protocol/rtde_protocol.cpp
+  src/core/protocol/script_command_codec.cpp
+  src/core/protocol/software_version.cpp
+  src/core/protocol/spline_speed.cpp
+  src/core/streaming/frame_chooser.cpp
+  src/core/streaming/realtime_thread.cpp
+  src/core/streaming/robot_step_pacing.cpp
+  src/core/streaming/streaming_config.cpp
+  src/core/streaming/streaming_loop.cpp
+  src/core/streaming/trajectory_ledger.cpp
+  src/core/transport/frames_in_flight.cpp
+  src/core/transport/io_thread.cpp
+  src/core/transport/reverse_interface.cpp
+  src/core/transport/robot_server.cpp
+  src/core/transport/rtde_client.cpp
+  src/core/transport/script_command_interface.cpp
+  src/core/transport/script_sender.cpp
+  src/core/transport/trajectory_point_interface.cpp
 )
 target_include_directories(ur_reverse_interface_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>
 )
+# The core's private helpers (format_number.h, asio_helpers.h, ...) stay in src/core/, shared by its subfolders.
+target_include_directories(ur_reverse_interface_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/core)
 target_link_libraries(ur_reverse_interface_core PUBLIC Boost::headers Threads::Threads)
 
 # The robot's end of a connection as a bare protocol probe (core demo, benchmarks, tests); ROS-free as well.

@@ -33,13 +33,13 @@
 #include <vector>
 
 #include "../test/loopback_config.h"
-#include "ur_reverse_interface/core/driver.h"
-#include "ur_reverse_interface/core/read_timeout.h"
-#include "ur_reverse_interface/core/reverse_interface.h"
-#include "ur_reverse_interface/core/robot_program.h"
-#include "ur_reverse_interface/core/script_command_interface.h"
-#include "ur_reverse_interface/core/script_sender.h"
-#include "ur_reverse_interface/core/trajectory_point_interface.h"
+#include "ur_reverse_interface/core/driver/driver.h"
+#include "ur_reverse_interface/core/protocol/read_timeout.h"
+#include "ur_reverse_interface/core/protocol/robot_program.h"
+#include "ur_reverse_interface/core/transport/reverse_interface.h"
+#include "ur_reverse_interface/core/transport/script_command_interface.h"
+#include "ur_reverse_interface/core/transport/script_sender.h"
+#include "ur_reverse_interface/core/transport/trajectory_point_interface.h"
 #include "ur_reverse_interface/urscript_sim/controller.h"
 #include "ur_reverse_interface/urscript_sim/rtde_server.h"
 

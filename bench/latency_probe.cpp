@@ -13,8 +13,8 @@
 #include <mutex>
 #include <thread>
 
-#include "ur_reverse_interface/core/frame_codec.h"
-#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/protocol.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 

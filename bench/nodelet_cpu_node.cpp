@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "../test/rostest/node_pid.h"
-#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 #include "ur_reverse_interface/urscript_sim/rtde_server.h"

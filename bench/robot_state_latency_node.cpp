@@ -20,7 +20,7 @@
 #include <thread>
 #include <vector>
 
-#include "ur_reverse_interface/core/rtde_client.h"
+#include "ur_reverse_interface/core/transport/rtde_client.h"
 #include "ur_reverse_interface/urscript_sim/rtde_server.h"
 
 namespace

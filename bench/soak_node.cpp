@@ -28,7 +28,7 @@
 
 #include "../test/rostest/node_pid.h"
 #include "process_figures.h"
-#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
 namespace

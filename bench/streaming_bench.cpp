@@ -34,8 +34,8 @@
 #include <thread>
 #include <vector>
 
-#include "ur_reverse_interface/core/reverse_interface.h"
-#include "ur_reverse_interface/core/streaming_loop.h"
+#include "ur_reverse_interface/core/streaming/streaming_loop.h"
+#include "ur_reverse_interface/core/transport/reverse_interface.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 
 namespace

@@ -21,9 +21,9 @@
 #include <thread>
 #include <vector>
 
-#include "ur_reverse_interface/core/driver.h"
-#include "ur_reverse_interface/core/read_timeout.h"
-#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/driver/driver.h"
+#include "ur_reverse_interface/core/protocol/read_timeout.h"
+#include "ur_reverse_interface/core/protocol/robot_program.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 #include "ur_reverse_interface/urscript_sim/controller.h"
 

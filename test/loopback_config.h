@@ -7,7 +7,7 @@
 #include <utility>
 
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/protocol/robot_program.h"
 
 namespace ur_reverse_interface
 {

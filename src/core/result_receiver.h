@@ -8,8 +8,8 @@
 
 #include "ur_reverse_interface/core/counter.h"
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/result_stream_reader.h"
-#include "ur_reverse_interface/core/robot_server.h"
+#include "ur_reverse_interface/core/protocol/result_stream_reader.h"
+#include "ur_reverse_interface/core/transport/robot_server.h"
 
 namespace ur_reverse_interface
 {

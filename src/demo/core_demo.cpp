@@ -12,7 +12,7 @@
 #include <thread>
 #include <vector>
 
-#include "ur_reverse_interface/core/reverse_interface.h"
+#include "ur_reverse_interface/core/transport/reverse_interface.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 
 namespace uri = ur_reverse_interface::core;

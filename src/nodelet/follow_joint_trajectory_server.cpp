@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <chrono>
 
-#include "ur_reverse_interface/core/action_wake_schedule.h"
+#include "ur_reverse_interface/core/execution/action_wake_schedule.h"
 
 namespace ur_reverse_interface
 {
@@ -82,8 +82,8 @@ void FollowJointTrajectoryServer::shutdown()
   running_ = false;
   cancelOnRobot(lock, apply(execution_.shutdown()));
   lock.unlock();
-  // A settle already posted finds running_ false; none runs after this.
-  timers_->runAndWait([this] { wake_timer_->cancel(); });
+  // A settle already posted finds running_ false; none runs after this. The timer goes on its thread.
+  timers_->runAndWait([this] { wake_timer_.reset(); });
   action_server_.reset();
 }
 

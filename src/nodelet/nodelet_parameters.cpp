@@ -7,8 +7,8 @@
 #include <sstream>
 #include <utility>
 
-#include "ur_reverse_interface/core/read_timeout.h"
-#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/protocol/read_timeout.h"
+#include "ur_reverse_interface/core/protocol/robot_program.h"
 
 namespace ur_reverse_interface
 {

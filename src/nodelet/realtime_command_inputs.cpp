@@ -4,7 +4,7 @@
 
 #include <utility>
 
-#include "ur_reverse_interface/core/realtime_thread.h"
+#include "ur_reverse_interface/core/streaming/realtime_thread.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
 namespace ur_reverse_interface

@@ -19,13 +19,13 @@ ReverseInterfaceNodelet::ReverseInterfaceNodelet() = default;
 ReverseInterfaceNodelet::~ReverseInterfaceNodelet()
 {
   // No new input may arrive while the driver goes; in-flight callbacks finish before the driver's lock is free.
-  if (command_inputs_)
-  {
-    command_inputs_->shutdown();
-  }
   if (trajectory_topics_)
   {
     trajectory_topics_->shutdown();
+  }
+  if (command_inputs_)
+  {
+    command_inputs_->shutdown();
   }
   for (ros::ServiceServer& service : services_)
   {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "ur_reverse_interface/core/trajectory_execution.h"
+#include "ur_reverse_interface/core/execution/trajectory_execution.h"
 
 namespace ur_reverse_interface
 {

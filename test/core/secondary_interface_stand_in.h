@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/robot_server.h"
+#include "ur_reverse_interface/core/transport/robot_server.h"
 
 namespace ur_reverse_interface
 {

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "ur_reverse_interface/core/action_wake_schedule.h"
+#include "ur_reverse_interface/core/execution/action_wake_schedule.h"
 
 namespace ur_reverse_interface
 {

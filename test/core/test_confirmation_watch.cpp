@@ -2,7 +2,7 @@
 // overdue.
 #include <gtest/gtest.h>
 
-#include "ur_reverse_interface/core/confirmation_watch.h"
+#include "ur_reverse_interface/core/driver/confirmation_watch.h"
 
 namespace ur_reverse_interface
 {

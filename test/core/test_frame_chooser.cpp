@@ -7,9 +7,9 @@
 #include <map>
 #include <random>
 
-#include "ur_reverse_interface/core/frame_chooser.h"
-#include "ur_reverse_interface/core/read_timeout.h"
-#include "ur_reverse_interface/core/streaming_config.h"
+#include "ur_reverse_interface/core/protocol/read_timeout.h"
+#include "ur_reverse_interface/core/streaming/frame_chooser.h"
+#include "ur_reverse_interface/core/streaming/streaming_config.h"
 
 namespace ur_reverse_interface
 {

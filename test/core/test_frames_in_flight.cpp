@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/frames_in_flight.h"
+#include "ur_reverse_interface/core/transport/frames_in_flight.h"
 
 namespace ur_reverse_interface
 {

@@ -6,7 +6,7 @@
 
 #include "secondary_interface_stand_in.h"
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/headless_program_sender.h"
+#include "ur_reverse_interface/core/driver/headless_program_sender.h"
 
 namespace ur_reverse_interface
 {

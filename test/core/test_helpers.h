@@ -16,7 +16,7 @@
 
 #include "../loopback_config.h"
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/protocol/robot_program.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 
 namespace ur_reverse_interface

@@ -7,10 +7,10 @@
 #include <string>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/io_thread.h"
-#include "ur_reverse_interface/core/robot_server.h"
-#include "ur_reverse_interface/core/rtde_client.h"
-#include "ur_reverse_interface/core/script_sender.h"
+#include "ur_reverse_interface/core/transport/io_thread.h"
+#include "ur_reverse_interface/core/transport/robot_server.h"
+#include "ur_reverse_interface/core/transport/rtde_client.h"
+#include "ur_reverse_interface/core/transport/script_sender.h"
 
 using namespace ur_reverse_interface::core;
 using namespace ur_reverse_interface::core::testing_helpers;

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/frame_codec.h"
-#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/protocol.h"
 
 namespace ur_reverse_interface
 {

@@ -5,7 +5,7 @@
 #include <chrono>
 #include <limits>
 
-#include "ur_reverse_interface/core/read_timeout.h"
+#include "ur_reverse_interface/core/protocol/read_timeout.h"
 
 namespace ur_reverse_interface
 {

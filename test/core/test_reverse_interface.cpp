@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/reverse_interface.h"
+#include "ur_reverse_interface/core/transport/reverse_interface.h"
 
 namespace ur_reverse_interface
 {

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/robot_program.h"
+#include "ur_reverse_interface/core/protocol/robot_program.h"
 
 namespace ur_reverse_interface
 {

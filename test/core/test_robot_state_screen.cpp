@@ -6,7 +6,7 @@
 #include <cmath>
 #include <limits>
 
-#include "ur_reverse_interface/core/robot_state_screen.h"
+#include "ur_reverse_interface/core/driver/robot_state_screen.h"
 
 namespace ur_reverse_interface
 {

@@ -5,7 +5,7 @@
 
 #include <chrono>
 
-#include "ur_reverse_interface/core/robot_step_pacing.h"
+#include "ur_reverse_interface/core/streaming/robot_step_pacing.h"
 
 namespace ur_reverse_interface
 {

@@ -14,7 +14,7 @@
 #include <thread>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/rtde_client.h"
+#include "ur_reverse_interface/core/transport/rtde_client.h"
 
 using namespace ur_reverse_interface::core;
 using namespace ur_reverse_interface::core::testing_helpers;

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <limits>
 
-#include "ur_reverse_interface/core/rtde_protocol.h"
+#include "ur_reverse_interface/core/protocol/rtde_protocol.h"
 
 using namespace ur_reverse_interface::core::rtde;
 using Bytes = std::vector<uint8_t>;

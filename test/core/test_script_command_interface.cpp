@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "result_socket_test.h"
-#include "ur_reverse_interface/core/result_stream_reader.h"
-#include "ur_reverse_interface/core/script_command_interface.h"
+#include "ur_reverse_interface/core/protocol/result_stream_reader.h"
+#include "ur_reverse_interface/core/transport/script_command_interface.h"
 
 namespace ur_reverse_interface
 {

@@ -11,8 +11,8 @@
 
 #include "secondary_interface_stand_in.h"
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/robot_server.h"
-#include "ur_reverse_interface/core/script_sender.h"
+#include "ur_reverse_interface/core/transport/robot_server.h"
+#include "ur_reverse_interface/core/transport/script_sender.h"
 
 namespace ur_reverse_interface
 {

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/server_generation.h"
+#include "ur_reverse_interface/core/driver/server_generation.h"
 
 using namespace ur_reverse_interface::core;
 using namespace ur_reverse_interface::core::testing_helpers;

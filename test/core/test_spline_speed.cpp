@@ -4,7 +4,7 @@
 #include <optional>
 #include <vector>
 
-#include "ur_reverse_interface/core/spline_speed.h"
+#include "ur_reverse_interface/core/protocol/spline_speed.h"
 
 namespace ur_reverse_interface
 {

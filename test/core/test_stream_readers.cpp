@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/request_line_reader.h"
-#include "ur_reverse_interface/core/result_stream_reader.h"
+#include "ur_reverse_interface/core/protocol/request_line_reader.h"
+#include "ur_reverse_interface/core/protocol/result_stream_reader.h"
 
 namespace ur_reverse_interface
 {

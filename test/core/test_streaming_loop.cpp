@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/streaming_loop.h"
+#include "ur_reverse_interface/core/streaming/streaming_loop.h"
 
 namespace ur_reverse_interface
 {

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/tool_contact.h"
+#include "ur_reverse_interface/core/driver/tool_contact.h"
 
 using namespace ur_reverse_interface::core;
 using namespace std::chrono_literals;

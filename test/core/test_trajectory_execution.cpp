@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/trajectory_execution.h"
+#include "ur_reverse_interface/core/execution/trajectory_execution.h"
 
 namespace ur_reverse_interface
 {

@@ -4,7 +4,7 @@
 
 #include <vector>
 
-#include "ur_reverse_interface/core/trajectory_ledger.h"
+#include "ur_reverse_interface/core/streaming/trajectory_ledger.h"
 
 namespace ur_reverse_interface
 {

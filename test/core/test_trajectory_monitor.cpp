@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/trajectory_monitor.h"
+#include "ur_reverse_interface/core/execution/trajectory_monitor.h"
 
 namespace uri = ur_reverse_interface::core;
 

@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "result_socket_test.h"
-#include "ur_reverse_interface/core/trajectory_point_interface.h"
+#include "ur_reverse_interface/core/transport/trajectory_point_interface.h"
 
 namespace ur_reverse_interface
 {

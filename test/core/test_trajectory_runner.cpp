@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "test_helpers.h"
-#include "ur_reverse_interface/core/server_generation.h"
-#include "ur_reverse_interface/core/trajectory_runner.h"
+#include "ur_reverse_interface/core/driver/server_generation.h"
+#include "ur_reverse_interface/core/driver/trajectory_runner.h"
 
 namespace ur_reverse_interface
 {

@@ -7,7 +7,7 @@
 #include <iterator>
 #include <string>
 
-#include "ur_reverse_interface/core/trajectory_start_watch.h"
+#include "ur_reverse_interface/core/execution/trajectory_start_watch.h"
 
 namespace ur_reverse_interface
 {

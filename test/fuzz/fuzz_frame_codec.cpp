@@ -4,7 +4,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
 
 using namespace ur_reverse_interface::core;
 

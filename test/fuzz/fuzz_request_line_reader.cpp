@@ -4,7 +4,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "ur_reverse_interface/core/request_line_reader.h"
+#include "ur_reverse_interface/core/protocol/request_line_reader.h"
 
 using namespace ur_reverse_interface::core;
 

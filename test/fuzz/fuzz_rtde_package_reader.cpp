@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cstdlib>
 
-#include "ur_reverse_interface/core/rtde_protocol.h"
+#include "ur_reverse_interface/core/protocol/rtde_protocol.h"
 
 using namespace ur_reverse_interface::core::rtde;
 

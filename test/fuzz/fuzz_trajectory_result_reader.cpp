@@ -4,7 +4,7 @@
 #include <chrono>
 #include <cstdlib>
 
-#include "ur_reverse_interface/core/result_stream_reader.h"
+#include "ur_reverse_interface/core/protocol/result_stream_reader.h"
 
 using namespace ur_reverse_interface::core;
 

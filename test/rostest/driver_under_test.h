@@ -41,8 +41,8 @@
 #include "ur_reverse_interface/ControlModeState.h"
 #include "ur_reverse_interface/ReverseFrameStamped.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
-#include "ur_reverse_interface/core/frame_codec.h"
-#include "ur_reverse_interface/core/robot_server.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
+#include "ur_reverse_interface/core/transport/robot_server.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 

@@ -26,7 +26,7 @@
 #include "node_pid.h"
 #include "ur_reverse_interface/RobotStatus.h"
 #include "ur_reverse_interface/URScriptProgramState.h"
-#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/protocol/protocol.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
 namespace ur_reverse_interface

@@ -39,7 +39,7 @@
 #include "ur_reverse_interface/StartForceMode.h"
 #include "ur_reverse_interface/ToolContactAction.h"
 #include "ur_reverse_interface/URScriptBuiltinCall.h"
-#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/protocol/protocol.h"
 
 namespace ur_reverse_interface
 {

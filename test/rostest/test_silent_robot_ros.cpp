@@ -12,7 +12,7 @@
 #include "driver_under_test.h"
 #include "ur_reverse_interface/RobotStatus.h"
 #include "ur_reverse_interface/ToolContactAction.h"
-#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/protocol/protocol.h"
 #include "ur_reverse_interface/urscript_sim/rtde_server.h"
 
 using namespace ur_reverse_interface;

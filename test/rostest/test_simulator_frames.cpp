@@ -36,7 +36,7 @@
 #include "ur_reverse_interface/ReverseFrameStamped.h"
 #include "ur_reverse_interface/TrajectoryExecutionResult.h"
 #include "ur_reverse_interface/URScriptProgramState.h"
-#include "ur_reverse_interface/core/protocol.h"
+#include "ur_reverse_interface/core/protocol/protocol.h"
 #include "ur_reverse_interface/robot_client/robot_socket.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 

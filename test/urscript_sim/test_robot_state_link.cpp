@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "sim_test_helpers.h"
-#include "ur_reverse_interface/core/robot_state_link.h"
+#include "ur_reverse_interface/core/driver/robot_state_link.h"
 #include "ur_reverse_interface/urscript_sim/controller.h"
 #include "ur_reverse_interface/urscript_sim/rtde_server.h"
 

@@ -14,7 +14,7 @@
 #include <thread>
 
 #include "sim_test_helpers.h"
-#include "ur_reverse_interface/core/rtde_client.h"
+#include "ur_reverse_interface/core/transport/rtde_client.h"
 #include "ur_reverse_interface/urscript_sim/controller.h"
 #include "ur_reverse_interface/urscript_sim/rtde_server.h"
 

@@ -9,7 +9,7 @@
 #include <thread>
 
 #include "served_program_cell.h"
-#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
 #include "ur_reverse_interface/urscript_sim/checker.h"
 
 namespace ur_reverse_interface

@@ -14,7 +14,7 @@
 #include <mutex>
 #include <string>
 
-#include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/driver/driver.h"
 #include "ur_reverse_interface/ros/driver_diagnostics.h"
 #include "ur_reverse_interface/ros/spsc_ring.h"
 

@@ -20,11 +20,11 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/action_wake_schedule.h"
-#include "ur_reverse_interface/core/driver.h"
-#include "ur_reverse_interface/core/io_thread.h"
+#include "ur_reverse_interface/core/driver/driver.h"
+#include "ur_reverse_interface/core/execution/action_wake_schedule.h"
+#include "ur_reverse_interface/core/execution/trajectory_execution.h"
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/trajectory_execution.h"
+#include "ur_reverse_interface/core/transport/io_thread.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 #include "ur_reverse_interface/ros/driver_diagnostics.h"
 #include "ur_reverse_interface/ros/follow_joint_trajectory_mapping.h"

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "ur_reverse_interface/ReverseInterfaceConfig.h"
-#include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/driver/driver.h"
+#include "ur_reverse_interface/core/execution/trajectory_start_watch.h"
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/trajectory_start_watch.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
 #include "ur_reverse_interface/nodelet/follow_joint_trajectory_server.h"

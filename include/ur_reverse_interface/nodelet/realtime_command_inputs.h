@@ -22,7 +22,7 @@
 #include <thread>
 #include <vector>
 
-#include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/driver/driver.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/nodelet/input_rejections.h"
 #include "ur_reverse_interface/ros/inline_callback_queue.h"

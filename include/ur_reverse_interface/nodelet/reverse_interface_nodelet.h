@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/driver.h"
-#include "ur_reverse_interface/core/io_thread.h"
+#include "ur_reverse_interface/core/driver/driver.h"
+#include "ur_reverse_interface/core/transport/io_thread.h"
 #include "ur_reverse_interface/nodelet/driver_status.h"
 #include "ur_reverse_interface/nodelet/input_rejections.h"
 #include "ur_reverse_interface/nodelet/nodelet_parameters.h"
@@ -81,6 +81,10 @@ private:
   /// Read once at start; ReconfigurableSettings keeps a reference.
   StaticParameters parameters_;
   std::unique_ptr<InputRejections> rejections_;
+  /// The nodelet's timers thread ("ur_ros_timers"): the status and the trajectory goal's wakes, steady-clock timed and
+  /// independent of the manager's queue. Stopped before the driver goes; destroyed after everything with a timer on it.
+  std::shared_ptr<core::IoThread> ros_timers_;
+  std::unique_ptr<core::IoTimer> status_timer_;
   /// Made before the driver, whose callbacks they take, and gone after it.
   std::unique_ptr<DriverStatus> status_;
   std::unique_ptr<RobotStateTopics> robot_state_topics_;
@@ -90,10 +94,6 @@ private:
 #ifdef UR_REVERSE_INTERFACE_HAVE_CONTROL_MSGS
   std::unique_ptr<FollowJointTrajectoryServer> trajectory_action_;
 #endif
-  /// The nodelet's timers thread ("ur_ros_timers"): the status and the trajectory goal's wakes, steady-clock timed and
-  /// independent of the manager's queue. Stopped before the driver goes.
-  std::shared_ptr<core::IoThread> ros_timers_;
-  std::unique_ptr<core::IoTimer> status_timer_;
   /// Everything that talks to the robot; null when the robot program could not be loaded (no_driver_reason says why).
   std::unique_ptr<core::Driver> driver_;
   std::unique_ptr<ReconfigurableSettings> reconfigure_;

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "ur_reverse_interface/RobotStatus.h"
-#include "ur_reverse_interface/core/rtde_protocol.h"
+#include "ur_reverse_interface/core/protocol/rtde_protocol.h"
 
 namespace ur_reverse_interface
 {

@@ -25,7 +25,7 @@
 #include "ur_reverse_interface/SetToolVoltage.h"
 #include "ur_reverse_interface/StartForceMode.h"
 #include "ur_reverse_interface/ToolContactAction.h"
-#include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/driver/driver.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
 namespace ur_reverse_interface

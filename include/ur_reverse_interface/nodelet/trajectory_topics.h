@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/driver.h"
+#include "ur_reverse_interface/core/driver/driver.h"
 #include "ur_reverse_interface/nodelet/input_rejections.h"
 
 namespace ur_reverse_interface

@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <string>
 
-#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
 
 namespace ur_reverse_interface
 {

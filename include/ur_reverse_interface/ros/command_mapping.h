@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
 
 namespace ur_reverse_interface
 {

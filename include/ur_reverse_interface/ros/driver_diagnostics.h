@@ -11,8 +11,8 @@
 #include <cstdint>
 #include <string>
 
-#include "ur_reverse_interface/core/driver.h"
-#include "ur_reverse_interface/core/trajectory_execution.h"
+#include "ur_reverse_interface/core/driver/driver.h"
+#include "ur_reverse_interface/core/execution/trajectory_execution.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
 namespace ur_reverse_interface

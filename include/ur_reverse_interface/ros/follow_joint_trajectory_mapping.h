@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
-#include "ur_reverse_interface/core/frame_codec.h"
+#include "ur_reverse_interface/core/execution/trajectory_monitor.h"
 #include "ur_reverse_interface/core/logging.h"
-#include "ur_reverse_interface/core/rtde_protocol.h"
-#include "ur_reverse_interface/core/trajectory_monitor.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/rtde_protocol.h"
 #include "ur_reverse_interface/ros/command_mapping.h"
 
 namespace ur_reverse_interface

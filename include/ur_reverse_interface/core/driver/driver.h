@@ -1,0 +1,300 @@
+/**
+ * @file driver.h
+ * @brief One robot's PC side, wired in one place and free of ROS: the reverse interface, the trajectory point
+ *        interface, the script sender, the script command interface, the streaming loop, and the rules between them.
+ */
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "ur_reverse_interface/core/counter.h"
+#include "ur_reverse_interface/core/driver/confirmation_watch.h"
+#include "ur_reverse_interface/core/driver/driver_settings.h"
+#include "ur_reverse_interface/core/driver/driver_statistics.h"
+#include "ur_reverse_interface/core/driver/headless_program_sender.h"
+#include "ur_reverse_interface/core/driver/robot_state_link.h"
+#include "ur_reverse_interface/core/driver/server_generation.h"
+#include "ur_reverse_interface/core/driver/tool_contact.h"
+#include "ur_reverse_interface/core/driver/trajectory_runner.h"
+#include "ur_reverse_interface/core/logging.h"
+#include "ur_reverse_interface/core/protocol/frame_codec.h"
+#include "ur_reverse_interface/core/protocol/protocol.h"
+#include "ur_reverse_interface/core/protocol/robot_program.h"
+#include "ur_reverse_interface/core/status.h"
+#include "ur_reverse_interface/core/streaming/streaming_loop.h"
+#include "ur_reverse_interface/core/transport/io_thread.h"
+#include "ur_reverse_interface/core/transport/reverse_interface.h"
+#include "ur_reverse_interface/core/transport/script_command_interface.h"
+#include "ur_reverse_interface/core/transport/script_sender.h"
+#include "ur_reverse_interface/core/transport/trajectory_point_interface.h"
+
+namespace ur_reverse_interface
+{
+namespace core
+{
+
+/// What the driver tells its owner. Each is called on a driver thread and must not call back into the Driver.
+struct DriverCallbacks
+{
+  /// The robot program connected to the reverse socket (true) or left it, or the servers went (false).
+  std::function<void(bool connected)> on_robot_program_state;
+  /// A trajectory ended. @p reason empty: the robot reported @p result; else FAILURE from the driver, because the
+  /// robot can no longer report (it disconnected, the servers restarted or stopped) or because the robot's safety
+  /// system stopped it (a result the robot still sends for it is then ignored). @p owner: the tag executeTrajectory()
+  /// was given for this trajectory (the trajectory ledger keeps it with the trajectory). One call per started
+  /// trajectory, on the I/O thread, one at a time; those of one set of servers in the order they started. At a
+  /// safety stop or an unanswered CANCEL the servers' shared lock is held: it must not call the Driver. configure(),
+  /// stopServers() and the destructor wait for the FAILUREs of the servers they close: their caller must not hold a
+  /// lock this callback takes.
+  std::function<void(TrajectoryResult result, const std::string& reason, uint64_t owner)> on_trajectory_result;
+  /// @p owner's trajectory started (its START is queued); @p replaced: the owner of the trajectory it replaces on the
+  /// robot (the robot ends that one, CANCELED), nothing when none ran. On the thread that called executeTrajectory(),
+  /// before it returns, with the driver's trajectory lock and the servers' shared lock held: no other trajectory
+  /// starts until it returns, and it must not call the Driver.
+  std::function<void(uint64_t owner, std::optional<uint64_t> replaced)> on_trajectory_started;
+  /// Every frame written to the robot, on the thread that wrote it, one call at a time; must not block.
+  std::function<void(const ReverseFrame& frame)> on_frame_sent;
+  /// The servers started (with the ports they bound) or stopped (all ports 0).
+  std::function<void(const ServerPorts& ports)> on_servers_changed;
+  /// A tool contact detection ended. @p reason empty: the robot reported @p result (SUCCESS: contact, the driver is
+  /// now IN_CONTACT; CANCELED: ended without one); else CANCELED from the driver, because the robot can no longer
+  /// report (it disconnected, or the servers restarted). Called with the driver's tool contact lock held: results come
+  /// in order, each before the next detection can start.
+  std::function<void(ToolContactResult result, const std::string& reason)> on_tool_contact_result;
+  /// Every usable robot state the RTDE interface sent (RobotStateScreen: none with a NaN or infinite value, none out
+  /// of order), on the I/O thread, with whether the driver holds motion for a safety stop; must not block.
+  std::function<void(const rtde::RobotState& state, bool safety_stopped)> on_robot_state;
+  /// The robot state stream started (true) or ended (false, with the reason); the client connects again by itself.
+  std::function<void(bool streaming, const std::string& reason)> on_robot_state_stream;
+};
+
+/**
+ * @brief One robot's PC side: owns and wires the servers the robot program connects to, the streaming loop that
+ *        writes to the reverse socket, and (headless mode) the sending of the program; enforces the rules between
+ *        them.
+ *
+ * The rules: a trajectory needs the program on both sockets; its points go before the START frame that announces
+ * them, and two trajectories never interleave; a new robot connection drops every command meant for the previous
+ * one; a trajectory that can no longer get a result from the robot (disconnect, server restart) ends with FAILURE
+ * and the reason; a result while no trajectory runs is counted, not passed on; a change of any setting but the
+ * streaming ones restarts the servers (the program must reconnect). Script commands go at once to the program's
+ * current connection, never queued. Tool contact: once the robot reports a contact the running command is dropped
+ * (the robot holds) and motion commands are refused until endToolContact(); a detection the robot can no longer
+ * report on ends with CANCELED and the reason. With the robot state enabled, a safety stop the robot reports (RTDE
+ * safety mode other than NORMAL or REDUCED) ends the running trajectories with FAILURE and the reason (a CANCEL goes to
+ * the robot), drops the running command and refuses motion until the robot is back in NORMAL or REDUCED.
+ *
+ * Threads: commands may come from any thread, concurrently; they take a shared lock on the servers, a restart the
+ * exclusive one. One I/O thread ("ur_io") runs every server's connections and the RTDE client, delivers connection
+ * changes, results and the robot's state, retries a failed server start, watches the robot's answers and sends the
+ * program in headless mode; the streaming loop has its own thread ("ur_stream"). Which trajectory a result is for is
+ * the streaming loop's TrajectoryLedger's to say. doc/threading.md has the lock order.
+ */
+class Driver : private ServerGenerationEvents
+{
+public:
+  using Clock = StreamingLoop::Clock;
+
+  /// @throws std::invalid_argument for an empty program template or a step time outside [1, 200] ms.
+  explicit Driver(DriverConfig config, DriverCallbacks callbacks = {});
+  /// Stops the timers, the loop, the servers and the I/O thread; the ports are free when it returns.
+  ~Driver();
+
+  Driver(const Driver&) = delete;
+  Driver& operator=(const Driver&) = delete;
+
+  /**
+   * @brief Applies @p settings: only the streaming ones changed: from the next cycle; else new servers (outstanding
+   *        trajectories end with FAILURE). A start that fails (a port in use) is retried every retry_interval.
+   * @return failure, changing nothing, for streaming settings the robot cannot live with (validateStreamingConfig());
+   *         failure with the reason when the servers could not start: a port in use (retried), or program settings the
+   *         robot program cannot run with, such as a robot_software_version too old for it (the servers stay down
+   *         until settings that work come).
+   */
+  Status configure(const DriverSettings& settings);
+  /// Stops the servers, the loop and the RTDE client until the next configure(); trajectories in progress end with
+  /// FAILURE.
+  void stopServers();
+
+  /// Streams a realtime setpoint (SERVOJ, SPEEDJ, SPEEDL, POSE); @p received starts the deadman.
+  Status setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received = Clock::now());
+  /**
+   * @brief Sends @p points on the trajectory socket, then START with their number. Needs the program on both sockets.
+   * @param owner the caller's tag for this trajectory (0: none), passed back with its result (on_trajectory_result)
+   *        and taken by cancelTrajectoryOf(). The streaming loop's ledger records it with the START, under one lock, so
+   *        even a result that comes before this returns carries it.
+   */
+  Status executeTrajectory(const std::vector<TrajectoryPoint>& points, uint64_t owner = 0);
+  /// Sends CANCEL for whatever trajectory runs.
+  Status cancelTrajectory();
+  /// Sends CANCEL only if the newest trajectory that has not ended is @p owner's (0: one started without a tag).
+  /// Success without sending anything when it ended, a newer one replaced it, or no servers run (nothing of @p owner's
+  /// is left to cancel: what ran on servers that went ends with FAILURE); no trajectory can start between the check
+  /// and the CANCEL. Owners should tag each trajectory anew.
+  Status cancelTrajectoryOf(uint64_t owner);
+  Status setFreedrive(bool active);
+  /// IDLE: no motion.
+  Status stopMotion();
+  /// STOPPED: the robot program exits.
+  Status stopProgram();
+  /// Sends the program for the running servers to robot_ip's secondary interface now (blocking, bounded).
+  Status sendProgramToRobot();
+
+  /// @name Script commands (ScriptCommandInterface): checked, then sent at once; failure with the reason, nothing sent.
+  /// @{
+  Status zeroFtSensor();
+  Status setPayload(double mass, const Vector3d& center_of_gravity);
+  Status setTargetPayload(const TargetPayload& payload);
+  Status setToolVoltage(int32_t volts);
+  Status setGravity(const Vector3d& gravity);
+  Status setTcpOffset(const Vector6d& tcp_offset);
+  Status startForceMode(const ForceModeParameters& parameters);
+  Status endForceMode();
+  Status setFrictionCompensation(bool enabled);
+  Status setFrictionScales(const Vector6d& viscous, const Vector6d& coulomb);
+  Status ftRtdeInputEnable(const FtRtdeInput& input);
+  /// @}
+
+  /// Starts tool contact detection (OFF to WATCHING); refused while a detection is on or the tool is in contact.
+  Status startToolContact();
+  /**
+   * @brief Ends tool contact detection: WATCHING to ENDING (the robot answers CANCELED, or SUCCESS if a contact came
+   *        first), or IN_CONTACT to OFF (the robot follows motion frames again; the next command starts from rest).
+   */
+  Status endToolContact();
+  /// endToolContact() for a watch only (an action's cancel): refused once the robot reported a contact, which then
+  /// holds until endToolContact().
+  Status cancelToolContact();
+  ToolContactState toolContactState() const;
+
+  /// The newest usable robot state (RobotStateScreen) of the RTDE stream that runs; nothing otherwise (disabled, not
+  /// connected, lost, none usable yet).
+  std::optional<rtde::RobotState> robotState() const;
+  /// The robot's safety system holds it (see DriverStatistics::safety_stopped).
+  bool safetyStopped() const;
+
+  bool robotConnected() const;
+  /// The program is on both sockets: a trajectory may start.
+  bool trajectoryConnected() const;
+  /// The program is on the script command socket.
+  bool scriptCommandConnected() const;
+  /// The mode of the last frame sent; TOOL_IN_CONTACT while the tool is in contact.
+  ControlMode activeMode() const;
+  DriverStatistics statistics() const;
+  std::chrono::milliseconds stepTime() const
+  {
+    return config_.step_time;
+  }
+
+private:
+  struct Timers;
+
+  /// Servers out of service, closed with no lock held: closing them waits for the I/O thread, whose handlers take the
+  /// driver's locks.
+  struct RetiredServers
+  {
+    std::unique_ptr<ServerGeneration> servers;
+    /// The owners of the trajectories that were running on them.
+    std::vector<uint64_t> lost;
+    /// A failed start: a robot had connected to one of them.
+    bool robot_was_connected = false;
+  };
+  /// Starts servers for @p settings; servers_mutex_ held exclusively, none running. On failure, what had started is
+  /// left in @p failed_start for closeFailedStart().
+  Status startServersLocked(const DriverSettings& settings, RetiredServers& failed_start);
+  /// Takes the running servers out of service; servers_mutex_ held exclusively.
+  RetiredServers retireServersLocked();
+  /// Closes retired servers and tells what went with them; no lock held. @p why: the FAILURE reason for lost
+  /// trajectories.
+  void closeRetiredServers(RetiredServers retired, const std::string& why);
+  /// Closes what a failed start left; no lock held.
+  void closeFailedStart(RetiredServers failed_start);
+  /// @name The servers' events (ServerGenerationEvents), on the I/O thread; the frames sent on the streaming thread.
+  /// @{
+  void onRobotProgramConnection(ServerGeneration& generation, bool connected, uint64_t connection_id) override;
+  void onTrajectoryResult(ServerGeneration& generation, TrajectoryResult result) override;
+  void onTrajectorySocketClosed(ServerGeneration& generation) override;
+  void onToolContactResult(ServerGeneration& generation, ToolContactResult result) override;
+  void onScriptCommandSocketClosed(ServerGeneration& generation) override;
+  void onFrameSent(const ReverseFrame& frame) override;
+  /// @}
+  /// Queues a CANCEL on @p loop and arms the timer for the answers it is owed; servers_mutex_ held.
+  Status cancelOn(StreamingLoop& loop);
+  /// Why commands fail while no servers run; servers_mutex_ held.
+  Status serversDown() const;
+  template <typename Action>
+  Status withLoop(Action&& action);
+  template <typename Action>
+  Status withScriptCommands(Action&& action);
+  /// @name The robot state link's callbacks, on the I/O thread.
+  /// @{
+  /// A usable state marks a robot step: the loop follows it while it streams at the robot's control rate.
+  bool onRobotStep(Clock::time_point now);
+  void onSafetyStopForgotten();
+  /// @}
+  /// The safety state changed to @p stopped (safety mode @p mode): trajectories, the running command and the hold.
+  void onSafetyChange(bool stopped, int32_t mode);
+  /// @name On the I/O thread.
+  /// @{
+  /// Arms the timer for the next answer owed to a CANCEL (StreamingLoop::cancelAnswerDue()), or cancels it.
+  void armCancelAnswers();
+  /// The robot's answers to a CANCEL are due: what is overdue ends, and the timer is armed for what is still owed.
+  void onCancelAnswersDue();
+  /// Arms the timer for the tool contact END's answer, or cancels it when none is owed.
+  void armToolContactAnswer();
+  void onToolContactAnswerDue();
+  void retryStart();
+  /// @}
+  /// Any thread: a server start is tried again @p after from now.
+  void scheduleStartRetry(std::chrono::milliseconds after);
+  void log(LogLevel level, const std::string& message) const;
+
+  const DriverConfig config_;
+  const DriverCallbacks callbacks_;
+  /// The robot's I/O thread: every server's connections, the timers, the headless program send. Stopped last.
+  std::shared_ptr<IoThread> io_thread_;
+  std::unique_ptr<Timers> timers_;
+  /// Headless mode's program send, and the one asked for (sendProgramToRobot()).
+  std::unique_ptr<HeadlessProgramSender> headless_program_;
+
+  /// Commands hold it shared while they use the servers; configure(), stopServers() and a start retry exclusively,
+  /// never while servers close (RetiredServers).
+  mutable std::shared_mutex servers_mutex_;
+  std::unique_ptr<ServerGeneration> servers_;
+  /// The settings last accepted, and whether servers should run for them (false after stopServers()).
+  DriverSettings settings_;
+  bool wanted_ = false;
+  std::string start_error_;
+  /// Serializes trajectories: the points and START of one never interleave with another's, and none starts between
+  /// cancelTrajectoryOf()'s check and its CANCEL.
+  std::mutex trajectory_mutex_;
+  /// Starts trajectories and ends each one for its owner.
+  std::unique_ptr<TrajectoryRunner> trajectories_;
+  /// Tool contact detection (its own lock, after servers_mutex_).
+  std::unique_ptr<ToolContact> tool_contact_;
+
+  /// Held through configure() and stopServers() (before servers_mutex_), so the servers and the RTDE client follow the
+  /// newest settings; the one lock held while something closes on the I/O thread, so no handler there may take it.
+  std::mutex robot_state_config_mutex_;
+  /// The robot's state over RTDE, the safety stop and robot pacing.
+  std::unique_ptr<RobotStateLink> robot_state_;
+  /// Safety stops and their ends, each on its own: every one gets through, unless a peer flips them more than twice a
+  /// second (a stop's line is never held back by a release's).
+  LogThrottle safety_stop_log_throttle_{ std::chrono::seconds(1), 2 };
+  LogThrottle safety_release_log_throttle_{ std::chrono::seconds(1), 2 };
+
+  /// The counters over the driver's life; statistics() fills in the rest of its snapshot.
+  DriverStatistics counters_;
+};
+
+}  // namespace core
+}  // namespace ur_reverse_interface
