@@ -368,6 +368,34 @@ TEST_F(TrajectoryActionTest, ANewGoalReplacesTheRunningOne)
   EXPECT_NEAR(robot_under_test->positions()[4], start[4], 0.001) << "the replacing goal's motion ran";
 }
 
+TEST_F(TrajectoryActionTest, ATrajectoryFromTheTopicAbortsTheRunningGoal)
+{
+  ros::NodeHandle nh;
+  ros::Publisher topic = nh.advertise<trajectory_msgs::JointTrajectory>(driver_ + "/joint_trajectory", 1);
+  ASSERT_TRUE(waitFor([&] { return topic.getNumSubscribers() > 0; })) << "the driver subscribes joint_trajectory";
+  const std::vector<double> start = robot_under_test->positions();
+  client->sendGoal(moveBy(3, 0.5, 4.0));
+  ASSERT_TRUE(waitFor([&] { return moving(3); })) << "the arm moves";
+  trajectory_msgs::JointTrajectory back;
+  back.joint_names = mapping::defaultJointNames();
+  trajectory_msgs::JointTrajectoryPoint point;
+  point.positions = start;
+  point.velocities.assign(6, 0.0);
+  point.accelerations.assign(6, 0.0);
+  point.time_from_start = ros::Duration(1.5);
+  back.points.push_back(point);
+  topic.publish(back);
+  ASSERT_TRUE(client->waitForResult(ros::Duration(5.0)));
+  EXPECT_EQ(client->getState(), State::ABORTED) << client->getState().getText();
+  EXPECT_EQ(client->getResult()->error_code, FollowJointTrajectoryResult::PATH_TOLERANCE_VIOLATED);
+  EXPECT_NE(client->getResult()->error_string.find("replaced on the robot by a trajectory from the joint_trajectory"),
+            std::string::npos)
+      << client->getResult()->error_string;
+  EXPECT_TRUE(waitFor([&] { return std::abs(robot_under_test->positions()[3] - start[3]) < 0.001 && atRest(); },
+                      ros::WallDuration(10.0)))
+      << "the topic's trajectory ran";
+}
+
 TEST_F(TrajectoryActionTest, GoalsSentAsFastAsAClientCanDoNotFloodTheLog)
 {
   LineRecorder<rosgraph_msgs::Log> goal_lines("/rosout", [](const rosgraph_msgs::Log& message, Lines& lines) {
