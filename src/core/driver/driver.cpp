@@ -22,7 +22,6 @@ constexpr const char* CONTACT_LOST_ON_DISCONNECT =
 constexpr const char* CONTACT_LOST_ON_STOP = "the driver stopped its servers while tool contact detection was on";
 constexpr const char* SAFETY_STOP_REASON =
     "the robot's safety system stopped it (see its safety mode); motion waits until it is NORMAL or REDUCED again";
-
 }  // namespace
 
 /// The driver's timers, on the I/O thread and touched there only.
