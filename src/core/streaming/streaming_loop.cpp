@@ -464,9 +464,7 @@ Status StreamingLoop::cancelTrajectory()
     return reject("no trajectory is running");
   }
   ReverseFrame frame;
-  const Status status = buildTrajectoryControlFrame(
-      TrajectoryControlMessage::CANCEL, 0,
-      validReadTimeout(ControlMode::FORWARD, config().keepalive_timeout, step_time_), frame);
+  const Status status = buildCancelFrame(frame);
   if (!status.ok())
   {
     return reject(status.reason());
@@ -494,7 +492,8 @@ std::vector<uint64_t> StreamingLoop::abandonTrajectories(bool results_can_still_
 template <typename Abandon>
 void StreamingLoop::abandonAndCancel(std::vector<uint64_t>& abandoned, Abandon&& abandon)
 {
-  const ReverseFrame cancel = cancelFrame();
+  ReverseFrame cancel;
+  const bool cancel_built = buildCancelFrame(cancel).ok();
   const std::size_t before = abandoned.size();
   QueueOutcome outcome;
   {
@@ -503,7 +502,7 @@ void StreamingLoop::abandonAndCancel(std::vector<uint64_t>& abandoned, Abandon&&
     std::lock_guard<PriorityInheritanceMutex> lock(input_mutex_);
     abandon();
     outstanding_trajectories_ = ledger_.running();
-    if (abandoned.size() == before)
+    if (abandoned.size() == before || !cancel_built)
     {
       return;
     }
@@ -514,14 +513,11 @@ void StreamingLoop::abandonAndCancel(std::vector<uint64_t>& abandoned, Abandon&&
   (void)finishQueue(outcome, "trajectory cancel of abandoned trajectories");
 }
 
-ReverseFrame StreamingLoop::cancelFrame() const
+Status StreamingLoop::buildCancelFrame(ReverseFrame& frame) const
 {
-  ReverseFrame frame{};
-  // Cannot fail: CANCEL with no points and a read timeout validReadTimeout() chose.
-  (void)buildTrajectoryControlFrame(TrajectoryControlMessage::CANCEL, 0,
-                                    validReadTimeout(ControlMode::FORWARD, config().keepalive_timeout, step_time_),
-                                    frame);
-  return frame;
+  return buildTrajectoryControlFrame(TrajectoryControlMessage::CANCEL, 0,
+                                     validReadTimeout(ControlMode::FORWARD, config().keepalive_timeout, step_time_),
+                                     frame);
 }
 
 void StreamingLoop::setConfirmationTimeout(std::chrono::milliseconds timeout)

@@ -77,14 +77,8 @@ int TrajectoryLedger::abandon(std::vector<uint64_t>& owners, bool results_can_st
 
 int TrajectoryLedger::clear(std::vector<uint64_t>& owners)
 {
-  const int ran = running();
-  for (int i = 0; i < ran; ++i)
-  {
-    owners.push_back(at(static_cast<std::size_t>(abandoned_ + i)));
-  }
-  oldest_ = 0;
-  count_ = 0;
-  abandoned_ = 0;
+  // Every running one abandoned with no result to wait for takes the abandoned ones along: nothing is left.
+  const int ran = abandon(owners, false);
   cancel_watch_.clear();
   return ran;
 }

@@ -285,7 +285,8 @@ private:
   /// any, queues the CANCEL that ends them on the robot, in one input_mutex_ section.
   template <typename Abandon>
   void abandonAndCancel(std::vector<uint64_t>& abandoned, Abandon&& abandon);
-  ReverseFrame cancelFrame() const;
+  /// A trajectory CANCEL with the read timeout for the current settings.
+  Status buildCancelFrame(ReverseFrame& frame) const;
   /// Counts and words a refusal for a held motion.
   Status refuseHeld(const char* what, const char* reason);
   /// The first cause's reason that holds motion (holdMotion()); nullptr while none does. input_mutex_ held.
