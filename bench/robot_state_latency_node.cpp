@@ -110,6 +110,7 @@ int main(int argc, char** argv)
     snapshot.step = static_cast<uint64_t>(number);
     snapshot.time = 0.002 * static_cast<double>(number);
     snapshot.arm.positions[0] = STATE_NUMBER_STEP * static_cast<double>(number);
+    snapshot.arm.measured_positions[0] = snapshot.arm.positions[0];  // what RTDE's actual_q reports
     if (static_cast<std::size_t>(number) < capacity)
     {
       made_ns[number] = nowNs();
