@@ -79,10 +79,12 @@ add_library(ur_reverse_interface_core
   src/core/logging.cpp
   src/core/driver/driver.cpp
   src/core/driver/driver_settings.cpp
+  src/core/driver/driver_statistics.cpp
   src/core/driver/headless_program_sender.cpp
   src/core/driver/robot_state_link.cpp
   src/core/driver/robot_state_screen.cpp
   src/core/driver/server_generation.cpp
+  src/core/driver/server_supervisor.cpp
   src/core/driver/tool_contact.cpp
   src/core/driver/trajectory_runner.cpp
   src/core/execution/trajectory_execution.cpp
@@ -304,6 +306,7 @@ if(CATKIN_ENABLE_TESTING)
     test_script_command_interface
     test_script_sender
     test_server_generation
+    test_server_supervisor
     test_spline_speed
     test_stream_readers
     test_streaming_loop

@@ -17,12 +17,12 @@ namespace
 class RecordingRobot : public ToolContactRobot
 {
 public:
-  Status sendToolContactStart() override
+  Status sendToolContactStart()
   {
     calls.push_back("START");
     return refuse_sends ? Status::failure("the script command socket is not connected") : Status::success();
   }
-  Status sendToolContactEnd() override
+  Status sendToolContactEnd()
   {
     calls.push_back("END");
     return refuse_sends ? Status::failure("the script command socket is not connected") : Status::success();
@@ -39,6 +39,32 @@ public:
   bool refuse_sends = false;
 };
 
+/// What the driver does for a START: begin it, send it (no robot: the send fails with @p no_robot_reason), finish it.
+Status startOn(ToolContact& contact, RecordingRobot* robot, const std::string& no_robot_reason = "no robot")
+{
+  const Status begun = contact.beginStart();
+  if (!begun.ok())
+  {
+    return begun;
+  }
+  const Status sent = robot ? robot->sendToolContactStart() : Status::failure(no_robot_reason);
+  contact.finishStart(sent);
+  return sent;
+}
+
+/// The same for an END.
+Status endOn(ToolContact& contact, RecordingRobot* robot, bool also_in_contact, ToolContact::Clock::time_point now)
+{
+  const Status begun = contact.beginEnd(also_in_contact);
+  if (!begun.ok())
+  {
+    return begun;
+  }
+  const Status sent = robot ? robot->sendToolContactEnd() : Status::failure("no robot");
+  contact.finishEnd(sent, robot, now);
+  return sent;
+}
+
 class ToolContactTest : public ::testing::Test
 {
 protected:
@@ -53,11 +79,11 @@ protected:
   }
   Status start()
   {
-    return contact->start(&robot, "no robot");
+    return startOn(*contact, &robot);
   }
   Status end(bool also_in_contact = true)
   {
-    return contact->end(&robot, "no robot", also_in_contact, now);
+    return endOn(*contact, &robot, also_in_contact, now);
   }
 
   const ToolContact::Clock::time_point t0{ std::chrono::seconds(100) };
@@ -159,7 +185,8 @@ TEST_F(ToolContactTest, AContactThatIsLostIsNotReportedAgain)
 
 TEST_F(ToolContactTest, RefusalsSayWhyAndSendNothing)
 {
-  EXPECT_EQ(contact->start(nullptr, "the servers are stopped").reason(), "the servers are stopped");
+  EXPECT_EQ(startOn(*contact, nullptr, "the servers are stopped").reason(), "the servers are stopped");
+  EXPECT_EQ(contact->state(), ToolContactState::OFF);
   EXPECT_FALSE(end().ok());
   EXPECT_EQ(end().reason(), "no tool contact detection to end: it is off");
   ASSERT_TRUE(start().ok());
@@ -197,7 +224,7 @@ TEST(ToolContact, ACb3HasNoToolContact)
 {
   ToolContact contact(std::chrono::milliseconds(8), 5000ms, LogHandler(), {});
   RecordingRobot robot;
-  const Status status = contact.start(&robot, "no robot");
+  const Status status = startOn(contact, &robot);
   EXPECT_NE(status.reason().find("needs an e-Series robot"), std::string::npos) << status.reason();
   EXPECT_TRUE(robot.calls.empty());
 }
@@ -208,4 +235,70 @@ TEST_F(ToolContactTest, TheConfirmationTimeoutAppliesFromTheNextEnd)
   ASSERT_TRUE(start().ok());
   ASSERT_TRUE(end().ok());
   EXPECT_EQ(contact->answerDue(), t0 + 800ms);
+}
+
+TEST_F(ToolContactTest, ARequestBeingSentRefusesAnother)
+{
+  ASSERT_TRUE(contact->beginStart().ok());
+  EXPECT_NE(contact->beginStart().reason().find("being sent"), std::string::npos);
+  EXPECT_NE(contact->beginEnd(true).reason().find("being sent"), std::string::npos);
+  contact->finishStart(Status::success());
+  ASSERT_TRUE(contact->beginEnd(true).ok());
+  EXPECT_NE(contact->beginEnd(true).reason().find("being sent"), std::string::npos);
+  contact->finishEnd(Status::success(), &robot, now);
+  EXPECT_EQ(contact->state(), ToolContactState::ENDING);
+  EXPECT_EQ(contact->counters().refused_requests.value(), 3u);
+}
+
+TEST_F(ToolContactTest, AResultThatComesWhileItsStartIsBeingSentIsTaken)
+{
+  ASSERT_TRUE(contact->beginStart().ok());
+  EXPECT_EQ(contact->state(), ToolContactState::WATCHING) << "on before the START goes, so a quick answer finds it";
+  contact->onResult(ToolContactResult::SUCCESS, robot);
+  contact->finishStart(Status::success());
+  EXPECT_EQ(contact->state(), ToolContactState::IN_CONTACT);
+  EXPECT_EQ(results, (std::vector<std::string>{ "SUCCESS" }));
+  EXPECT_EQ(contact->counters().unexpected_results.value(), 0u);
+}
+
+TEST_F(ToolContactTest, ADetectionLostWhileItsStartIsBeingSentEndsWithAResultOnlyIfTheStartWent)
+{
+  ASSERT_TRUE(contact->beginStart().ok());
+  contact->lost("the robot program left the script command socket", nullptr);
+  EXPECT_EQ(contact->state(), ToolContactState::OFF);
+  EXPECT_TRUE(results.empty()) << "not yet: whether the START went is not known";
+  contact->finishStart(Status::failure("the script command socket is not connected"));
+  EXPECT_TRUE(results.empty()) << "the request failed: that is its one outcome";
+  EXPECT_EQ(contact->counters().lost.value(), 0u);
+  EXPECT_EQ(contact->counters().refused_requests.value(), 1u);
+
+  ASSERT_TRUE(contact->beginStart().ok());
+  contact->lost("the robot program left the script command socket", nullptr);
+  contact->finishStart(Status::success());
+  EXPECT_EQ(contact->state(), ToolContactState::OFF);
+  EXPECT_EQ(results, (std::vector<std::string>{ "CANCELED: the robot program left the script comman" }));
+  EXPECT_EQ(contact->counters().lost.value(), 1u);
+  EXPECT_EQ(contact->counters().refused_requests.value(), 1u);
+}
+
+TEST_F(ToolContactTest, AnAnswerThatComesWhileTheEndIsBeingSentIsNotWaitedForAgain)
+{
+  ASSERT_TRUE(start().ok());
+  ASSERT_TRUE(contact->beginEnd(false).ok());
+  contact->onResult(ToolContactResult::CANCELED, robot);
+  contact->finishEnd(Status::success(), &robot, now);
+  EXPECT_EQ(contact->state(), ToolContactState::OFF);
+  EXPECT_FALSE(contact->answerDue());
+  EXPECT_TRUE(dues.empty());
+  EXPECT_EQ(results, (std::vector<std::string>{ "CANCELED" }));
+}
+
+TEST_F(ToolContactTest, AContactThatComesWhileAWatchsEndIsBeingSentStillHolds)
+{
+  ASSERT_TRUE(start().ok());
+  ASSERT_TRUE(contact->beginEnd(true).ok());
+  contact->onResult(ToolContactResult::SUCCESS, robot);
+  contact->finishEnd(Status::success(), &robot, now);
+  EXPECT_EQ(contact->state(), ToolContactState::IN_CONTACT) << "the END was for the watch, not for the contact";
+  EXPECT_EQ(robot.calls.back(), "hold: the tool is in contact");
 }

@@ -28,17 +28,15 @@ constexpr const char* SAFETY_STOP_REASON =
 struct Driver::Timers
 {
   Timers(IoThread& io_thread, Driver& driver)
-    : start_retry(io_thread, [&driver] { driver.retryStart(); }),
-      cancel_answers(io_thread, [&driver] { driver.onCancelAnswersDue(); }),
+    : cancel_answers(io_thread, [&driver] { driver.onCancelAnswersDue(); }),
       tool_contact_answer(io_thread, [&driver] { driver.onToolContactAnswerDue(); })
   {
   }
 
-  IoTimer start_retry;
   /// Due when the robot's answers to a CANCEL are, and its answer to the END of tool contact (ConfirmationWatch).
   IoTimer cancel_answers;
   IoTimer tool_contact_answer;
-  /// Set by the destructor: nothing is armed or started any more.
+  /// Set by the destructor: nothing is armed any more.
   bool closed = false;
 };
 
@@ -87,21 +85,30 @@ Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
   robot_state_ = std::make_unique<RobotStateLink>(io_thread_, config_.step_time, config_.log_handler, link);
   ToolContact::Callbacks contact;
   contact.on_result = callbacks_.on_tool_contact_result;
-  contact.on_answer_due = [this](ToolContact::Clock::time_point) {
-    io_thread_->post([this] { armToolContactAnswer(); });
+  contact.on_answer_due = [this](ToolContact::Clock::time_point due) {
+    if (!timers_->closed)
+    {
+      timers_->tool_contact_answer.armAt(due);
+    }
   };
   tool_contact_ =
       std::make_unique<ToolContact>(config_.step_time, DEFAULT_CONFIRMATION_TIMEOUT, config_.log_handler, contact);
+  ServerGenerationEvents& server_events = *this;
+  ServerSupervisorEvents& supervisor_events = *this;
+  servers_ = std::make_unique<ServerSupervisor>(
+      ServerSupervisorConfig{ config_.step_time, config_.bind_address, config_.program_template, config_.retry_interval,
+                              io_thread_, config_.log_handler },
+      server_events, supervisor_events);
 }
 
 Driver::~Driver()
 {
   io_thread_->runAndWait([this] {
     timers_->closed = true;
-    timers_->start_retry.cancel();
     timers_->cancel_answers.cancel();
     timers_->tool_contact_answer.cancel();
   });
+  servers_->close();
   headless_program_->close();
   stopServers();
   // Nothing uses the thread any more: what is still pending there is only the completions of what was closed.
@@ -120,128 +127,141 @@ Status Driver::configure(const DriverSettings& settings)
   if (const std::optional<SettingsRefusal> refusal = checkDriverSettings(settings, config_.step_time))
   {
     ++counters_.refused_settings;
-    bool running = false;
-    {
-      std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-      running = servers_ != nullptr;
-      if (!running)
-      {
-        start_error_ = refusal->stopped_because;
-      }
-    }
+    const bool running = servers_->refused(refusal->stopped_because);
     log(LogLevel::ERROR, std::string("refused ") + refusal->what + ": " + refusal->status.reason() +
                              (running ? "; the previous settings stay in effect" : "; the servers stay stopped"));
     return refusal->status;
   }
-  // Held for the whole call: the servers and the RTDE client end up on the same, newest settings.
-  std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);
-  Status result = Status::success();
-  bool restart = false;
-  RetiredServers retired;
+  const SupervisedSettings supervised = servers_->configure(settings);
+  if (!supervised.accepted)
   {
-    std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-    if (servers_ && !settings.needsNewServers(settings_))
-    {
-      result = servers_->loop().setConfig(settings.streaming);
-      if (!result.ok())
-      {
-        return result;
-      }
-      settings_ = settings;
-      servers_->loop().setConfirmationTimeout(settings.confirmation_timeout);
-      tool_contact_->setConfirmationTimeout(settings.confirmation_timeout);
-    }
-    else
-    {
-      if (servers_)
-      {
-        log(LogLevel::INFO, "restarting the servers for the new settings; the robot program must reconnect");
-        retired = retireServersLocked();
-      }
-      settings_ = settings;
-      tool_contact_->setConfirmationTimeout(settings.confirmation_timeout);  // the new servers' loop takes it too
-      wanted_ = true;
-      restart = true;
-    }
+    return supervised.status;
   }
-  if (restart)
-  {
-    closeRetiredServers(std::move(retired), LOST_ON_RESTART);
-    RetiredServers failed_start;
-    {
-      std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-      // A start retry may have started them meanwhile, with these settings.
-      result = servers_ ? Status::success() : startServersLocked(settings_, failed_start);
-    }
-    closeFailedStart(std::move(failed_start));
-  }
-  const Status client = robot_state_->apply(settings.robot_state, settings.robot_ip, true);
-  return result.ok() ? client : result;
+  io_thread_->post([this, timeout = settings.confirmation_timeout] { tool_contact_->setConfirmationTimeout(timeout); });
+  const Status client = applyRobotStateSettings(true);
+  return supervised.status.ok() ? client : supervised.status;
 }
 
 void Driver::stopServers()
 {
-  std::lock_guard<std::mutex> config_lock(robot_state_config_mutex_);
-  DriverSettings without_robot_state;
-  RetiredServers retired;
-  {
-    std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-    without_robot_state = settings_;
-    wanted_ = false;  // a start retry that is due finds nothing to start
-    start_error_.clear();
-    retired = retireServersLocked();
-  }
-  closeRetiredServers(std::move(retired), LOST_ON_STOP);
-  without_robot_state.robot_state.enabled = false;
+  servers_->stop();
   // A safety stop seen last still holds the next servers until a fresh state says otherwise.
-  (void)robot_state_->apply(without_robot_state.robot_state, without_robot_state.robot_ip, false);
+  (void)applyRobotStateSettings(false);
+}
+
+Status Driver::applyRobotStateSettings(bool forget_safety_stop)
+{
+  // On the I/O thread, one after another: the last one applies the newest settings, whichever caller made them.
+  Status applied = Status::success();
+  io_thread_->runAndWait([&] {
+    RobotStateSettings robot_state;
+    std::string robot_ip;
+    servers_->withServers([&](const RunningServers& running) {
+      robot_state = running.settings.robot_state;
+      robot_state.enabled = robot_state.enabled && running.wanted;
+      robot_ip = running.settings.robot_ip;
+    });
+    applied = robot_state_->apply(robot_state, robot_ip, forget_safety_stop);
+  });
+  return applied;
+}
+
+const char* Driver::safetyStopReason() const
+{
+  return robot_state_->safetyStopped() ? SAFETY_STOP_REASON : nullptr;
+}
+
+void Driver::onServersStarted(ServerGeneration& servers, const DriverSettings& settings)
+{
+  if (callbacks_.on_servers_changed)
+  {
+    callbacks_.on_servers_changed(servers.ports());
+  }
+  if (!config_.headless_mode)
+  {
+    return;
+  }
+  if (settings.robot_ip.empty())
+  {
+    log(LogLevel::ERROR, "headless_mode needs robot_ip, the address to send the robot program to; not sending it");
+    return;
+  }
+  headless_program_->send(servers.program(), settings.robot_ip);
+}
+
+void Driver::onServersRetired()
+{
+  headless_program_->forget();  // a send for them stops, and is not retried
+}
+
+void Driver::onServersClosed(const std::vector<uint64_t>& lost, bool stopped)
+{
+  // On the I/O thread, where every other result is delivered: the owner gets them one at a time, in order.
+  io_thread_->runAndWait([&] {
+    tool_contact_->lost(
+        stopped ? CONTACT_LOST_ON_STOP : "the driver restarted its servers while tool contact detection was on",
+        nullptr);
+  });
+  if (callbacks_.on_servers_changed)
+  {
+    callbacks_.on_servers_changed(ServerPorts{});
+  }
+  if (callbacks_.on_robot_program_state)
+  {
+    callbacks_.on_robot_program_state(false);
+  }
+  if (!lost.empty())
+  {
+    io_thread_->runAndWait([&] { trajectories_->lost(lost, stopped ? LOST_ON_STOP : LOST_ON_RESTART); });
+  }
+}
+
+void Driver::onFailedStartClosed()
+{
+  if (callbacks_.on_robot_program_state)
+  {
+    callbacks_.on_robot_program_state(false);
+  }
 }
 
 bool Driver::onRobotStep(Clock::time_point now)
 {
   const double step = std::chrono::duration<double>(config_.step_time).count();
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ && std::fabs(settings_.streaming.control_rate * step - 1.0) < 1e-6 &&
-         servers_->loop().onRobotStep(now);
+  return servers_->withServers([&](const RunningServers& running) {
+    return running.servers && std::fabs(running.settings.streaming.control_rate * step - 1.0) < 1e-6 &&
+           running.servers->loop().onRobotStep(now);
+  });
 }
 
 void Driver::onSafetyStopForgotten()
 {
-  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-  if (servers_)
-  {
-    servers_->loop().releaseMotion(MotionHold::SAFETY_STOP);
-  }
+  servers_->withServers([](const RunningServers& running) {
+    if (running.servers)
+    {
+      running.servers->loop().releaseMotion(MotionHold::SAFETY_STOP);
+    }
+  });
   log(LogLevel::WARN, "the robot state is no longer read: motion is no longer held for the safety stop last seen");
 }
 
 void Driver::onSafetyChange(bool stopped, int32_t mode)
 {
-  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-  const std::string mode_name = rtde::safetyModeName(mode);
-  if (!stopped)
-  {
-    if (servers_)
+  servers_->withServers([&](const RunningServers& running) {
+    std::vector<uint64_t> abandoned;
+    if (running.servers && !stopped)
     {
-      servers_->loop().releaseMotion(MotionHold::SAFETY_STOP);
+      running.servers->loop().releaseMotion(MotionHold::SAFETY_STOP);
     }
-    safety_release_log_throttle_.log(config_.log_handler, LogLevel::INFO, [&] {
-      return "the robot's safety mode is " + mode_name + " again: motion commands are accepted";
-    });
-    return;
-  }
-  ++counters_.safety_stops;
-  std::vector<uint64_t> abandoned;
-  if (servers_)
-  {
-    servers_->loop().holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
-    abandoned = servers_->loop().abandonTrajectories();
-  }
-  safety_stop_log_throttle_.log(config_.log_handler, LogLevel::ERROR, [&] {
-    return "the robot's safety system stopped it (safety mode " + mode_name +
-           "): the running command is dropped and motion commands are refused until it is NORMAL or REDUCED again";
+    else if (running.servers)
+    {
+      running.servers->loop().holdMotion(SAFETY_STOP_REASON, MotionHold::SAFETY_STOP);
+      abandoned = running.servers->loop().abandonTrajectories();
+    }
+    if (stopped)
+    {
+      trajectories_->endedBySafetyStop(abandoned, rtde::safetyModeName(mode));
+    }
   });
-  trajectories_->endedBySafetyStop(abandoned, mode_name);
 }
 
 std::optional<rtde::RobotState> Driver::robotState() const
@@ -252,132 +272,6 @@ std::optional<rtde::RobotState> Driver::robotState() const
 bool Driver::safetyStopped() const
 {
   return robot_state_->safetyStopped();
-}
-
-Status Driver::startServersLocked(const DriverSettings& settings, RetiredServers& failed_start)
-{
-  RobotProgramSettings program = settings.program;
-  program.reverse_port = 1;  // the bound ports are filled in once known
-  program.trajectory_port = 1;
-  program.script_command_port = 1;
-  program.step_time = config_.step_time;
-  const Status usable = validateRobotProgramSettings(program);
-  if (!usable.ok())
-  {
-    // Not retried: only other settings can help.
-    ++counters_.failed_server_starts;
-    const std::string error = "script sender: the robot program is not usable: " + usable.reason();
-    if (start_error_ != error)
-    {
-      log(LogLevel::ERROR, "cannot start the servers: " + error + "; waiting for settings the program can run with");
-    }
-    start_error_ = error;
-    return Status::failure("cannot start the servers: " + start_error_);
-  }
-  ServerGenerationSettings generation_settings;
-  generation_settings.settings = settings;
-  generation_settings.step_time = config_.step_time;
-  generation_settings.bind_address = config_.bind_address;
-  generation_settings.program_template = config_.program_template;
-  generation_settings.safety_stop_reason = robot_state_->safetyStopped() ? SAFETY_STOP_REASON : nullptr;
-  generation_settings.io_thread = io_thread_;
-  generation_settings.log_handler = config_.log_handler;
-  ServerGenerationEvents& events = *this;
-  auto servers = std::make_unique<ServerGeneration>(std::move(generation_settings), events);
-  try
-  {
-    servers->start();
-  }
-  catch (const std::exception& error)
-  {
-    // A robot may have connected to a server that had started: it is gone with the servers (closed by the caller,
-    // with no lock held).
-    failed_start.robot_was_connected = servers->robotConnected();
-    failed_start.servers = std::move(servers);
-    ++counters_.failed_server_starts;
-    if (start_error_ != error.what())
-    {
-      log(LogLevel::ERROR, std::string("cannot start the servers: ") + error.what() + "; retrying every " +
-                               std::to_string(config_.retry_interval.count()) + " ms");
-    }
-    start_error_ = error.what();
-    scheduleStartRetry(config_.retry_interval);
-    return Status::failure("cannot start the servers: " + start_error_);
-  }
-
-  servers_ = std::move(servers);
-  start_error_.clear();
-  ++counters_.server_starts;
-  const ServerPorts ports = servers_->ports();
-  log(LogLevel::INFO, "ready: reverse port " + std::to_string(ports.reverse) + ", trajectory port " +
-                          std::to_string(ports.trajectory) + ", script command port " +
-                          std::to_string(ports.script_command) + ", script sender port " +
-                          std::to_string(ports.script_sender) + ", streaming at " +
-                          std::to_string(settings.streaming.control_rate) + " Hz");
-  if (callbacks_.on_servers_changed)
-  {
-    callbacks_.on_servers_changed(ports);
-  }
-  if (config_.headless_mode)
-  {
-    if (settings.robot_ip.empty())
-    {
-      log(LogLevel::ERROR, "headless_mode needs robot_ip, the address to send the robot program to; not sending it");
-    }
-    else
-    {
-      headless_program_->send(servers_->program(), settings.robot_ip);
-    }
-  }
-  return Status::success();
-}
-
-Driver::RetiredServers Driver::retireServersLocked()
-{
-  RetiredServers retired;
-  if (!servers_)
-  {
-    return retired;
-  }
-  // The servers go without their disconnect callbacks, so the loop is told here.
-  retired.lost = servers_->loop().setRobotConnected(false);
-  retired.servers = std::move(servers_);
-  headless_program_->forget();  // a send for them stops, and is not retried
-  return retired;
-}
-
-void Driver::closeRetiredServers(RetiredServers retired, const std::string& why)
-{
-  if (!retired.servers)
-  {
-    return;
-  }
-  retired.servers.reset();
-  tool_contact_->lost(why == LOST_ON_STOP ? CONTACT_LOST_ON_STOP
-                                          : "the driver restarted its servers while tool contact detection was on",
-                      nullptr);
-  if (callbacks_.on_servers_changed)
-  {
-    callbacks_.on_servers_changed(ServerPorts{});
-  }
-  if (callbacks_.on_robot_program_state)
-  {
-    callbacks_.on_robot_program_state(false);
-  }
-  if (!retired.lost.empty())
-  {
-    // On the I/O thread, where every other result is delivered: the owner gets them one at a time, in order.
-    io_thread_->runAndWait([&] { trajectories_->lost(retired.lost, why); });
-  }
-}
-
-void Driver::closeFailedStart(RetiredServers failed_start)
-{
-  failed_start.servers.reset();
-  if (failed_start.robot_was_connected && callbacks_.on_robot_program_state)
-  {
-    callbacks_.on_robot_program_state(false);
-  }
 }
 
 void Driver::onRobotProgramConnection(ServerGeneration& generation, bool connected, uint64_t connection_id)
@@ -421,24 +315,20 @@ void Driver::onFrameSent(const ReverseFrame& frame)
   }
 }
 
-Status Driver::serversDown() const
-{
-  return Status::failure(start_error_.empty() ? std::string("the servers are stopped")
-                                              : "the servers are not running: " + start_error_);
-}
-
 template <typename Action>
 Status Driver::withLoop(Action&& action)
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ ? action(servers_->loop()) : serversDown();
+  return servers_->withServers([&](const RunningServers& running) {
+    return running.servers ? action(running.servers->loop()) : running.down();
+  });
 }
 
 template <typename Action>
 Status Driver::withScriptCommands(Action&& action)
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ ? action(servers_->scriptCommands()) : serversDown();
+  return servers_->withServers([&](const RunningServers& running) {
+    return running.servers ? action(running.servers->scriptCommands()) : running.down();
+  });
 }
 
 Status Driver::setRealtimeCommand(ControlMode mode, const Vector6d& values, Clock::time_point received)
@@ -460,13 +350,14 @@ Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uin
   {
     arm_target = state->target_q;
   }
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (!servers_)
-  {
-    trajectories_->refused();
-    return serversDown();
-  }
-  return trajectories_->start(*servers_, points, owner, arm_target, settings_.program.max_joint_speed);
+  return servers_->withServers([&](const RunningServers& running) {
+    if (!running.servers)
+    {
+      trajectories_->refused();
+      return running.down();
+    }
+    return trajectories_->start(*running.servers, points, owner, arm_target, running.settings.program.max_joint_speed);
+  });
 }
 
 Status Driver::cancelTrajectory()
@@ -487,12 +378,13 @@ Status Driver::cancelOn(StreamingLoop& loop)
 Status Driver::cancelTrajectoryOf(uint64_t owner)
 {
   std::lock_guard<std::mutex> no_start_meanwhile(trajectory_mutex_);
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  if (!servers_ || servers_->loop().newestOutstandingTrajectory() != owner)
-  {
-    return Status::success();  // nothing of the owner's is left to cancel
-  }
-  return cancelOn(servers_->loop());
+  return servers_->withServers([&](const RunningServers& running) {
+    if (!running.servers || running.servers->loop().newestOutstandingTrajectory() != owner)
+    {
+      return Status::success();  // nothing of the owner's is left to cancel
+    }
+    return cancelOn(running.servers->loop());
+  });
 }
 
 Status Driver::setFreedrive(bool active)
@@ -514,14 +406,18 @@ Status Driver::sendProgramToRobot()
 {
   RobotProgramSettings program;
   std::string robot_ip;
-  {
-    std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-    if (!servers_)
+  const Status running = servers_->withServers([&](const RunningServers& servers) {
+    if (!servers.servers)
     {
-      return serversDown();
+      return servers.down();
     }
-    program = servers_->program();
-    robot_ip = servers_->robotIp();
+    program = servers.servers->program();
+    robot_ip = servers.servers->robotIp();
+    return Status::success();
+  });
+  if (!running.ok())
+  {
+    return running;
   }
   if (robot_ip.empty())
   {
@@ -590,20 +486,71 @@ Status Driver::ftRtdeInputEnable(const FtRtdeInput& input)
 
 Status Driver::startToolContact()
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return tool_contact_->start(servers_.get(), serversDown().reason());
+  return requestToolContact(ToolContactRequest::START);
 }
 
 Status Driver::endToolContact()
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return tool_contact_->end(servers_.get(), serversDown().reason(), true, Clock::now());
+  return requestToolContact(ToolContactRequest::END);
 }
 
 Status Driver::cancelToolContact()
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return tool_contact_->end(servers_.get(), serversDown().reason(), false, Clock::now());
+  return requestToolContact(ToolContactRequest::END_WATCH_ONLY);
+}
+
+Status Driver::requestToolContact(ToolContactRequest request)
+{
+  const bool start = request == ToolContactRequest::START;
+  // Decided on the I/O thread for the script command connection there is then: sent only to it, so that a START
+  // decided for a connection that went meanwhile (its loss already told) does not reach the next one.
+  Status result = Status::success();
+  uint64_t generation = 0;
+  uint64_t connection = 0;
+  io_thread_->runAndWait([&] {
+    result = start ? tool_contact_->beginStart() : tool_contact_->beginEnd(request == ToolContactRequest::END);
+    servers_->withServers([&](const RunningServers& running) {
+      generation = running.servers ? running.servers->serial() : 0;
+      connection = running.servers ? running.servers->scriptCommands().robotConnection().id : 0;
+    });
+  });
+  if (!result.ok())
+  {
+    return result;
+  }
+  try
+  {
+    result = servers_->withServers([&](const RunningServers& running) {
+      if (!running.servers)
+      {
+        return running.down();
+      }
+      if (running.servers->serial() != generation || connection == 0)
+      {
+        return Status::failure(std::string("cannot send ") + (start ? "START_TOOL_CONTACT" : "END_TOOL_CONTACT") +
+                               (connection == 0 ? ": no robot program is connected to the script command socket"
+                                                : ": the servers restarted meanwhile"));
+      }
+      return start ? running.servers->sendToolContactStart(connection)
+                   : running.servers->sendToolContactEnd(connection);
+    });
+  }
+  catch (const std::exception& error)
+  {
+    result = Status::failure(std::string("tool contact: ") + error.what());  // the request must still be finished
+  }
+  io_thread_->runAndWait([&] {
+    if (start)
+    {
+      tool_contact_->finishStart(result);
+      return;
+    }
+    servers_->withServers([&](const RunningServers& running) {
+      tool_contact_->finishEnd(
+          result, running.servers && running.servers->serial() == generation ? running.servers : nullptr, Clock::now());
+    });
+  });
+  return result;
 }
 
 ToolContactState Driver::toolContactState() const
@@ -619,8 +566,10 @@ void Driver::armCancelAnswers()
   }
   // The timer is left as it is when an answer comes: due early, it finds nothing overdue and is armed again for what
   // is still owed.
-  std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-  armOrCancel(timers_->cancel_answers, servers_ ? servers_->loop().cancelAnswerDue() : std::nullopt);
+  const std::optional<IoTimer::Clock::time_point> due = servers_->withServers([](const RunningServers& running) {
+    return running.servers ? running.servers->loop().cancelAnswerDue() : std::nullopt;
+  });
+  armOrCancel(timers_->cancel_answers, due);
 }
 
 void Driver::onCancelAnswersDue()
@@ -629,22 +578,13 @@ void Driver::onCancelAnswersDue()
   {
     return;
   }
-  {
-    std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-    if (servers_)
+  servers_->withServers([&](const RunningServers& running) {
+    if (running.servers)
     {
-      trajectories_->endUnansweredCancels(*servers_, Clock::now());
+      trajectories_->endUnansweredCancels(*running.servers, Clock::now());
     }
-  }
+  });
   armCancelAnswers();
-}
-
-void Driver::armToolContactAnswer()
-{
-  if (!timers_->closed)
-  {
-    armOrCancel(timers_->tool_contact_answer, tool_contact_->answerDue());
-  }
 }
 
 void Driver::onToolContactAnswerDue()
@@ -653,57 +593,30 @@ void Driver::onToolContactAnswerDue()
   {
     return;
   }
-  {
-    std::shared_lock<std::shared_mutex> servers_lock(servers_mutex_);
-    tool_contact_->checkAnswer(Clock::now(), servers_.get());
-  }
-  armToolContactAnswer();
-}
-
-void Driver::scheduleStartRetry(std::chrono::milliseconds after)
-{
-  io_thread_->post([this, after] {
-    if (!timers_->closed)
-    {
-      timers_->start_retry.armAt(Clock::now() + after);
-    }
-  });
-}
-
-void Driver::retryStart()
-{
-  if (timers_->closed)
-  {
-    return;
-  }
-  RetiredServers failed_start;
-  {
-    std::unique_lock<std::shared_mutex> servers_lock(servers_mutex_);
-    if (wanted_ && !servers_)
-    {
-      static_cast<void>(startServersLocked(settings_, failed_start));  // a failure schedules the next attempt
-    }
-  }
-  closeFailedStart(std::move(failed_start));
+  servers_->withServers(
+      [&](const RunningServers& running) { tool_contact_->checkAnswer(Clock::now(), running.servers); });
+  armOrCancel(timers_->tool_contact_answer, tool_contact_->answerDue());
 }
 
 bool Driver::robotConnected() const
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ && servers_->loop().robotConnected();
+  return servers_->withServers(
+      [](const RunningServers& running) { return running.servers && running.servers->loop().robotConnected(); });
 }
 
 bool Driver::trajectoryConnected() const
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ && servers_->reverseInterface().isRobotConnected() &&
-         servers_->trajectoryInterface().isRobotConnected();
+  return servers_->withServers([](const RunningServers& running) {
+    return running.servers && running.servers->reverseInterface().isRobotConnected() &&
+           running.servers->trajectoryInterface().isRobotConnected();
+  });
 }
 
 bool Driver::scriptCommandConnected() const
 {
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ && servers_->scriptCommands().isRobotConnected();
+  return servers_->withServers([](const RunningServers& running) {
+    return running.servers && running.servers->scriptCommands().isRobotConnected();
+  });
 }
 
 ControlMode Driver::activeMode() const
@@ -712,48 +625,28 @@ ControlMode Driver::activeMode() const
   {
     return ControlMode::TOOL_IN_CONTACT;
   }
-  std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-  return servers_ ? servers_->loop().activeMode() : ControlMode::UNINITIALIZED;
+  return servers_->withServers([](const RunningServers& running) {
+    return running.servers ? running.servers->loop().activeMode() : ControlMode::UNINITIALIZED;
+  });
 }
 
 DriverStatistics Driver::statistics() const
 {
   DriverStatistics statistics = counters_;
-  const TrajectoryCounters trajectories = trajectories_->counters();
-  statistics.trajectories_started = trajectories.started;
-  statistics.refused_trajectories = trajectories.refused;
-  statistics.trajectories_lost = trajectories.lost;
-  statistics.unexpected_trajectory_results = trajectories.unexpected_results;
-  statistics.trajectories_cancel_unconfirmed = trajectories.cancel_unconfirmed;
-  statistics.trajectories_ended_by_safety_stop = trajectories.ended_by_safety_stop;
-  const ProgramSendCounters program_sends = headless_program_->counters();
-  statistics.programs_sent_to_robot = program_sends.sent;
-  statistics.failed_program_sends = program_sends.failed;
-  statistics.tool_contact = toolContactState();
-  const ToolContactCounters contact = tool_contact_->counters();
-  statistics.refused_tool_contact_requests = contact.refused_requests;
-  statistics.tool_contacts = contact.contacts;
-  statistics.tool_contacts_lost = contact.lost;
-  statistics.unexpected_tool_contact_results = contact.unexpected_results;
-  statistics.tool_contact_ends_unconfirmed = contact.ends_unconfirmed;
-  {
-    std::shared_lock<std::shared_mutex> lock(servers_mutex_);
-    statistics.servers_running = servers_ != nullptr;
-    statistics.start_error = start_error_;
-    statistics.robot_ip = settings_.robot_ip;
-    if (servers_)
+  addTo(statistics, servers_->counters());
+  addTo(statistics, trajectories_->counters());
+  addTo(statistics, headless_program_->counters());
+  addTo(statistics, toolContactState(), tool_contact_->counters());
+  servers_->withServers([&](const RunningServers& running) {
+    statistics.servers_running = running.servers != nullptr;
+    statistics.start_error = running.start_error;
+    statistics.robot_ip = running.settings.robot_ip;
+    if (running.servers)
     {
-      servers_->reportTo(statistics);
+      running.servers->reportTo(statistics);
     }
-  }
-  const RobotStateLinkStatistics robot_state = robot_state_->statistics();
-  statistics.safety_stopped = robot_state.safety_stopped;
-  statistics.robot_paced = robot_state.paced;
-  statistics.robot_state_enabled = robot_state.enabled;
-  statistics.robot_state = robot_state.client;
-  statistics.latest_robot_state = robot_state.latest;
-  statistics.robot_states_non_finite = robot_state.non_finite;
-  statistics.robot_states_out_of_order = robot_state.out_of_order;
+  });
+  addTo(statistics, robot_state_->statistics());
   return statistics;
 }
 

@@ -22,52 +22,41 @@ RobotStateLink::RobotStateLink(std::shared_ptr<IoThread> io_thread, std::chrono:
 
 RobotStateLink::~RobotStateLink()
 {
-  std::unique_ptr<RtdeClient> client;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    client = std::move(client_);
-  }
+  io_thread_->runAndWait([this] { client_.reset(); });
 }
 
 Status RobotStateLink::apply(const RobotStateSettings& settings, const std::string& robot_ip, bool forget_safety_stop)
 {
+  Status applied = Status::success();
+  io_thread_->runAndWait([&] { applied = applyHere(settings, robot_ip, forget_safety_stop); });
+  return applied;
+}
+
+Status RobotStateLink::applyHere(const RobotStateSettings& settings, const std::string& robot_ip,
+                                 bool forget_safety_stop)
+{
   pace_ = settings.pace_streaming;  // takes effect without a new client
   RobotStateSettings wanted = settings;
   wanted.pace_streaming = true;
-  std::unique_ptr<RtdeClient> previous;
+  RobotStateSettings running = settings_;
+  running.pace_streaming = true;
+  if (wanted == running && robot_ip == robot_ip_ && (client_ != nullptr) == settings.enabled)
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    RobotStateSettings running = settings_;
-    running.pace_streaming = true;
-    if (wanted == running && robot_ip == robot_ip_ && (client_ != nullptr) == settings.enabled)
-    {
-      return Status::success();
-    }
-    previous = std::move(client_);
-    settings_ = settings;
-    robot_ip_ = robot_ip;
+    return Status::success();
   }
-  // Closed outside mutex_, which handlers on the I/O thread take (closing waits for that thread).
-  previous.reset();
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    latest_.reset();  // the previous client's (maybe another robot's)
-  }
+  settings_ = settings;
+  robot_ip_ = robot_ip;
+  client_.reset();  // closes at once here, on its I/O thread
+  latest_.reset();  // the previous client's (maybe another robot's)
   // A safety stop's end waits for 20 ms of states that allow motion (RobotStateScreen says why): 10 at 500 Hz.
   const double state_rate =
       settings.frequency > 0.0 ? settings.frequency : 1.0 / std::chrono::duration<double>(step_time_).count();
   screen_ = RobotStateScreen(static_cast<uint32_t>(std::max(1.0, std::round(0.02 * state_rate))), safety_stopped_);
   if (!settings.enabled)
   {
-    if (forget_safety_stop)
+    if (forget_safety_stop && safety_stopped_.exchange(false) && callbacks_.on_safety_stop_forgotten)
     {
-      // On the I/O thread, where every safety change is made: one after another, in order.
-      io_thread_->runAndWait([this] {
-        if (safety_stopped_.exchange(false) && callbacks_.on_safety_stop_forgotten)
-        {
-          callbacks_.on_safety_stop_forgotten();
-        }
-      });
+      callbacks_.on_safety_stop_forgotten();
     }
     return Status::success();
   }
@@ -86,20 +75,15 @@ Status RobotStateLink::apply(const RobotStateSettings& settings, const std::stri
     {
       screen_.onNewStream();
     }
-    {
-      // Neither an ended stream's last state nor, in the moment before this call, the next stream's view of it.
-      std::lock_guard<std::mutex> lock(mutex_);
-      latest_.reset();
-    }
+    latest_.reset();  // neither an ended stream's last state nor the next stream's view of it
     if (callbacks_.on_stream)
     {
       callbacks_.on_stream(streaming, reason);
     }
   };
-  std::unique_ptr<RtdeClient> client;
   try
   {
-    client = std::make_unique<RtdeClient>(config, client_callbacks);
+    client_ = std::make_unique<RtdeClient>(config, client_callbacks);
   }
   catch (const std::exception& error)
   {
@@ -107,8 +91,6 @@ Status RobotStateLink::apply(const RobotStateSettings& settings, const std::stri
     logTo(log_handler_, LogLevel::ERROR, std::string("cannot start reading the robot state: ") + error.what());
     return Status::failure(std::string("cannot start reading the robot state: ") + error.what());
   }
-  std::lock_guard<std::mutex> lock(mutex_);
-  client_ = std::move(client);
   return Status::success();
 }
 
@@ -118,9 +100,13 @@ void RobotStateLink::onState(const rtde::RobotState& state)
   if (screened.safety != SafetyChange::NONE)
   {
     const bool stopped = screened.safety == SafetyChange::STOPPED;
-    if (safety_stopped_.exchange(stopped) != stopped && callbacks_.on_safety_change)
+    if (safety_stopped_.exchange(stopped) != stopped)
     {
-      callbacks_.on_safety_change(stopped, state.safety_mode);
+      logSafetyChange(stopped, state.safety_mode);
+      if (callbacks_.on_safety_change)
+      {
+        callbacks_.on_safety_change(stopped, state.safety_mode);
+      }
     }
   }
   if (!screened.usable())
@@ -136,10 +122,7 @@ void RobotStateLink::onState(const rtde::RobotState& state)
     });
     return;
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    latest_ = state;
-  }
+  latest_ = state;
   const auto now = Clock::now();
   if (pace_ && pacing_.tellsThePhase(screened.since_last, now) && callbacks_.on_robot_step &&
       callbacks_.on_robot_step(now))
@@ -152,14 +135,33 @@ void RobotStateLink::onState(const rtde::RobotState& state)
   }
 }
 
+void RobotStateLink::logSafetyChange(bool stopped, int32_t mode)
+{
+  const std::string mode_name = rtde::safetyModeName(mode);
+  if (!stopped)
+  {
+    safety_release_log_throttle_.log(log_handler_, LogLevel::INFO, [&] {
+      return "the robot's safety mode is " + mode_name + " again: motion commands are accepted";
+    });
+    return;
+  }
+  ++safety_stops_;
+  safety_stop_log_throttle_.log(log_handler_, LogLevel::ERROR, [&] {
+    return "the robot's safety system stopped it (safety mode " + mode_name +
+           "): the running command is dropped and motion commands are refused until it is NORMAL or REDUCED again";
+  });
+}
+
 std::optional<rtde::RobotState> RobotStateLink::state() const
 {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!client_ || !client_->isStreaming())
-  {
-    return std::nullopt;
-  }
-  return latest_;
+  std::optional<rtde::RobotState> state;
+  io_thread_->runAndWait([&] {
+    if (client_ && client_->isStreaming())
+    {
+      state = latest_;
+    }
+  });
+  return state;
 }
 
 bool RobotStateLink::safetyStopped() const
@@ -170,20 +172,22 @@ bool RobotStateLink::safetyStopped() const
 RobotStateLinkStatistics RobotStateLink::statistics() const
 {
   RobotStateLinkStatistics statistics;
-  statistics.safety_stopped = safety_stopped_.load();
-  statistics.paced = pacing_.recentlyPaced(Clock::now());
-  statistics.non_finite = non_finite_;
-  statistics.out_of_order = out_of_order_;
-  std::lock_guard<std::mutex> lock(mutex_);
-  statistics.enabled = client_ != nullptr;
-  if (client_)
-  {
-    statistics.client = client_->statistics();
-    if (client_->isStreaming())
+  io_thread_->runAndWait([&] {
+    statistics.safety_stopped = safety_stopped_.load();
+    statistics.paced = pacing_.recentlyPaced(Clock::now());
+    statistics.non_finite = non_finite_;
+    statistics.out_of_order = out_of_order_;
+    statistics.safety_stops = safety_stops_;
+    statistics.enabled = client_ != nullptr;
+    if (client_)
     {
-      statistics.latest = latest_;
+      statistics.client = client_->statistics();
+      if (client_->isStreaming())
+      {
+        statistics.latest = latest_;
+      }
     }
-  }
+  });
   return statistics;
 }
 

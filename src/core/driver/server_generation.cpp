@@ -1,5 +1,6 @@
 #include "ur_reverse_interface/core/driver/server_generation.h"
 
+#include <atomic>
 #include <utility>
 
 namespace ur_reverse_interface
@@ -22,8 +23,13 @@ Config serverConfig(uint16_t port, const ServerGenerationSettings& settings)
 }
 }  // namespace
 
+namespace
+{
+std::atomic<uint64_t> last_generation_serial{ 0 };
+}  // namespace
+
 ServerGeneration::ServerGeneration(ServerGenerationSettings settings, ServerGenerationEvents& events)
-  : settings_(std::move(settings)), events_(events)
+  : settings_(std::move(settings)), events_(events), serial_(++last_generation_serial)
 {
 }
 
@@ -169,14 +175,14 @@ void ServerGeneration::reportTo(DriverStatistics& statistics)
   statistics.streaming = loop_->statistics();
 }
 
-Status ServerGeneration::sendToolContactStart()
+Status ServerGeneration::sendToolContactStart(uint64_t connection_id)
 {
-  return script_commands_->startToolContact();
+  return script_commands_->startToolContact(connection_id);
 }
 
-Status ServerGeneration::sendToolContactEnd()
+Status ServerGeneration::sendToolContactEnd(uint64_t connection_id)
 {
-  return script_commands_->endToolContact();
+  return script_commands_->endToolContact(connection_id);
 }
 
 void ServerGeneration::holdForToolContact(const char* reason)

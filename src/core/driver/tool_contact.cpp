@@ -49,12 +49,22 @@ void ToolContact::setState(ToolContactState state)
   state_view_ = state;
 }
 
-Status ToolContact::start(ToolContactRobot* robot, const std::string& no_robot_reason)
+ToolContact::Request ToolContact::takeRequest(const Status& sent)
 {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!robot)
+  const Request request = request_;
+  request_ = Request::NONE;
+  if (request != Request::NONE && !sent.ok())
   {
-    return refuse(no_robot_reason);
+    ++counters_.refused_requests;
+  }
+  return request;
+}
+
+Status ToolContact::beginStart()
+{
+  if (request_ != Request::NONE)
+  {
+    return refuse("tool contact detection not started: a tool contact start or end is being sent");
   }
   if (state_ == ToolContactState::IN_CONTACT)
   {
@@ -69,23 +79,43 @@ Status ToolContact::start(ToolContactRobot* robot, const std::string& no_robot_r
     return refuse("tool contact detection needs an e-Series robot (tool_contact); this driver runs a CB3 (step time " +
                   std::to_string(step_time_.count()) + " ms)");
   }
-  const Status sent = robot->sendToolContactStart();
-  if (!sent.ok())
-  {
-    ++counters_.refused_requests;
-    return sent;
-  }
+  request_ = Request::START;
   setState(ToolContactState::WATCHING);
-  return sent;
+  return Status::success();
 }
 
-Status ToolContact::end(ToolContactRobot* robot, const std::string& no_robot_reason, bool also_in_contact,
-                        Clock::time_point now)
+void ToolContact::finishStart(const Status& sent)
 {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!robot)
+  const Request request = takeRequest(sent);
+  const std::optional<std::string> lost_because = std::move(start_lost_because_);
+  start_lost_because_.reset();
+  if (request != Request::START)
   {
-    return refuse(no_robot_reason);
+    return;
+  }
+  if (!sent.ok())
+  {
+    if (state_ == ToolContactState::WATCHING)
+    {
+      setState(ToolContactState::OFF);  // nothing was sent, so nothing can have answered: as if it had not begun
+    }
+    return;
+  }
+  if (lost_because)
+  {
+    ++counters_.lost;
+    if (callbacks_.on_result)
+    {
+      callbacks_.on_result(ToolContactResult::CANCELED, *lost_because);
+    }
+  }
+}
+
+Status ToolContact::beginEnd(bool also_in_contact)
+{
+  if (request_ != Request::NONE)
+  {
+    return refuse("tool contact detection not ended: a tool contact start or end is being sent");
   }
   switch (state_)
   {
@@ -98,17 +128,24 @@ Status ToolContact::end(ToolContactRobot* robot, const std::string& no_robot_rea
       {
         return refuse("the robot reported a contact: the tool is in contact until end_tool_contact");
       }
-      break;
+      request_ = Request::END_CONTACT;
+      return Status::success();
     case ToolContactState::WATCHING:
-      break;
+      request_ = Request::END_WATCH;
+      return Status::success();
   }
-  const Status sent = robot->sendToolContactEnd();
+  return refuse("tool contact detection is in an unknown state");
+}
+
+void ToolContact::finishEnd(const Status& sent, ToolContactRobot* robot, Clock::time_point now)
+{
+  const Request request = takeRequest(sent);
   if (!sent.ok())
   {
-    ++counters_.refused_requests;
-    return sent;
+    return;
   }
-  if (state_ == ToolContactState::WATCHING)
+  // A result that came while the END was being sent has moved the state on already: it is left as that result made it.
+  if (request == Request::END_WATCH && state_ == ToolContactState::WATCHING)
   {
     setState(ToolContactState::ENDING);
     end_watch_.requested(now);
@@ -116,18 +153,20 @@ Status ToolContact::end(ToolContactRobot* robot, const std::string& no_robot_rea
     {
       callbacks_.on_answer_due(*end_watch_.due());
     }
-    return sent;
   }
-  setState(ToolContactState::OFF);
-  robot->releaseToolContactHold();
-  logTo(log_handler_, LogLevel::INFO, "tool contact ended: motion commands are taken again");
-  return sent;
+  else if (request == Request::END_CONTACT && state_ == ToolContactState::IN_CONTACT)
+  {
+    setState(ToolContactState::OFF);
+    if (robot)
+    {
+      robot->releaseToolContactHold();
+    }
+    logTo(log_handler_, LogLevel::INFO, "tool contact ended: motion commands are taken again");
+  }
 }
 
 void ToolContact::onResult(ToolContactResult result, ToolContactRobot& robot)
 {
-  // The callback runs under the lock: a result reaches the owner before the next detection can start.
-  std::lock_guard<std::mutex> lock(mutex_);
   if (answers_abandoned_ > 0)
   {
     // Answers come in order: this is the one to an END no longer waited for, not the current detection's.
@@ -173,14 +212,12 @@ void ToolContact::onResult(ToolContactResult result, ToolContactRobot& robot)
 
 void ToolContact::lost(const std::string& reason, ToolContactRobot* robot)
 {
-  std::lock_guard<std::mutex> lock(mutex_);
   answers_abandoned_ = 0;  // the connection went: no late answer can come
-  endLocked(reason, robot);
+  end(reason, robot);
 }
 
 void ToolContact::checkAnswer(Clock::time_point now, ToolContactRobot* robot)
 {
-  std::lock_guard<std::mutex> lock(mutex_);
   const std::optional<ConfirmationWatch::Overdue> overdue = end_watch_.takeOverdue(now);
   if (!overdue || state_ != ToolContactState::ENDING)
   {
@@ -189,13 +226,13 @@ void ToolContact::checkAnswer(Clock::time_point now, ToolContactRobot* robot)
   ++counters_.ends_unconfirmed;
   // Its answer, should it still come, is taken for this detection, not for the next one.
   ++answers_abandoned_;
-  endLocked("the robot did not answer the end of tool contact detection within " +
+  end("the robot did not answer the end of tool contact detection within " +
                 std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(overdue->timeout).count()) +
                 " ms (confirmation_timeout): the driver ended it; a result the robot still sends for it is ignored",
             robot);
 }
 
-void ToolContact::endLocked(const std::string& reason, ToolContactRobot* robot)
+void ToolContact::end(const std::string& reason, ToolContactRobot* robot)
 {
   const ToolContactState before = state_;
   if (before == ToolContactState::OFF)
@@ -213,6 +250,13 @@ void ToolContact::endLocked(const std::string& reason, ToolContactRobot* robot)
   {
     return;  // its result was delivered
   }
+  if (request_ == Request::START)
+  {
+    // Whether the START got out is not known yet: finishStart() reports the loss only if it did, so that a request
+    // ends either refused or with one result.
+    start_lost_because_ = reason;
+    return;
+  }
   ++counters_.lost;
   if (callbacks_.on_result)
   {
@@ -222,13 +266,11 @@ void ToolContact::endLocked(const std::string& reason, ToolContactRobot* robot)
 
 std::optional<ToolContact::Clock::time_point> ToolContact::answerDue() const
 {
-  std::lock_guard<std::mutex> lock(mutex_);
   return end_watch_.due();
 }
 
 void ToolContact::setConfirmationTimeout(std::chrono::milliseconds timeout)
 {
-  std::lock_guard<std::mutex> lock(mutex_);
   end_watch_.setTimeout(timeout);
 }
 

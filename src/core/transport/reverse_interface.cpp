@@ -2,7 +2,6 @@
 
 #include <atomic>
 #include <map>
-#include <mutex>
 #include <stdexcept>
 #include <vector>
 
@@ -142,18 +141,20 @@ public:
     return send(frame.fields(), connection_id, describe);
   }
 
+  // The callbacks are the I/O thread's, where they run: changed there.
   uint32_t registerDisconnectionCallback(DisconnectionCallback callback)
   {
-    std::lock_guard<std::mutex> lock(callbacks_mutex_);
-    const uint32_t id = ++last_callback_id_;
-    disconnection_callbacks_.emplace(id, std::move(callback));
+    uint32_t id = 0;
+    server_->runOnIoThread([&] {
+      id = ++last_callback_id_;
+      disconnection_callbacks_.emplace(id, std::move(callback));
+    });
     return id;
   }
 
   void unregisterDisconnectionCallback(uint32_t callback_id)
   {
-    std::lock_guard<std::mutex> lock(callbacks_mutex_);
-    disconnection_callbacks_.erase(callback_id);
+    server_->runOnIoThread([&] { disconnection_callbacks_.erase(callback_id); });
   }
 
   ReverseInterfaceStatistics statistics() const
@@ -334,13 +335,11 @@ private:
     {
       program_state_callback_(false, connection);
     }
+    // A copy: a callback may register or unregister one.
     std::vector<DisconnectionCallback> callbacks;
+    for (const auto& entry : disconnection_callbacks_)
     {
-      std::lock_guard<std::mutex> lock(callbacks_mutex_);
-      for (const auto& entry : disconnection_callbacks_)
-      {
-        callbacks.push_back(entry.second);
-      }
+      callbacks.push_back(entry.second);
     }
     for (const auto& callback : callbacks)
     {
@@ -371,7 +370,6 @@ private:
 
   const ProgramStateCallback program_state_callback_;
 
-  std::mutex callbacks_mutex_;
   std::map<uint32_t, DisconnectionCallback> disconnection_callbacks_;
   uint32_t last_callback_id_ = 0;
 

@@ -500,5 +500,10 @@ RobotServerStatistics RobotServer::statistics() const
   return impl_->statistics();
 }
 
+void RobotServer::runOnIoThread(const std::function<void()>& work)
+{
+  io_thread_->runAndWait(work);
+}
+
 }  // namespace core
 }  // namespace ur_reverse_interface

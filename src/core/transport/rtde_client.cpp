@@ -5,7 +5,6 @@
 #include <atomic>
 #include <boost/asio.hpp>
 #include <cmath>
-#include <mutex>
 #include <stdexcept>
 
 #include "ur_reverse_interface/core/transport/io_thread.h"
@@ -77,7 +76,6 @@ public:
       deadline_(io_thread.context()),
       pause_(io_thread.context())
   {
-    std::lock_guard<std::mutex> lock(mutex_);
     recipe_ = config_.outputs;
   }
 
@@ -98,36 +96,43 @@ public:
     });
   }
 
+  // The readers copy on the I/O thread, where everything they read changes.
   bool isStreaming() const
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return streaming_;
+    bool streaming = false;
+    io_thread_.runAndWait([&] { streaming = streaming_; });
+    return streaming;
   }
 
   std::optional<rtde::RobotState> latestState() const
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!streaming_ || !has_state_)
-    {
-      return std::nullopt;
-    }
-    return latest_;
+    std::optional<rtde::RobotState> latest;
+    io_thread_.runAndWait([&] {
+      if (streaming_ && has_state_)
+      {
+        latest = latest_;
+      }
+    });
+    return latest;
   }
 
   std::vector<OutputVariable> activeRecipe() const
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return recipe_;
+    std::vector<OutputVariable> recipe;
+    io_thread_.runAndWait([&] { recipe = recipe_; });
+    return recipe;
   }
 
   RtdeClientStatistics statistics() const
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    RtdeClientStatistics statistics = counters_;
-    statistics.streaming = streaming_;
-    statistics.frequency = frequency_;
-    statistics.controller_version = controller_version_;
-    statistics.last_error = last_error_;
+    RtdeClientStatistics statistics;
+    io_thread_.runAndWait([&] {
+      statistics = counters_;
+      statistics.streaming = streaming_;
+      statistics.frequency = frequency_;
+      statistics.controller_version = controller_version_;
+      statistics.last_error = last_error_;
+    });
     return statistics;
   }
 
@@ -221,11 +226,8 @@ private:
     }
     version_ = version.toString();
     session_frequency_ = config_.frequency > 0.0 ? config_.frequency : (version.major >= 5 ? 500.0 : 125.0);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      controller_version_ = version_;
-      frequency_ = session_frequency_;
-    }
+    controller_version_ = version_;
+    frequency_ = session_frequency_;
     // The guide allows one output recipe per connection: a recipe without the variables this robot lacks is asked for
     // on the next connection. Kept for the client's life, whatever version the robot reports: a controller that
     // reported another version on every connection used to make the client connect again at once for ever.
@@ -255,10 +257,7 @@ private:
     if (checked.ok())
     {
       recipe_id_ = setup_answer.recipe_id;
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        recipe_ = recipe;
-      }
+      recipe_ = recipe;
       request(session_, rtde::encodeStart(), PackageType::CONTROL_PACKAGE_START,
               "the controller did not start the stream: ", &Impl::onStarted);
       return;
@@ -319,11 +318,8 @@ private:
     }
     streamed_ = true;
     ++counters_.streams_started;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      streaming_ = true;
-      has_state_ = false;
-    }
+    streaming_ = true;
+    has_state_ = false;
     logTo(config_.log_handler, LogLevel::INFO,
           "RTDE client: streaming " + std::to_string(session_recipe_.size()) + " variables at " +
               std::to_string(session_frequency_) + " Hz from controller " + version_ + " at " + config_.robot_ip);
@@ -476,11 +472,8 @@ private:
         ++counters_.timestamp_gaps;
       }
       last_timestamp_ = state_.timestamp;
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        latest_ = state_;
-        has_state_ = true;
-      }
+      latest_ = state_;
+      has_state_ = true;
       if (callbacks_.on_state)
       {
         callbacks_.on_state(state_);
@@ -585,11 +578,8 @@ private:
       asio::post(io_thread_.context(), [self = shared_from_this()] { self->beginSession(); });
       return;
     }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      last_error_ = ended.reason();
-      streaming_ = false;
-    }
+    last_error_ = ended.reason();
+    streaming_ = false;
     if (streamed_)
     {
       ++counters_.streams_lost;
@@ -705,7 +695,7 @@ private:
   LogThrottle unexpected_throttle_;
 
   RtdeClientStatistics counters_;
-  mutable std::mutex mutex_;  // guards what follows
+  // What the readers copy.
   bool streaming_ = false;
   bool has_state_ = false;
   rtde::RobotState latest_;

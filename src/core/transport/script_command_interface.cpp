@@ -49,7 +49,7 @@ public:
 
   /// Sends @p fields as @p command when @p encoded succeeded and the robot runs it.
   Status send(ScriptCommand command, const Status& encoded, const ScriptCommandFields& fields,
-              bool uses_gain_scaling = false)
+              bool uses_gain_scaling = false, uint64_t expected_connection_id = 0)
   {
     if (!encoded.ok())
     {
@@ -62,7 +62,7 @@ public:
     }
     const ScriptCommandBytes bytes = encodeScriptCommandFields(fields);
     std::string error;
-    const SendResult result = server_->send(bytes.data(), bytes.size(), &error);
+    const SendResult result = server_->send(bytes.data(), bytes.size(), &error, expected_connection_id);
     if (result == SendResult::SENT)
     {
       ++counters_.commands_sent;
@@ -73,8 +73,11 @@ public:
     ++counters_.failed_commands;
     if (result == SendResult::NOT_CONNECTED)
     {
-      const std::string reason = std::string("cannot send ") + toString(command) +
-                                 ": no robot program is connected to the script command socket";
+      const std::string reason =
+          std::string("cannot send ") + toString(command) +
+          (expected_connection_id != 0 && server_->isConnected()
+               ? ": the script command connection it was meant for ended (the robot program connected again)"
+               : ": no robot program is connected to the script command socket");
       not_connected_throttle_.log(config_.log_handler, LogLevel::WARN,
                                   [&] { return "script command interface: " + reason; });
       return Status::failure(reason);
@@ -161,18 +164,20 @@ Status ScriptCommandInterface::endForceMode()
                      encodeCommandWithoutArguments(ScriptCommand::END_FORCE_MODE, fields), fields);
 }
 
-Status ScriptCommandInterface::startToolContact()
+Status ScriptCommandInterface::startToolContact(uint64_t expected_connection_id)
 {
   ScriptCommandFields fields{};
   return impl_->send(ScriptCommand::START_TOOL_CONTACT,
-                     encodeCommandWithoutArguments(ScriptCommand::START_TOOL_CONTACT, fields), fields);
+                     encodeCommandWithoutArguments(ScriptCommand::START_TOOL_CONTACT, fields), fields, false,
+                     expected_connection_id);
 }
 
-Status ScriptCommandInterface::endToolContact()
+Status ScriptCommandInterface::endToolContact(uint64_t expected_connection_id)
 {
   ScriptCommandFields fields{};
   return impl_->send(ScriptCommand::END_TOOL_CONTACT,
-                     encodeCommandWithoutArguments(ScriptCommand::END_TOOL_CONTACT, fields), fields);
+                     encodeCommandWithoutArguments(ScriptCommand::END_TOOL_CONTACT, fields), fields, false,
+                     expected_connection_id);
 }
 
 Status ScriptCommandInterface::setFrictionCompensation(bool enabled)

@@ -12,7 +12,6 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <shared_mutex>
 #include <string>
 #include <vector>
 
@@ -23,6 +22,7 @@
 #include "ur_reverse_interface/core/driver/headless_program_sender.h"
 #include "ur_reverse_interface/core/driver/robot_state_link.h"
 #include "ur_reverse_interface/core/driver/server_generation.h"
+#include "ur_reverse_interface/core/driver/server_supervisor.h"
 #include "ur_reverse_interface/core/driver/tool_contact.h"
 #include "ur_reverse_interface/core/driver/trajectory_runner.h"
 #include "ur_reverse_interface/core/logging.h"
@@ -67,8 +67,8 @@ struct DriverCallbacks
   std::function<void(const ServerPorts& ports)> on_servers_changed;
   /// A tool contact detection ended. @p reason empty: the robot reported @p result (SUCCESS: contact, the driver is
   /// now IN_CONTACT; CANCELED: ended without one); else CANCELED from the driver, because the robot can no longer
-  /// report (it disconnected, or the servers restarted). Called with the driver's tool contact lock held: results come
-  /// in order, each before the next detection can start.
+  /// report (it disconnected, or the servers restarted). On the I/O thread (configure() and stopServers() wait for
+  /// it there), one at a time: results come in order, each before the next tool contact request is decided.
   std::function<void(ToolContactResult result, const std::string& reason)> on_tool_contact_result;
   /// Every usable robot state the RTDE interface sent (RobotStateScreen: none with a NaN or infinite value, none out
   /// of order), on the I/O thread, with whether the driver holds motion for a safety stop; must not block.
@@ -99,7 +99,7 @@ struct DriverCallbacks
  * program in headless mode; the streaming loop has its own thread ("ur_stream"). Which trajectory a result is for is
  * the streaming loop's TrajectoryLedger's to say. doc/threading.md has the lock order.
  */
-class Driver : private ServerGenerationEvents
+class Driver : private ServerGenerationEvents, private ServerSupervisorEvents
 {
 public:
   using Clock = StreamingLoop::Clock;
@@ -164,7 +164,12 @@ public:
   Status ftRtdeInputEnable(const FtRtdeInput& input);
   /// @}
 
-  /// Starts tool contact detection (OFF to WATCHING); refused while a detection is on or the tool is in contact.
+  /// @name Tool contact (ToolContact): decided on the I/O thread, sent on the caller's thread with no lock held that
+  /// the I/O thread waits for, so they wait for the I/O thread: not to be called with a lock held that a callback
+  /// takes.
+  /// @{
+  /// Starts tool contact detection (OFF to WATCHING); refused while a detection is on, the tool is in contact or
+  /// another tool contact request is being sent.
   Status startToolContact();
   /**
    * @brief Ends tool contact detection: WATCHING to ENDING (the robot answers CANCELED, or SUCCESS if a contact came
@@ -174,6 +179,7 @@ public:
   /// endToolContact() for a watch only (an action's cancel): refused once the robot reported a contact, which then
   /// holds until endToolContact().
   Status cancelToolContact();
+  /// @}
   ToolContactState toolContactState() const;
 
   /// The newest usable robot state (RobotStateScreen) of the RTDE stream that runs; nothing otherwise (disabled, not
@@ -198,26 +204,14 @@ public:
 private:
   struct Timers;
 
-  /// Servers out of service, closed with no lock held: closing them waits for the I/O thread, whose handlers take the
-  /// driver's locks.
-  struct RetiredServers
-  {
-    std::unique_ptr<ServerGeneration> servers;
-    /// The owners of the trajectories that were running on them.
-    std::vector<uint64_t> lost;
-    /// A failed start: a robot had connected to one of them.
-    bool robot_was_connected = false;
-  };
-  /// Starts servers for @p settings; servers_mutex_ held exclusively, none running. On failure, what had started is
-  /// left in @p failed_start for closeFailedStart().
-  Status startServersLocked(const DriverSettings& settings, RetiredServers& failed_start);
-  /// Takes the running servers out of service; servers_mutex_ held exclusively.
-  RetiredServers retireServersLocked();
-  /// Closes retired servers and tells what went with them; no lock held. @p why: the FAILURE reason for lost
-  /// trajectories.
-  void closeRetiredServers(RetiredServers retired, const std::string& why);
-  /// Closes what a failed start left; no lock held.
-  void closeFailedStart(RetiredServers failed_start);
+  /// @name The supervisor's events (ServerSupervisorEvents).
+  /// @{
+  const char* safetyStopReason() const override;
+  void onServersStarted(ServerGeneration& servers, const DriverSettings& settings) override;
+  void onServersRetired() override;
+  void onServersClosed(const std::vector<uint64_t>& lost, bool stopped) override;
+  void onFailedStartClosed() override;
+  /// @}
   /// @name The servers' events (ServerGenerationEvents), on the I/O thread; the frames sent on the streaming thread.
   /// @{
   void onRobotProgramConnection(ServerGeneration& generation, bool connected, uint64_t connection_id) override;
@@ -227,10 +221,20 @@ private:
   void onScriptCommandSocketClosed(ServerGeneration& generation) override;
   void onFrameSent(const ReverseFrame& frame) override;
   /// @}
-  /// Queues a CANCEL on @p loop and arms the timer for the answers it is owed; servers_mutex_ held.
+  enum class ToolContactRequest
+  {
+    START,
+    /// Ends a watch or a contact.
+    END,
+    /// Ends a watch only.
+    END_WATCH_ONLY,
+  };
+  Status requestToolContact(ToolContactRequest request);
+  /// Applies the newest accepted robot state settings (off once stopServers() ran) on the I/O thread and waits for it;
+  /// no lock held. The last of several callers applies the newest settings, so no lock serializes them.
+  Status applyRobotStateSettings(bool forget_safety_stop);
+  /// Queues a CANCEL on @p loop and arms the timer for the answers it is owed; in ServerSupervisor::withServers().
   Status cancelOn(StreamingLoop& loop);
-  /// Why commands fail while no servers run; servers_mutex_ held.
-  Status serversDown() const;
   template <typename Action>
   Status withLoop(Action&& action);
   template <typename Action>
@@ -249,13 +253,8 @@ private:
   void armCancelAnswers();
   /// The robot's answers to a CANCEL are due: what is overdue ends, and the timer is armed for what is still owed.
   void onCancelAnswersDue();
-  /// Arms the timer for the tool contact END's answer, or cancels it when none is owed.
-  void armToolContactAnswer();
   void onToolContactAnswerDue();
-  void retryStart();
   /// @}
-  /// Any thread: a server start is tried again @p after from now.
-  void scheduleStartRetry(std::chrono::milliseconds after);
   void log(LogLevel level, const std::string& message) const;
 
   const DriverConfig config_;
@@ -266,31 +265,18 @@ private:
   /// Headless mode's program send, and the one asked for (sendProgramToRobot()).
   std::unique_ptr<HeadlessProgramSender> headless_program_;
 
-  /// Commands hold it shared while they use the servers; configure(), stopServers() and a start retry exclusively,
-  /// never while servers close (RetiredServers).
-  mutable std::shared_mutex servers_mutex_;
-  std::unique_ptr<ServerGeneration> servers_;
-  /// The settings last accepted, and whether servers should run for them (false after stopServers()).
-  DriverSettings settings_;
-  bool wanted_ = false;
-  std::string start_error_;
   /// Serializes trajectories: the points and START of one never interleave with another's, and none starts between
   /// cancelTrajectoryOf()'s check and its CANCEL.
   std::mutex trajectory_mutex_;
   /// Starts trajectories and ends each one for its owner.
   std::unique_ptr<TrajectoryRunner> trajectories_;
-  /// Tool contact detection (its own lock, after servers_mutex_).
+  /// Tool contact detection, on the I/O thread only (its state() and counters() from any thread).
   std::unique_ptr<ToolContact> tool_contact_;
-
-  /// Held through configure() and stopServers() (before servers_mutex_), so the servers and the RTDE client follow the
-  /// newest settings; the one lock held while something closes on the I/O thread, so no handler there may take it.
-  std::mutex robot_state_config_mutex_;
-  /// The robot's state over RTDE, the safety stop and robot pacing.
+  /// The robot's state over RTDE, the safety stop and robot pacing, on the I/O thread (its getters wait for it).
   std::unique_ptr<RobotStateLink> robot_state_;
-  /// Safety stops and their ends, each on its own: every one gets through, unless a peer flips them more than twice a
-  /// second (a stop's line is never held back by a release's).
-  LogThrottle safety_stop_log_throttle_{ std::chrono::seconds(1), 2 };
-  LogThrottle safety_release_log_throttle_{ std::chrono::seconds(1), 2 };
+  /// The servers and the settings they follow; commands run in its withServers(). Last: destroyed first, as its events
+  /// use what is above.
+  std::unique_ptr<ServerSupervisor> servers_;
 
   /// The counters over the driver's life; statistics() fills in the rest of its snapshot.
   DriverStatistics counters_;

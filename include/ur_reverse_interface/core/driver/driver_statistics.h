@@ -89,5 +89,19 @@ struct DriverStatistics
   Counter robot_states_out_of_order;
 };
 
+struct ServerSupervisorCounters;
+struct TrajectoryCounters;
+struct ProgramSendCounters;
+struct RobotStateLinkStatistics;
+
+/// @name What each part of the driver adds to its snapshot (the running servers: ServerGeneration::reportTo()).
+/// @{
+void addTo(DriverStatistics& statistics, const ServerSupervisorCounters& servers);
+void addTo(DriverStatistics& statistics, const TrajectoryCounters& trajectories);
+void addTo(DriverStatistics& statistics, const ProgramSendCounters& program_sends);
+void addTo(DriverStatistics& statistics, ToolContactState state, const ToolContactCounters& tool_contact);
+void addTo(DriverStatistics& statistics, const RobotStateLinkStatistics& robot_state);
+/// @}
+
 }  // namespace core
 }  // namespace ur_reverse_interface

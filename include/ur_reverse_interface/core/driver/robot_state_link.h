@@ -10,7 +10,6 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 
@@ -41,6 +40,8 @@ struct RobotStateLinkStatistics
   /// States not acted on: a NaN or infinite value, a timestamp not after the last usable one.
   Counter non_finite;
   Counter out_of_order;
+  /// Times the robot entered a safety stop.
+  Counter safety_stops;
 };
 
 /**
@@ -50,10 +51,12 @@ struct RobotStateLinkStatistics
  * not after the last usable one, is counted, logged (throttled) and not acted on. A usable state is kept as the newest
  * one, may mark a robot step for the streaming loop (RobotStepPacing; only with pacing on) and is passed on. A change
  * of the safety stop the screen reports (safety mode other than NORMAL or REDUCED, its end debounced over 20 ms of
- * states) is kept and passed on first.
+ * states) is kept, logged, counted and passed on first.
  *
- * Threads: everything it calls back runs on the I/O thread, in the order the robot sent it; every safety change is made
- * there (also the one apply() makes), so they come one after another. The getters are for any thread.
+ * Threads: its state lives on the I/O thread, without a lock: everything it calls back runs there, in the order the
+ * robot sent it, and every safety change is made there (also the one apply() makes), so they come one after another.
+ * apply(), state() and statistics() run their work there and wait for it (at once on that thread): not to be called
+ * with a lock held that a handler there takes. safetyStopped() reads an atomic.
  */
 class RobotStateLink
 {
@@ -89,8 +92,7 @@ public:
    *        client does (pace_streaming takes effect without a new client).
    *
    * With the client off, @p forget_safety_stop drops a safety stop seen last (on_safety_stop_forgotten), else it is
-   * kept for the next client, which starts from it. Not concurrently with itself, not on the I/O thread, and with no
-   * lock held that a handler there takes: an old client closes on the I/O thread and this waits for it.
+   * kept for the next client, which starts from it. Calls from several threads are applied one after another.
    * @return failure when the client could not start.
    */
   Status apply(const RobotStateSettings& settings, const std::string& robot_ip, bool forget_safety_stop);
@@ -102,15 +104,18 @@ public:
   RobotStateLinkStatistics statistics() const;
 
 private:
+  /// apply(), on the I/O thread.
+  Status applyHere(const RobotStateSettings& settings, const std::string& robot_ip, bool forget_safety_stop);
   void onState(const rtde::RobotState& state);
+  /// Logs (and counts) a safety stop or its end.
+  void logSafetyChange(bool stopped, int32_t mode);
 
   const std::shared_ptr<IoThread> io_thread_;
   const std::chrono::milliseconds step_time_;
   const LogHandler log_handler_;
   const Callbacks callbacks_;
 
-  /// Guards the client pointer, its settings and latest_; held only briefly.
-  mutable std::mutex mutex_;
+  /// The I/O thread's, like everything below but the atomics and the counters.
   std::unique_ptr<RtdeClient> client_;
   RobotStateSettings settings_;
   std::string robot_ip_;
@@ -118,12 +123,16 @@ private:
 
   std::atomic<bool> safety_stopped_{ false };
   std::atomic<bool> pace_{ true };
-  /// The I/O thread's (replaced only while no client runs).
   RobotStateScreen screen_{ 1 };
   RobotStepPacing pacing_;
   Counter non_finite_;
   Counter out_of_order_;
   LogThrottle refused_state_throttle_;
+  Counter safety_stops_;
+  /// Safety stops and their ends, each on its own: every one gets through, unless a peer flips them more than twice a
+  /// second (a stop's line is never held back by a release's).
+  LogThrottle safety_stop_log_throttle_{ std::chrono::seconds(1), 2 };
+  LogThrottle safety_release_log_throttle_{ std::chrono::seconds(1), 2 };
 };
 
 }  // namespace core

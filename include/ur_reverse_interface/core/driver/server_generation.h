@@ -109,14 +109,22 @@ public:
   /// Fills in what these servers and their loop report: ports, connections, the active mode and their counters.
   void reportTo(DriverStatistics& statistics);
 
-  Status sendToolContactStart() override;
-  Status sendToolContactEnd() override;
+  /// A process-wide number of this generation, never given to another (a pointer may be).
+  uint64_t serial() const
+  {
+    return serial_;
+  }
+  /// START_TOOL_CONTACT or END_TOOL_CONTACT, only to the script command connection @p connection_id (failure with the
+  /// reason, nothing sent, when that connection is no longer the current one).
+  Status sendToolContactStart(uint64_t connection_id);
+  Status sendToolContactEnd(uint64_t connection_id);
   void holdForToolContact(const char* reason) override;
   void releaseToolContactHold() override;
 
 private:
   const ServerGenerationSettings settings_;
   ServerGenerationEvents& events_;
+  const uint64_t serial_;
   RobotProgramSettings program_;
   // The loop first, destroyed last: the servers' callbacks use it.
   std::unique_ptr<StreamingLoop> loop_;

@@ -8,7 +8,6 @@
 #include <atomic>
 #include <chrono>
 #include <functional>
-#include <mutex>
 #include <optional>
 #include <string>
 
@@ -39,15 +38,12 @@ enum class ToolContactState
 
 const char* toString(ToolContactState state);
 
-/// What tool contact detection needs of the robot: its two script commands, and the streaming loop's hold on motion.
+/// What tool contact detection needs of the robot's side while it runs: the streaming loop's hold on motion. (The
+/// START and END are sent by the caller, between a request's begin and its finish.)
 class ToolContactRobot
 {
 public:
   virtual ~ToolContactRobot() = default;
-  /// Sends START_TOOL_CONTACT now; failure with the reason, nothing sent.
-  virtual Status sendToolContactStart() = 0;
-  /// Sends END_TOOL_CONTACT now; failure with the reason, nothing sent.
-  virtual Status sendToolContactEnd() = 0;
   /// Drops the running command and refuses motion with @p reason (a string that lives for ever) until
   /// releaseToolContactHold().
   virtual void holdForToolContact(const char* reason) = 0;
@@ -70,16 +66,21 @@ struct ToolContactCounters
 };
 
 /**
- * @brief Tool contact detection's rules, without a thread or a clock of its own (the time is passed in).
+ * @brief Tool contact detection's rules, without a thread, a lock or a clock of its own (the time is passed in).
  *
- * OFF → start() → WATCHING → the robot's SUCCESS → IN_CONTACT (motion held) → end() → OFF; WATCHING → end() →
- * ENDING → the robot's answer (CANCELED: OFF; SUCCESS, a contact first: IN_CONTACT). The robot's answer to an END is
- * owed within the confirmation timeout: checkAnswer() past it ends the detection with CANCELED and takes the answer
- * that still comes as that END's, not as the next detection's. A detection the robot can no longer report on (lost())
- * ends with CANCELED and the reason, and releases the hold.
+ * OFF → START → WATCHING → the robot's SUCCESS → IN_CONTACT (motion held) → END → OFF; WATCHING → END → ENDING →
+ * the robot's answer (CANCELED: OFF; SUCCESS, a contact first: IN_CONTACT). The robot's answer to an END is owed
+ * within the confirmation timeout: checkAnswer() past it ends the detection with CANCELED and takes the answer that
+ * still comes as that END's, not as the next detection's. A detection the robot can no longer report on (lost()) ends
+ * with CANCELED and the reason, and releases the hold.
  *
- * Thread-safe: one lock, held while a command is sent (so a result cannot overtake the state change it answers) and
- * while on_result runs (so results reach the owner in order, each before the next detection can start).
+ * A START or END is a request in three steps, so that no lock is held across its send: beginStart() or beginEnd()
+ * decides, the caller sends, finishStart() or finishEnd() takes what the send did. One request at a
+ * time: another is refused until the first is finished. A START makes the detection WATCHING before it is sent, so a
+ * result the robot sends at once finds it on; a send that fails undoes that.
+ *
+ * Threads: one thread calls everything but state() and counters() (the driver's I/O thread, where the robot's results
+ * arrive: they come in order, each before the next request is decided); state() and counters() from any thread.
  */
 class ToolContact
 {
@@ -88,28 +89,36 @@ public:
 
   struct Callbacks
   {
-    /// A detection ended. @p reason empty: the robot reported @p result; else CANCELED from the driver. Called with
-    /// the lock held: it must not call back into this object.
+    /// A detection ended. @p reason empty: the robot reported @p result; else CANCELED from the driver. Must not call
+    /// back into this object.
     std::function<void(ToolContactResult result, const std::string& reason)> on_result;
-    /// The robot's answer to an END is due at @p due: call checkAnswer() then (the lock is held: only arm a timer).
+    /// The robot's answer to an END is due at @p due: call checkAnswer() then.
     std::function<void(Clock::time_point due)> on_answer_due;
   };
 
-  /// @p step_time: the robot's control period; a CB3's (8 ms) has no tool_contact, so start() is refused there.
+  /// @p step_time: the robot's control period; a CB3's (8 ms) has no tool_contact, so a START is refused there.
   ToolContact(std::chrono::milliseconds step_time, std::chrono::milliseconds confirmation_timeout,
               LogHandler log_handler, Callbacks callbacks);
 
   ToolContact(const ToolContact&) = delete;
   ToolContact& operator=(const ToolContact&) = delete;
 
-  /// OFF to WATCHING; refused while a detection is on, the tool is in contact, on a CB3, or with no @p robot (then
-  /// with @p no_robot_reason).
-  Status start(ToolContactRobot* robot, const std::string& no_robot_reason);
+  /// A START may be sent: OFF to WATCHING. Refused while a detection is on, the tool is in contact, another request is
+  /// being sent, or on a CB3.
+  Status beginStart();
+  /// The START begun was sent (@p sent ok), or not (nothing sent: back to OFF). A detection lost while its START was
+  /// being sent ends with CANCELED here if the START went, and without a result if it did not (the request failed).
+  void finishStart(const Status& sent);
   /**
-   * @brief WATCHING to ENDING, and IN_CONTACT to OFF (the hold released) if @p also_in_contact; refused when off,
-   *        already ending, or (without @p also_in_contact) in contact.
+   * @brief An END may be sent: for a watch (WATCHING), or with @p also_in_contact for a contact (IN_CONTACT). Refused
+   *        when off, already ending, in contact without @p also_in_contact, or while another request is being sent.
    */
-  Status end(ToolContactRobot* robot, const std::string& no_robot_reason, bool also_in_contact, Clock::time_point now);
+  Status beginEnd(bool also_in_contact);
+  /**
+   * @brief The END begun was sent (@p sent ok): a watch still on becomes ENDING (its answer owed from @p now), a
+   *        contact ends (OFF, @p robot's hold released); or not sent: nothing changes.
+   */
+  void finishEnd(const Status& sent, ToolContactRobot* robot, Clock::time_point now);
   /// The robot's result; @p robot holds motion on a contact.
   void onResult(ToolContactResult result, ToolContactRobot& robot);
   /// The robot can no longer report (its connection or the servers went); @p robot: whose hold to release, if any.
@@ -121,22 +130,35 @@ public:
   /// From the next END on, the robot has @p timeout to answer.
   void setConfirmationTimeout(std::chrono::milliseconds timeout);
 
-  /// Any thread, without waiting for a send.
+  /// Any thread.
   ToolContactState state() const;
+  /// Any thread.
   ToolContactCounters counters() const;
 
 private:
-  /// The lock held.
+  /// The request between its begin and its finish.
+  enum class Request
+  {
+    NONE,
+    START,
+    END_WATCH,
+    END_CONTACT,
+  };
+
   void setState(ToolContactState state);
-  void endLocked(const std::string& reason, ToolContactRobot* robot);
+  void end(const std::string& reason, ToolContactRobot* robot);
   Status refuse(const std::string& reason);
+  /// Takes the request begun (NONE when none was); a send that failed is counted as a refused request.
+  Request takeRequest(const Status& sent);
 
   const std::chrono::milliseconds step_time_;
   const LogHandler log_handler_;
   const Callbacks callbacks_;
 
-  mutable std::mutex mutex_;
   ToolContactState state_ = ToolContactState::OFF;
+  Request request_ = Request::NONE;
+  /// Why a detection whose START was being sent ended (reported by finishStart() if the START went).
+  std::optional<std::string> start_lost_because_;
   /// Answers to ENDs no longer waited for, still to come on this connection (taken first: results come in order).
   int answers_abandoned_ = 0;
   ConfirmationWatch end_watch_;

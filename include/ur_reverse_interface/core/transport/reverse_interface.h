@@ -171,12 +171,13 @@ public:
   /// @}
 
   /**
-   * @brief Registers a callback for the end of a robot connection. Any thread.
+   * @brief Registers a callback for the end of a robot connection. Any thread (it waits for the I/O thread: not with
+   *        a lock held that a callback takes).
    * @return an id for unregisterDisconnectionCallback().
    */
   uint32_t registerDisconnectionCallback(DisconnectionCallback callback);
 
-  /// Removes a disconnection callback; unknown ids are ignored. Any thread, but not from inside a callback.
+  /// Removes a disconnection callback; unknown ids are ignored. Any thread, as registerDisconnectionCallback().
   void unregisterDisconnectionCallback(uint32_t callback_id);
 
   /**

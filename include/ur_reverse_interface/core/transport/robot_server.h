@@ -167,6 +167,9 @@ public:
   /// A snapshot of the counters. Any thread.
   RobotServerStatistics statistics() const;
 
+  /// Runs @p work on the server's I/O thread, where its callbacks run, and waits for it (IoThread::runAndWait()).
+  void runOnIoThread(const std::function<void()>& work);
+
 private:
   class Impl;
   std::shared_ptr<IoThread> io_thread_;

@@ -116,14 +116,18 @@ public:
   RtdeClient(const RtdeClient&) = delete;
   RtdeClient& operator=(const RtdeClient&) = delete;
 
-  /// True while data packages stream. Any thread.
+  /// @name Any thread: what they return is copied on the I/O thread, where it changes (they wait for it; at once on it),
+  /// so not with a lock held that a callback takes.
+  /// @{
+  /// True while data packages stream.
   bool isStreaming() const;
-  /// The newest robot state of the current stream; nothing while none streams. Any thread.
+  /// The newest robot state of the current stream; nothing while none streams.
   std::optional<rtde::RobotState> latestState() const;
   /// The output recipe of the current or last stream (the configured one less the variables the controller lacks).
   std::vector<rtde::OutputVariable> activeRecipe() const;
-  /// A snapshot of the counters and state. Any thread.
+  /// A snapshot of the counters and state.
   RtdeClientStatistics statistics() const;
+  /// @}
 
 private:
   class Impl;

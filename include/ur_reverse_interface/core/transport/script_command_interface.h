@@ -100,8 +100,9 @@ public:
   Status setToolVoltage(int32_t volts);
   Status startForceMode(const ForceModeParameters& parameters);
   Status endForceMode();
-  Status startToolContact();
-  Status endToolContact();
+  /// @p expected_connection_id not 0: sent only while that connection is the current one (else failure, nothing sent).
+  Status startToolContact(uint64_t expected_connection_id = 0);
+  Status endToolContact(uint64_t expected_connection_id = 0);
   Status setFrictionCompensation(bool enabled);
   Status ftRtdeInputEnable(const FtRtdeInput& input);
   Status setGravity(const Vector3d& gravity);
