@@ -86,6 +86,8 @@ add_library(ur_reverse_interface_core
   src/core/driver/server_generation.cpp
   src/core/driver/server_supervisor.cpp
   src/core/driver/tool_contact.cpp
+  src/core/driver/tool_contact_link.cpp
+  src/core/driver/trajectory_link.cpp
   src/core/driver/trajectory_runner.cpp
   src/core/execution/trajectory_execution.cpp
   src/core/execution/trajectory_monitor.cpp

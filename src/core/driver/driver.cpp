@@ -1,7 +1,6 @@
 #include "ur_reverse_interface/core/driver/driver.h"
 
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <utility>
 
@@ -14,45 +13,8 @@ namespace
 constexpr const char* LOST_ON_DISCONNECT =
     "the robot program disconnected while the trajectory ran (protective stop, stop on the pendant, program halt, or "
     "the network); the robot did not report a result";
-constexpr const char* LOST_ON_RESTART =
-    "the driver restarted its servers for new settings while the trajectory ran; the robot program must reconnect";
-constexpr const char* LOST_ON_STOP = "the driver stopped its servers while the trajectory ran";
-constexpr const char* CONTACT_LOST_ON_DISCONNECT =
-    "the robot program left the script command socket while tool contact detection was on; the robot did not report";
-constexpr const char* CONTACT_LOST_ON_STOP = "the driver stopped its servers while tool contact detection was on";
 constexpr const char* SAFETY_STOP_REASON =
     "the robot's safety system stopped it (see its safety mode); motion waits until it is NORMAL or REDUCED again";
-}  // namespace
-
-/// The driver's timers, on the I/O thread and touched there only.
-struct Driver::Timers
-{
-  Timers(IoThread& io_thread, Driver& driver)
-    : cancel_answers(io_thread, [&driver] { driver.onCancelAnswersDue(); }),
-      tool_contact_answer(io_thread, [&driver] { driver.onToolContactAnswerDue(); })
-  {
-  }
-
-  /// Due when the robot's answers to a CANCEL are, and its answer to the END of tool contact (ConfirmationWatch).
-  IoTimer cancel_answers;
-  IoTimer tool_contact_answer;
-  /// Set by the destructor: nothing is armed any more.
-  bool closed = false;
-};
-
-namespace
-{
-void armOrCancel(IoTimer& timer, const std::optional<IoTimer::Clock::time_point>& due)
-{
-  if (due)
-  {
-    timer.armAt(*due);
-  }
-  else
-  {
-    timer.cancel();
-  }
-}
 }  // namespace
 
 Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
@@ -68,14 +30,12 @@ Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
                                 " ms is outside [1, 200] ms");
   }
   io_thread_ = std::make_shared<IoThread>("ur_io", config_.log_handler);
-  trajectories_ = std::make_unique<TrajectoryRunner>(
-      config_.log_handler,
-      TrajectoryRunner::Callbacks{ callbacks_.on_trajectory_result, callbacks_.on_trajectory_started });
-  timers_ = std::make_unique<Timers>(*io_thread_, *this);
-  headless_program_ = std::make_unique<HeadlessProgramSender>(
-      *io_thread_,
-      HeadlessProgramSenderConfig{ config_.program_template, config_.secondary_interface_port,
-                                   config_.secondary_interface_timeout, config_.retry_interval, config_.log_handler });
+  ServerGenerationEvents& server_events = *this;
+  ServerSupervisorEvents& supervisor_events = *this;
+  servers_ = std::make_unique<ServerSupervisor>(
+      ServerSupervisorConfig{ config_.step_time, config_.bind_address, config_.program_template, config_.retry_interval,
+                              io_thread_, config_.log_handler },
+      server_events, supervisor_events);
   RobotStateLink::Callbacks link;
   link.on_safety_change = [this](bool stopped, int32_t mode) { onSafetyChange(stopped, mode); };
   link.on_safety_stop_forgotten = [this] { onSafetyStopForgotten(); };
@@ -83,31 +43,21 @@ Driver::Driver(DriverConfig config, DriverCallbacks callbacks)
   link.on_state = callbacks_.on_robot_state;
   link.on_stream = callbacks_.on_robot_state_stream;
   robot_state_ = std::make_unique<RobotStateLink>(io_thread_, config_.step_time, config_.log_handler, link);
-  ToolContact::Callbacks contact;
-  contact.on_result = callbacks_.on_tool_contact_result;
-  contact.on_answer_due = [this](ToolContact::Clock::time_point due) {
-    if (!timers_->closed)
-    {
-      timers_->tool_contact_answer.armAt(due);
-    }
-  };
-  tool_contact_ =
-      std::make_unique<ToolContact>(config_.step_time, DEFAULT_CONFIRMATION_TIMEOUT, config_.log_handler, contact);
-  ServerGenerationEvents& server_events = *this;
-  ServerSupervisorEvents& supervisor_events = *this;
-  servers_ = std::make_unique<ServerSupervisor>(
-      ServerSupervisorConfig{ config_.step_time, config_.bind_address, config_.program_template, config_.retry_interval,
-                              io_thread_, config_.log_handler },
-      server_events, supervisor_events);
+  trajectories_ = std::make_unique<TrajectoryLink>(
+      io_thread_, *servers_, *robot_state_, config_.log_handler,
+      TrajectoryRunner::Callbacks{ callbacks_.on_trajectory_result, callbacks_.on_trajectory_started });
+  tool_contact_ = std::make_unique<ToolContactLink>(io_thread_, *servers_, config_.step_time, config_.log_handler,
+                                                    callbacks_.on_tool_contact_result);
+  headless_program_ = std::make_unique<HeadlessProgramSender>(
+      *io_thread_,
+      HeadlessProgramSenderConfig{ config_.program_template, config_.secondary_interface_port,
+                                   config_.secondary_interface_timeout, config_.retry_interval, config_.log_handler });
 }
 
 Driver::~Driver()
 {
-  io_thread_->runAndWait([this] {
-    timers_->closed = true;
-    timers_->cancel_answers.cancel();
-    timers_->tool_contact_answer.cancel();
-  });
+  trajectories_->close();
+  tool_contact_->close();
   servers_->close();
   headless_program_->close();
   stopServers();
@@ -137,7 +87,7 @@ Status Driver::configure(const DriverSettings& settings)
   {
     return supervised.status;
   }
-  io_thread_->post([this, timeout = settings.confirmation_timeout] { tool_contact_->setConfirmationTimeout(timeout); });
+  tool_contact_->setConfirmationTimeout(settings.confirmation_timeout);
   const Status client = applyRobotStateSettings(true);
   return supervised.status.ok() ? client : supervised.status;
 }
@@ -196,12 +146,7 @@ void Driver::onServersRetired()
 
 void Driver::onServersClosed(const std::vector<uint64_t>& lost, bool stopped)
 {
-  // On the I/O thread, where every other result is delivered: the owner gets them one at a time, in order.
-  io_thread_->runAndWait([&] {
-    tool_contact_->lost(
-        stopped ? CONTACT_LOST_ON_STOP : "the driver restarted its servers while tool contact detection was on",
-        nullptr);
-  });
+  tool_contact_->onServersClosed(stopped);
   if (callbacks_.on_servers_changed)
   {
     callbacks_.on_servers_changed(ServerPorts{});
@@ -210,10 +155,7 @@ void Driver::onServersClosed(const std::vector<uint64_t>& lost, bool stopped)
   {
     callbacks_.on_robot_program_state(false);
   }
-  if (!lost.empty())
-  {
-    io_thread_->runAndWait([&] { trajectories_->lost(lost, stopped ? LOST_ON_STOP : LOST_ON_RESTART); });
-  }
+  trajectories_->onServersClosed(lost, stopped);
 }
 
 void Driver::onFailedStartClosed()
@@ -259,7 +201,7 @@ void Driver::onSafetyChange(bool stopped, int32_t mode)
     }
     if (stopped)
     {
-      trajectories_->endedBySafetyStop(abandoned, rtde::safetyModeName(mode));
+      trajectories_->endedBySafetyStop(abandoned, mode);
     }
   });
 }
@@ -304,7 +246,7 @@ void Driver::onToolContactResult(ServerGeneration& generation, ToolContactResult
 
 void Driver::onScriptCommandSocketClosed(ServerGeneration& generation)
 {
-  tool_contact_->lost(CONTACT_LOST_ON_DISCONNECT, &generation);
+  tool_contact_->onSocketClosed(generation);
 }
 
 void Driver::onFrameSent(const ReverseFrame& frame)
@@ -338,53 +280,17 @@ Status Driver::setRealtimeCommand(ControlMode mode, const Vector6d& values, Cloc
 
 Status Driver::executeTrajectory(const std::vector<TrajectoryPoint>& points, uint64_t owner)
 {
-  if (points.empty() || points.size() > static_cast<std::size_t>(std::numeric_limits<int32_t>::max()))
-  {
-    trajectories_->refused();
-    return Status::failure("a trajectory needs between 1 and 2^31-1 points, not " + std::to_string(points.size()));
-  }
-  std::lock_guard<std::mutex> one_trajectory_at_a_time(trajectory_mutex_);
-  const std::optional<rtde::RobotState> state = robotState();
-  std::optional<Vector6d> arm_target;
-  if (state && state->has(rtde::OutputVariable::TARGET_Q) && rtde::jointTargetsAtRest(*state).value_or(false))
-  {
-    arm_target = state->target_q;
-  }
-  return servers_->withServers([&](const RunningServers& running) {
-    if (!running.servers)
-    {
-      trajectories_->refused();
-      return running.down();
-    }
-    return trajectories_->start(*running.servers, points, owner, arm_target, running.settings.program.max_joint_speed);
-  });
+  return trajectories_->execute(points, owner);
 }
 
 Status Driver::cancelTrajectory()
 {
-  return withLoop([this](StreamingLoop& loop) { return cancelOn(loop); });
-}
-
-Status Driver::cancelOn(StreamingLoop& loop)
-{
-  const Status sent = loop.cancelTrajectory();
-  if (sent.ok())
-  {
-    io_thread_->post([this] { armCancelAnswers(); });
-  }
-  return sent;
+  return trajectories_->cancel();
 }
 
 Status Driver::cancelTrajectoryOf(uint64_t owner)
 {
-  std::lock_guard<std::mutex> no_start_meanwhile(trajectory_mutex_);
-  return servers_->withServers([&](const RunningServers& running) {
-    if (!running.servers || running.servers->loop().newestOutstandingTrajectory() != owner)
-    {
-      return Status::success();  // nothing of the owner's is left to cancel
-    }
-    return cancelOn(running.servers->loop());
-  });
+  return trajectories_->cancelOf(owner);
 }
 
 Status Driver::setFreedrive(bool active)
@@ -486,116 +392,22 @@ Status Driver::ftRtdeInputEnable(const FtRtdeInput& input)
 
 Status Driver::startToolContact()
 {
-  return requestToolContact(ToolContactRequest::START);
+  return tool_contact_->start();
 }
 
 Status Driver::endToolContact()
 {
-  return requestToolContact(ToolContactRequest::END);
+  return tool_contact_->end(true);
 }
 
 Status Driver::cancelToolContact()
 {
-  return requestToolContact(ToolContactRequest::END_WATCH_ONLY);
-}
-
-Status Driver::requestToolContact(ToolContactRequest request)
-{
-  const bool start = request == ToolContactRequest::START;
-  // Decided on the I/O thread for the script command connection there is then: sent only to it, so that a START
-  // decided for a connection that went meanwhile (its loss already told) does not reach the next one.
-  Status result = Status::success();
-  uint64_t generation = 0;
-  uint64_t connection = 0;
-  io_thread_->runAndWait([&] {
-    result = start ? tool_contact_->beginStart() : tool_contact_->beginEnd(request == ToolContactRequest::END);
-    servers_->withServers([&](const RunningServers& running) {
-      generation = running.servers ? running.servers->serial() : 0;
-      connection = running.servers ? running.servers->scriptCommands().robotConnection().id : 0;
-    });
-  });
-  if (!result.ok())
-  {
-    return result;
-  }
-  try
-  {
-    result = servers_->withServers([&](const RunningServers& running) {
-      if (!running.servers)
-      {
-        return running.down();
-      }
-      if (running.servers->serial() != generation || connection == 0)
-      {
-        return Status::failure(std::string("cannot send ") + (start ? "START_TOOL_CONTACT" : "END_TOOL_CONTACT") +
-                               (connection == 0 ? ": no robot program is connected to the script command socket"
-                                                : ": the servers restarted meanwhile"));
-      }
-      return start ? running.servers->sendToolContactStart(connection)
-                   : running.servers->sendToolContactEnd(connection);
-    });
-  }
-  catch (const std::exception& error)
-  {
-    result = Status::failure(std::string("tool contact: ") + error.what());  // the request must still be finished
-  }
-  io_thread_->runAndWait([&] {
-    if (start)
-    {
-      tool_contact_->finishStart(result);
-      return;
-    }
-    servers_->withServers([&](const RunningServers& running) {
-      tool_contact_->finishEnd(
-          result, running.servers && running.servers->serial() == generation ? running.servers : nullptr, Clock::now());
-    });
-  });
-  return result;
+  return tool_contact_->end(false);
 }
 
 ToolContactState Driver::toolContactState() const
 {
   return tool_contact_->state();
-}
-
-void Driver::armCancelAnswers()
-{
-  if (timers_->closed)
-  {
-    return;
-  }
-  // The timer is left as it is when an answer comes: due early, it finds nothing overdue and is armed again for what
-  // is still owed.
-  const std::optional<IoTimer::Clock::time_point> due = servers_->withServers([](const RunningServers& running) {
-    return running.servers ? running.servers->loop().cancelAnswerDue() : std::nullopt;
-  });
-  armOrCancel(timers_->cancel_answers, due);
-}
-
-void Driver::onCancelAnswersDue()
-{
-  if (timers_->closed)
-  {
-    return;
-  }
-  servers_->withServers([&](const RunningServers& running) {
-    if (running.servers)
-    {
-      trajectories_->endUnansweredCancels(*running.servers, Clock::now());
-    }
-  });
-  armCancelAnswers();
-}
-
-void Driver::onToolContactAnswerDue()
-{
-  if (timers_->closed)
-  {
-    return;
-  }
-  servers_->withServers(
-      [&](const RunningServers& running) { tool_contact_->checkAnswer(Clock::now(), running.servers); });
-  armOrCancel(timers_->tool_contact_answer, tool_contact_->answerDue());
 }
 
 bool Driver::robotConnected() const

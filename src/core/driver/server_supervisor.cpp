@@ -26,7 +26,11 @@ ServerSupervisor::ServerSupervisor(ServerSupervisorConfig config, ServerGenerati
 ServerSupervisor::~ServerSupervisor()
 {
   close();
-  stop();
+  std::unique_ptr<ServerGeneration> servers;
+  {
+    std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+    servers = std::move(servers_);
+  }
 }
 
 void ServerSupervisor::log(LogLevel level, const std::string& message) const

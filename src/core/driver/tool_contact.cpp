@@ -227,9 +227,9 @@ void ToolContact::checkAnswer(Clock::time_point now, ToolContactRobot* robot)
   // Its answer, should it still come, is taken for this detection, not for the next one.
   ++answers_abandoned_;
   end("the robot did not answer the end of tool contact detection within " +
-                std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(overdue->timeout).count()) +
-                " ms (confirmation_timeout): the driver ended it; a result the robot still sends for it is ignored",
-            robot);
+          std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(overdue->timeout).count()) +
+          " ms (confirmation_timeout): the driver ended it; a result the robot still sends for it is ignored",
+      robot);
 }
 
 void ToolContact::end(const std::string& reason, ToolContactRobot* robot)

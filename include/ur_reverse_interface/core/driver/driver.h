@@ -10,7 +10,6 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,8 +22,8 @@
 #include "ur_reverse_interface/core/driver/robot_state_link.h"
 #include "ur_reverse_interface/core/driver/server_generation.h"
 #include "ur_reverse_interface/core/driver/server_supervisor.h"
-#include "ur_reverse_interface/core/driver/tool_contact.h"
-#include "ur_reverse_interface/core/driver/trajectory_runner.h"
+#include "ur_reverse_interface/core/driver/tool_contact_link.h"
+#include "ur_reverse_interface/core/driver/trajectory_link.h"
 #include "ur_reverse_interface/core/logging.h"
 #include "ur_reverse_interface/core/protocol/frame_codec.h"
 #include "ur_reverse_interface/core/protocol/protocol.h"
@@ -93,11 +92,17 @@ struct DriverCallbacks
  * safety mode other than NORMAL or REDUCED) ends the running trajectories with FAILURE and the reason (a CANCEL goes to
  * the robot), drops the running command and refuses motion until the robot is back in NORMAL or REDUCED.
  *
- * Threads: commands may come from any thread, concurrently; they take a shared lock on the servers, a restart the
- * exclusive one. One I/O thread ("ur_io") runs every server's connections and the RTDE client, delivers connection
- * changes, results and the robot's state, retries a failed server start, watches the robot's answers and sends the
- * program in headless mode; the streaming loop has its own thread ("ur_stream"). Which trajectory a result is for is
- * the streaming loop's TrajectoryLedger's to say. doc/threading.md has the lock order.
+ * A composition root with no lock or timer of its own (it makes the I/O thread its parts share): ServerSupervisor (the
+ * servers' life), RobotStateLink (the robot's state, the safety stop, pacing), TrajectoryLink and ToolContactLink (what
+ * runs on the servers and how it ends), HeadlessProgramSender; it wires their events and answers for the rules between
+ * them.
+ *
+ * Threads: commands may come from any thread, concurrently; they take the servers' lock shared
+ * (ServerSupervisor::withServers()), a restart exclusively. One I/O thread ("ur_io") runs every server's connections
+ * and the RTDE client, delivers connection changes, results and the robot's state, retries a failed server start,
+ * watches the robot's answers and sends the program in headless mode; the streaming loop has its own thread
+ * ("ur_stream"). Which trajectory a result is for is the streaming loop's TrajectoryLedger's to say.
+ * doc/threading.md has the lock order.
  */
 class Driver : private ServerGenerationEvents, private ServerSupervisorEvents
 {
@@ -202,8 +207,6 @@ public:
   }
 
 private:
-  struct Timers;
-
   /// @name The supervisor's events (ServerSupervisorEvents).
   /// @{
   const char* safetyStopReason() const override;
@@ -221,63 +224,38 @@ private:
   void onScriptCommandSocketClosed(ServerGeneration& generation) override;
   void onFrameSent(const ReverseFrame& frame) override;
   /// @}
-  enum class ToolContactRequest
-  {
-    START,
-    /// Ends a watch or a contact.
-    END,
-    /// Ends a watch only.
-    END_WATCH_ONLY,
-  };
-  Status requestToolContact(ToolContactRequest request);
-  /// Applies the newest accepted robot state settings (off once stopServers() ran) on the I/O thread and waits for it;
-  /// no lock held. The last of several callers applies the newest settings, so no lock serializes them.
-  Status applyRobotStateSettings(bool forget_safety_stop);
-  /// Queues a CANCEL on @p loop and arms the timer for the answers it is owed; in ServerSupervisor::withServers().
-  Status cancelOn(StreamingLoop& loop);
-  template <typename Action>
-  Status withLoop(Action&& action);
-  template <typename Action>
-  Status withScriptCommands(Action&& action);
   /// @name The robot state link's callbacks, on the I/O thread.
   /// @{
   /// A usable state marks a robot step: the loop follows it while it streams at the robot's control rate.
   bool onRobotStep(Clock::time_point now);
   void onSafetyStopForgotten();
-  /// @}
   /// The safety state changed to @p stopped (safety mode @p mode): trajectories, the running command and the hold.
   void onSafetyChange(bool stopped, int32_t mode);
-  /// @name On the I/O thread.
-  /// @{
-  /// Arms the timer for the next answer owed to a CANCEL (StreamingLoop::cancelAnswerDue()), or cancels it.
-  void armCancelAnswers();
-  /// The robot's answers to a CANCEL are due: what is overdue ends, and the timer is armed for what is still owed.
-  void onCancelAnswersDue();
-  void onToolContactAnswerDue();
   /// @}
+  /// Applies the newest accepted robot state settings (off once stopServers() ran) on the I/O thread and waits for it;
+  /// no lock held. The last of several callers applies the newest settings, so no lock serializes them.
+  Status applyRobotStateSettings(bool forget_safety_stop);
+  template <typename Action>
+  Status withLoop(Action&& action);
+  template <typename Action>
+  Status withScriptCommands(Action&& action);
   void log(LogLevel level, const std::string& message) const;
 
   const DriverConfig config_;
   const DriverCallbacks callbacks_;
-  /// The robot's I/O thread: every server's connections, the timers, the headless program send. Stopped last.
+  /// The robot's I/O thread: every server's connections, the timers, the RTDE client, the headless program send.
+  /// Stopped last.
   std::shared_ptr<IoThread> io_thread_;
-  std::unique_ptr<Timers> timers_;
-  /// Headless mode's program send, and the one asked for (sendProgramToRobot()).
-  std::unique_ptr<HeadlessProgramSender> headless_program_;
-
-  /// Serializes trajectories: the points and START of one never interleave with another's, and none starts between
-  /// cancelTrajectoryOf()'s check and its CANCEL.
-  std::mutex trajectory_mutex_;
-  /// Starts trajectories and ends each one for its owner.
-  std::unique_ptr<TrajectoryRunner> trajectories_;
-  /// Tool contact detection, on the I/O thread only (its state() and counters() from any thread).
-  std::unique_ptr<ToolContact> tool_contact_;
+  /// The servers and the settings they follow; commands run in its withServers(). The parts below use it.
+  std::unique_ptr<ServerSupervisor> servers_;
   /// The robot's state over RTDE, the safety stop and robot pacing, on the I/O thread (its getters wait for it).
   std::unique_ptr<RobotStateLink> robot_state_;
-  /// The servers and the settings they follow; commands run in its withServers(). Last: destroyed first, as its events
-  /// use what is above.
-  std::unique_ptr<ServerSupervisor> servers_;
-
+  /// Trajectories: started one at a time, cancelled, each ended for its owner.
+  std::unique_ptr<TrajectoryLink> trajectories_;
+  /// Tool contact detection, on the I/O thread (its state and counters from any thread).
+  std::unique_ptr<ToolContactLink> tool_contact_;
+  /// Headless mode's program send, and the one asked for (sendProgramToRobot()).
+  std::unique_ptr<HeadlessProgramSender> headless_program_;
   /// The counters over the driver's life; statistics() fills in the rest of its snapshot.
   DriverStatistics counters_;
 };

@@ -109,7 +109,8 @@ public:
   /// Starts nothing until configure(). @p server_events and @p events must outlive it.
   ServerSupervisor(ServerSupervisorConfig config, ServerGenerationEvents& server_events,
                    ServerSupervisorEvents& events);
-  /// close(), then stop().
+  /// close(), then closes the servers that still run without telling anything (its owner, whose parts the events use,
+  /// calls stop() first).
   ~ServerSupervisor();
 
   ServerSupervisor(const ServerSupervisor&) = delete;
