@@ -4,6 +4,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "test_helpers.h"
@@ -104,6 +105,11 @@ protected:
   {
     return supervisor->withServers([](const RunningServers& servers) { return servers.down().reason(); });
   }
+  uint64_t serialOfRunning() const
+  {
+    return supervisor->withServers(
+        [](const RunningServers& servers) { return servers.servers ? servers.servers->serial() : uint64_t{ 0 }; });
+  }
   uint16_t reversePort() const
   {
     return supervisor->withServers([](const RunningServers& servers) {
@@ -142,13 +148,13 @@ TEST_F(ServerSupervisorTest, StartsServersForTheSettingsAndStopsThem)
 TEST_F(ServerSupervisorTest, AStreamingChangeKeepsTheServersAndAnyOtherReplacesThem)
 {
   ASSERT_TRUE(supervisor->configure(settings).status.ok()) << log.all();
-  ServerGeneration* const first = running();
+  const uint64_t first = serialOfRunning();
   const uint16_t first_port = reversePort();
 
   DriverSettings streaming = settings;
   streaming.streaming.command_timeout = std::chrono::milliseconds(250);
   ASSERT_TRUE(supervisor->configure(streaming).status.ok()) << log.all();
-  EXPECT_EQ(running(), first) << "only the loop's settings changed";
+  EXPECT_EQ(serialOfRunning(), first) << "only the loop's settings changed";
   EXPECT_EQ(
       supervisor->withServers([](const RunningServers& servers) { return servers.settings; }).streaming.command_timeout,
       std::chrono::milliseconds(250));
@@ -202,9 +208,6 @@ TEST_F(ServerSupervisorTest, APortInUseIsRetriedOnTheIoThreadUntilItIsFree)
   ASSERT_TRUE(waitUntil([&] { return running() != nullptr; })) << log.all();
   EXPECT_EQ(supervisor->withServers([](const RunningServers& servers) { return servers.start_error; }), "");
   EXPECT_EQ(supervisor->counters().server_starts.value(), 1u);
-  const std::size_t failures = supervisor->counters().failed_server_starts.value();
-  supervisor->stop();
-  EXPECT_EQ(supervisor->counters().failed_server_starts.value(), failures) << "nothing is retried once stopped";
 }
 
 TEST_F(ServerSupervisorTest, AStopEndsTheRetries)
@@ -220,7 +223,7 @@ TEST_F(ServerSupervisorTest, AStopEndsTheRetries)
   EXPECT_FALSE(supervisor->configure(taken).status.ok());
   supervisor->stop();
   occupant.reset();
-  // A retry that was due before the stop finds nothing to start; none is armed after it. Given ten retry intervals,
+  // A retry still armed from before the stop finds nothing to start (and arms no other). Given ten retry intervals,
   // a start would have come.
   io_thread_->runAndWait([] {});
   const std::size_t failures = supervisor->counters().failed_server_starts.value();
@@ -250,4 +253,28 @@ TEST_F(ServerSupervisorTest, AProgramTheRobotCannotRunIsNotRetried)
                          std::chrono::milliseconds(200)))
       << "only other settings can help";
   EXPECT_TRUE(events.events().empty());
+}
+
+TEST_F(ServerSupervisorTest, ConcurrentChangesEndWithTheEventsOfTheLastOne)
+{
+  // configure() and stop() from two threads, a hundred times: each change is whole (its events included) before the
+  // next begins, so the last event always tells what runs.
+  for (int round = 0; round < 100; ++round)
+  {
+    DriverSettings other = settings;
+    other.program.servoj_gain = round % 2 == 0 ? 1000.0 : 1500.0;
+    std::thread stopper([&] { supervisor->stop(); });
+    ASSERT_TRUE(supervisor->configure(other).accepted);
+    stopper.join();
+    const std::vector<std::string> told = events.events();
+    ASSERT_FALSE(told.empty());
+    if (running() != nullptr)
+    {
+      EXPECT_EQ(told.back(), "started on " + std::to_string(reversePort())) << "round " << round;
+    }
+    else
+    {
+      EXPECT_EQ(told.back(), "closed (stopped), 0 lost") << "round " << round;
+    }
+  }
 }

@@ -87,31 +87,33 @@ Status Driver::configure(const DriverSettings& settings)
   {
     return supervised.status;
   }
-  tool_contact_->setConfirmationTimeout(settings.confirmation_timeout);
-  const Status client = applyRobotStateSettings(true);
+  const Status client = applyRobotStateSettings();
   return supervised.status.ok() ? client : supervised.status;
 }
 
 void Driver::stopServers()
 {
   servers_->stop();
-  // A safety stop seen last still holds the next servers until a fresh state says otherwise.
-  (void)applyRobotStateSettings(false);
+  (void)applyRobotStateSettings();
 }
 
-Status Driver::applyRobotStateSettings(bool forget_safety_stop)
+Status Driver::applyRobotStateSettings()
 {
   // On the I/O thread, one after another: the last one applies the newest settings, whichever caller made them.
   Status applied = Status::success();
   io_thread_->runAndWait([&] {
     RobotStateSettings robot_state;
     std::string robot_ip;
+    bool wanted = false;
     servers_->withServers([&](const RunningServers& running) {
       robot_state = running.settings.robot_state;
       robot_state.enabled = robot_state.enabled && running.wanted;
       robot_ip = running.settings.robot_ip;
+      wanted = running.wanted;
     });
-    applied = robot_state_->apply(robot_state, robot_ip, forget_safety_stop);
+    // Settings that turn the robot state off forget a safety stop seen last; stopped servers keep it for the next ones
+    // until a fresh state says otherwise.
+    applied = robot_state_->apply(robot_state, robot_ip, wanted);
   });
   return applied;
 }

@@ -38,9 +38,38 @@ void ServerSupervisor::log(LogLevel level, const std::string& message) const
   logTo(config_.log_handler, level, message);
 }
 
+/// Marks a change of the servers (configure(), stop()) as under way from construction to destruction, with the lock
+/// held exclusively at both ends; one at a time: another waits for it.
+class ServerSupervisor::Change
+{
+public:
+  Change(ServerSupervisor& supervisor, std::unique_lock<std::shared_mutex>& lock) : supervisor_(supervisor), lock_(lock)
+  {
+    supervisor_.changed_.wait(lock_, [this] { return !supervisor_.changing_; });
+    supervisor_.changing_ = true;
+  }
+  ~Change()
+  {
+    if (!lock_.owns_lock())
+    {
+      lock_.lock();
+    }
+    supervisor_.changing_ = false;
+    lock_.unlock();
+    supervisor_.changed_.notify_all();
+  }
+  Change(const Change&) = delete;
+  Change& operator=(const Change&) = delete;
+
+private:
+  ServerSupervisor& supervisor_;
+  std::unique_lock<std::shared_mutex>& lock_;
+};
+
 bool ServerSupervisor::refused(const std::string& stopped_because)
 {
   std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+  changed_.wait(lock, [this] { return !changing_; });
   if (!servers_)
   {
     start_error_ = stopped_because;
@@ -50,52 +79,47 @@ bool ServerSupervisor::refused(const std::string& stopped_because)
 
 SupervisedSettings ServerSupervisor::configure(const DriverSettings& settings)
 {
-  Retired retired;
+  std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+  const Change change(*this, lock);
+  if (servers_ && !settings.needsNewServers(settings_))
   {
-    std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-    if (servers_ && !settings.needsNewServers(settings_))
+    const Status streaming = servers_->loop().setConfig(settings.streaming);
+    if (!streaming.ok())
     {
-      const Status streaming = servers_->loop().setConfig(settings.streaming);
-      if (!streaming.ok())
-      {
-        return SupervisedSettings{ streaming, false };
-      }
-      settings_ = settings;
-      servers_->loop().setConfirmationTimeout(settings.confirmation_timeout);
-      return SupervisedSettings{ Status::success(), true };
-    }
-    if (servers_)
-    {
-      log(LogLevel::INFO, "restarting the servers for the new settings; the robot program must reconnect");
-      retired = retireLocked();
+      return SupervisedSettings{ streaming, false };
     }
     settings_ = settings;
-    wanted_ = true;
+    servers_->loop().setConfirmationTimeout(settings.confirmation_timeout);
+    return SupervisedSettings{ Status::success(), true };
   }
-  closeRetired(std::move(retired), false);
-  Status started = Status::success();
-  Retired failed_start;
+  Retired retired;
+  if (servers_)
   {
-    std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-    // A start retry may have started them meanwhile, with these settings.
-    if (!servers_)
-    {
-      started = startLocked(failed_start);
-    }
+    log(LogLevel::INFO, "restarting the servers for the new settings; the robot program must reconnect");
+    retired = retireLocked();
   }
+  settings_ = settings;
+  wanted_ = true;
+  // Closed with the lock released (closing waits for the I/O thread, whose handlers take it); the change stays marked,
+  // so another configure() or stop() waits and the start retry leaves it alone.
+  lock.unlock();
+  closeRetired(std::move(retired), false);
+  lock.lock();
+  Retired failed_start;
+  const Status started = servers_ ? Status::success() : startLocked(failed_start);
+  lock.unlock();
   closeFailedStart(std::move(failed_start));
   return SupervisedSettings{ started, true };
 }
 
 void ServerSupervisor::stop()
 {
-  Retired retired;
-  {
-    std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-    wanted_ = false;
-    start_error_.clear();
-    retired = retireLocked();
-  }
+  std::unique_lock<std::shared_mutex> lock(servers_mutex_);
+  const Change change(*this, lock);
+  wanted_ = false;
+  start_error_.clear();
+  Retired retired = retireLocked();
+  lock.unlock();
   closeRetired(std::move(retired), true);
 }
 
@@ -224,10 +248,19 @@ void ServerSupervisor::retryStart()
   {
     return;
   }
+  const auto due = [this] { return wanted_ && !servers_ && !changing_; };
+  {
+    // Asked shared first: a retry left over while servers run must not wait behind a command's send.
+    std::shared_lock<std::shared_mutex> lock(servers_mutex_);
+    if (!due())
+    {
+      return;
+    }
+  }
   Retired failed_start;
   {
     std::unique_lock<std::shared_mutex> lock(servers_mutex_);
-    if (wanted_ && !servers_)
+    if (due())
     {
       static_cast<void>(startLocked(failed_start));  // a failure schedules the next attempt
     }

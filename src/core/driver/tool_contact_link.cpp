@@ -99,15 +99,11 @@ Status ToolContactLink::request(bool start, bool also_in_contact)
     }
     servers_.withServers([&](const RunningServers& running) {
       const bool same = running.servers && running.servers->serial() == generation;
+      contact_->setConfirmationTimeout(running.settings.confirmation_timeout);  // the newest accepted one
       contact_->finishEnd(result, same ? running.servers : nullptr, ToolContact::Clock::now());
     });
   });
   return result;
-}
-
-void ToolContactLink::setConfirmationTimeout(std::chrono::milliseconds timeout)
-{
-  io_thread_->post([this, timeout] { contact_->setConfirmationTimeout(timeout); });
 }
 
 void ToolContactLink::onResult(ToolContactResult result, ServerGeneration& servers)

@@ -234,7 +234,7 @@ private:
   /// @}
   /// Applies the newest accepted robot state settings (off once stopServers() ran) on the I/O thread and waits for it;
   /// no lock held. The last of several callers applies the newest settings, so no lock serializes them.
-  Status applyRobotStateSettings(bool forget_safety_stop);
+  Status applyRobotStateSettings();
   template <typename Action>
   Status withLoop(Action&& action);
   template <typename Action>

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <shared_mutex>
@@ -101,7 +102,8 @@ struct SupervisedSettings
  * the I/O thread, whose handlers take the lock (shared) through withServers().
  *
  * Threads: configure(), stop() and close() from any thread but the I/O thread, with no lock held that a handler there
- * takes; withServers() from any thread, also the I/O thread.
+ * takes; one configure() or stop() at a time (another waits for it, events included), so the last one's servers and
+ * events are the ones that stay. withServers() from any thread, also the I/O thread.
  */
 class ServerSupervisor
 {
@@ -142,6 +144,7 @@ public:
   ServerSupervisorCounters counters() const;
 
 private:
+  class Change;
   /// Servers out of service, closed with no lock held.
   struct Retired
   {
@@ -178,6 +181,10 @@ private:
   DriverSettings settings_;
   bool wanted_ = false;
   std::string start_error_;
+  /// A configure() or stop() is under way (from its first look at the servers to its last event): another one waits
+  /// on changed_ (with servers_mutex_), the start retry skips.
+  bool changing_ = false;
+  std::condition_variable_any changed_;
   ServerSupervisorCounters counters_;
 };
 

@@ -28,7 +28,8 @@ namespace core
  * that the I/O thread waits for), and its outcome taken back on the I/O thread: a START decided for a connection that
  * went meanwhile reaches no other. The robot's results, a closed socket, servers that went and an END left unanswered
  * past the confirmation timeout (a timer on the I/O thread) are handled there too, one at a time, so that results
- * reach on_result in order, each before the next request is decided.
+ * reach on_result in order, each before the next request is decided. An END's answer is owed within the
+ * confirmation_timeout of the settings the servers run with when it is sent.
  *
  * Threads: start(), end() and cancel() wait for the I/O thread (not to be called with a lock held that a handler there
  * takes, nor on it); the server events on the I/O thread; state() and counters() from any thread.
@@ -51,8 +52,6 @@ public:
   Status start();
   /// Ends a watch (WATCHING to ENDING) or, with @p also_in_contact, a contact (IN_CONTACT to OFF).
   Status end(bool also_in_contact);
-  /// From the next END on (posted to the I/O thread; any thread).
-  void setConfirmationTimeout(std::chrono::milliseconds timeout);
   /// Stops the answer timer; waits for the I/O thread.
   void close();
 
