@@ -84,16 +84,28 @@ private:
 class ServerSupervisorTest : public ::testing::Test
 {
 protected:
-  ServerSupervisorTest()
+  ServerSupervisorTest() : supervisor(std::make_unique<ServerSupervisor>(supervisorConfig(), server_events_, events))
   {
-    ServerSupervisorConfig config;
-    config.step_time = E_SERIES_STEP_TIME;
-    config.bind_address = "127.0.0.1";
-    config.program_template = shippedProgramTemplate();
-    config.retry_interval = std::chrono::milliseconds(20);
-    config.io_thread = io_thread_;
-    config.log_handler = log.handler();
-    supervisor = std::make_unique<ServerSupervisor>(config, server_events_, events);
+  }
+
+  ServerSupervisorConfig supervisorConfig()
+  {
+    return ServerSupervisorConfig{
+      E_SERIES_STEP_TIME, "127.0.0.1",  shippedProgramTemplate(), std::chrono::milliseconds(20),
+      io_thread_,         log.handler()
+    };
+  }
+  /// Another supervisor whose servers run for the default settings: they hold the ports a test then asks for.
+  std::unique_ptr<ServerSupervisor> startOccupant()
+  {
+    auto occupant = std::make_unique<ServerSupervisor>(supervisorConfig(), server_events_, events);
+    EXPECT_TRUE(occupant->configure(settings).status.ok()) << log.all();
+    return occupant;
+  }
+  static ServerPorts portsOf(const ServerSupervisor& supervisor)
+  {
+    return supervisor.withServers(
+        [](const RunningServers& servers) { return servers.servers ? servers.servers->ports() : ServerPorts{}; });
   }
 
   /// The running generation (null: none) and the reason commands get meanwhile.
@@ -185,14 +197,10 @@ TEST_F(ServerSupervisorTest, StreamingSettingsTheLoopRefusesChangeNothing)
 
 TEST_F(ServerSupervisorTest, APortInUseIsRetriedOnTheIoThreadUntilItIsFree)
 {
-  auto occupant = std::make_unique<ServerSupervisor>(
-      ServerSupervisorConfig{ E_SERIES_STEP_TIME, "127.0.0.1", shippedProgramTemplate(), std::chrono::milliseconds(20),
-                              io_thread_, log.handler() },
-      server_events_, events);
-  ASSERT_TRUE(occupant->configure(settings).status.ok()) << log.all();
+  auto occupant = startOccupant();
   DriverSettings taken = settings;
-  taken.trajectory_port =
-      occupant->withServers([](const RunningServers& servers) { return servers.servers->ports().trajectory; });
+  taken.trajectory_port = portsOf(*occupant).trajectory;
+  ASSERT_NE(taken.trajectory_port, 0);
 
   const SupervisedSettings applied = supervisor->configure(taken);
   EXPECT_FALSE(applied.status.ok());
@@ -212,14 +220,10 @@ TEST_F(ServerSupervisorTest, APortInUseIsRetriedOnTheIoThreadUntilItIsFree)
 
 TEST_F(ServerSupervisorTest, AStopEndsTheRetries)
 {
-  auto occupant = std::make_unique<ServerSupervisor>(
-      ServerSupervisorConfig{ E_SERIES_STEP_TIME, "127.0.0.1", shippedProgramTemplate(), std::chrono::milliseconds(20),
-                              io_thread_, log.handler() },
-      server_events_, events);
-  ASSERT_TRUE(occupant->configure(settings).status.ok()) << log.all();
+  auto occupant = startOccupant();
   DriverSettings taken = settings;
-  taken.reverse_port =
-      occupant->withServers([](const RunningServers& servers) { return servers.servers->ports().reverse; });
+  taken.reverse_port = portsOf(*occupant).reverse;
+  ASSERT_NE(taken.reverse_port, 0);
   EXPECT_FALSE(supervisor->configure(taken).status.ok());
   supervisor->stop();
   occupant.reset();

@@ -129,15 +129,7 @@ void ToolContactLink::onAnswerDue()
   }
   servers_.withServers(
       [&](const RunningServers& running) { contact_->checkAnswer(ToolContact::Clock::now(), running.servers); });
-  const std::optional<ToolContact::Clock::time_point> due = contact_->answerDue();
-  if (due)
-  {
-    answer_timer_.armAt(*due);
-  }
-  else
-  {
-    answer_timer_.cancel();
-  }
+  answer_timer_.armAtOrCancel(contact_->answerDue());
 }
 
 ToolContactState ToolContactLink::state() const

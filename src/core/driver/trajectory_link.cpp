@@ -100,17 +100,9 @@ void TrajectoryLink::armCancelAnswers()
   }
   // The timer is left as it is when an answer comes: due early, it finds nothing overdue and is armed again for what
   // is still owed.
-  const std::optional<IoTimer::Clock::time_point> due = servers_.withServers([](const RunningServers& running) {
+  cancel_answers_.armAtOrCancel(servers_.withServers([](const RunningServers& running) {
     return running.servers ? running.servers->loop().cancelAnswerDue() : std::nullopt;
-  });
-  if (due)
-  {
-    cancel_answers_.armAt(*due);
-  }
-  else
-  {
-    cancel_answers_.cancel();
-  }
+  }));
 }
 
 void TrajectoryLink::onCancelAnswersDue()

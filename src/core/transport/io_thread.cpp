@@ -174,6 +174,18 @@ void IoTimer::cancel()
   state_->timer.cancel();
 }
 
+void IoTimer::armAtOrCancel(const std::optional<Clock::time_point>& due)
+{
+  if (due)
+  {
+    armAt(*due);
+  }
+  else
+  {
+    cancel();
+  }
+}
+
 IoTimer::Clock::time_point IoTimer::expiry() const
 {
   return state_->timer.expiry();

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -95,6 +96,8 @@ public:
 
   void armAt(Clock::time_point due);
   void cancel();
+  /// armAt(@p due) when there is one, else cancel().
+  void armAtOrCancel(const std::optional<Clock::time_point>& due);
   /// The time it was last armed for.
   Clock::time_point expiry() const;
 
